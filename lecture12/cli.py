@@ -1,0 +1,95 @@
+"""The ``lecture12`` command: open the course, build slides, write the student edition."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+
+
+def _notebook_dir(path: str | None) -> Path:
+    folder = Path(path) if path else NOTEBOOKS
+    if not folder.is_dir():
+        raise SystemExit(f"lecture12: notebook folder {str(folder)!r} does not exist (pass --notebooks DIR)")
+    return folder
+
+
+def _lab(args: argparse.Namespace) -> int:
+    folder = _notebook_dir(args.notebooks)
+    command = [sys.executable, "-m", "jupyter", "lab", f"--ServerApp.root_dir={folder}"]
+    if args.no_browser:
+        command += ["--no-browser", f"--ip={args.ip}"]
+    if args.port:
+        command.append(f"--port={args.port}")
+    start = folder / "00_index.ipynb"
+    if start.exists():
+        command.append(str(start))
+    return subprocess.call(command, env=os.environ.copy())
+
+
+def _slides(args: argparse.Namespace) -> int:
+    from lecture12 import slides
+
+    slides.build(
+        _notebook_dir(args.notebooks),
+        Path(args.outdir),
+        chapters=args.chapters,
+        show_solutions=args.show_solutions,
+    )
+    return 0
+
+
+def _student(args: argparse.Namespace) -> int:
+    from lecture12 import editions
+
+    written = editions.write_student_edition(_notebook_dir(args.notebooks), Path(args.outdir))
+    print(f"wrote {len(written)} student notebooks to {args.outdir}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lecture12",
+        description=(
+            "Model-Based Control Basics (CMU 16-831, Lecture 12) as an interactive course. "
+            "Open it in JupyterLab, build the instructor slide decks, or write the student edition."
+        ),
+    )
+    parser.add_argument("--notebooks", metavar="DIR", help="the course notebooks (default: the bundled ones)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    lab = sub.add_parser("lab", help="open the course in JupyterLab")
+    lab.add_argument("--no-browser", action="store_true", help="do not open a browser (remote/headless)")
+    lab.add_argument("--ip", default="127.0.0.1", help="address to listen on with --no-browser")
+    lab.add_argument("--port", type=int, help="port for the Jupyter server")
+    lab.set_defaults(func=_lab)
+
+    slides = sub.add_parser("slides", help="build a reveal.js deck for each chapter into OUTDIR")
+    slides.add_argument("outdir", help="folder for the decks and their index.html")
+    slides.add_argument(
+        "--chapters", nargs="+", type=int, metavar="N", help="only these chapter numbers (default: all)"
+    )
+    slides.add_argument("--show-solutions", action="store_true", help="include exercise solutions")
+    slides.set_defaults(func=_slides)
+
+    student = sub.add_parser("student", help="write the student edition (solutions removed) into OUTDIR")
+    student.add_argument("outdir", help="folder for the student notebooks")
+    student.set_defaults(func=_student)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
