@@ -1,0 +1,70 @@
+"""Figure and artist builders shared by the widgets and the slide decks.
+
+Nothing here imports ipywidgets, and nothing here simulates: callers pass the data in.
+Figures are plain :class:`matplotlib.figure.Figure` objects on an Agg canvas, never pyplot-managed, so
+they are drawn exactly where the caller puts them and never shown twice.
+"""
+
+from __future__ import annotations
+
+import io
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+__all__ = ["new_figure", "png_bytes", "complex_plane", "COLORS"]
+
+COLORS = {
+    "state": "#1f77b4",
+    "second": "#ff7f0e",
+    "target": "#444444",
+    "input": "#2ca02c",
+    "stable": "#d8f0d8",
+    "unstable": "#d62728",
+    "marginal": "#9467bd",
+    "prediction": "#8c564b",
+}
+
+
+def new_figure(width: float = 7.2, height: float = 3.0, dpi: int = 100) -> Figure:
+    """A figure on its own Agg canvas, sized in inches at ``dpi`` pixels per inch."""
+    figure = Figure(figsize=(width, height), dpi=dpi, layout="constrained")
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def png_bytes(figure: Figure, *, compress_level: int = 1) -> bytes:
+    """Encode the figure's current Agg buffer as PNG (it must have been drawn)."""
+    from PIL import Image
+
+    canvas = figure.canvas
+    width, height = canvas.get_width_height(physical=True)
+    image = Image.frombuffer("RGBA", (width, height), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+    out = io.BytesIO()
+    image.convert("RGB").save(out, format="PNG", compress_level=compress_level)
+    return out.getvalue()
+
+
+def complex_plane(ax, *, discrete: bool = False, extent: float = 3.0) -> None:
+    """Axes for eigenvalues: the stable region shaded (left half-plane, or the unit disk if discrete)."""
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.axvline(0, color="0.6", lw=0.8)
+    if discrete:
+        ax.add_patch(Circle((0, 0), 1.0, facecolor=COLORS["stable"], edgecolor="0.3", lw=1.0))
+        ax.set_xlim(-1.6, 1.6)
+        ax.set_ylim(-1.6, 1.6)
+    else:
+        ax.axvspan(-1e3, 0, facecolor=COLORS["stable"], edgecolor="none")
+        ax.set_xlim(-extent, extent / 3)
+        ax.set_ylim(-extent * 0.75, extent * 0.75)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("Re λ")
+    ax.set_ylabel("Im λ")
+
+
+# --- chapters 0 to 4 (feedback cart, integrators, P gain, PID cart, stability flavours) ---------------
+
+
+# --- chapters 5 to 9 (eigenvalues, tracking, LQR, Riccati, quadrotor) --------------------------------
+
