@@ -39,6 +39,9 @@ class Interactive:
     #: how many frames a scrubber precomputes over a slider's range
     sweep_frames: ClassVar[int] = 21
 
+    #: the most recently built interactive (the slide builder asks it for a scrubber after a demo cell)
+    latest: ClassVar[Interactive | None] = None
+
     def __init__(self):
         self.figure = plots.new_figure(*self.figsize, dpi=self.dpi)
         self._dynamic: list = []
@@ -55,6 +58,7 @@ class Interactive:
             layout={"width": f"{int(self.figsize[0] * self.dpi) + 20}px"},
         )
         self.refresh()
+        Interactive.latest = self
 
     # --- to be provided by subclasses ------------------------------------------------------------
 
