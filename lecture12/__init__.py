@@ -15,7 +15,13 @@ from lecture12.laws import (
     tracking_law,
 )
 from lecture12.linearize import linearize
-from lecture12.models import PlanarQuadrotor, discretize, double_integrator, quadrotor_dynamics, single_integrator
+from lecture12.models import (
+    PlanarQuadrotor,
+    discretize,
+    double_integrator,
+    quadrotor_dynamics,
+    single_integrator,
+)
 from lecture12.simulate import Trajectory, constant, pulse, setpoint, simulate, sine
 from lecture12.stability import (
     classify,

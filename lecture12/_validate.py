@@ -100,9 +100,7 @@ def symmetric_psd(value, name: str, *, size: int) -> np.ndarray:
     _symmetric(array, name)
     smallest = float(np.linalg.eigvalsh(array).min())
     if smallest < -DEFINITENESS_TOL * max(1.0, np.abs(array).max()):
-        raise ValueError(
-            f"{name} must be positive semidefinite, but it has an eigenvalue {smallest:.3g} < 0"
-        )
+        raise ValueError(f"{name} must be positive semidefinite, but it has an eigenvalue {smallest:.3g} < 0")
     return array
 
 

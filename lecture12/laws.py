@@ -155,7 +155,15 @@ def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             "the Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A on the "
             f"imaginary axis is invisible to Q ({error})"
         ) from None
-    return np.asarray(K), np.asarray(P), np.asarray(eigenvalues)
+    eigenvalues = np.asarray(eigenvalues)
+    if not np.all(eigenvalues.real < 0):
+        raise ValueError(
+            "the Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A on the "
+            "imaginary axis is invisible to Q, so A - BK keeps an eigenvalue at "
+            f"{eigenvalues[np.argmax(eigenvalues.real)]:.3g}; "
+            "penalize that state in Q"
+        )
+    return np.asarray(K), np.asarray(P), eigenvalues
 
 
 def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -183,7 +191,15 @@ def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             "the discrete Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A on "
             f"the unit circle is invisible to Q ({error})"
         ) from None
-    return np.asarray(K), np.asarray(P), np.asarray(eigenvalues)
+    eigenvalues = np.asarray(eigenvalues)
+    if not np.all(np.abs(eigenvalues) < 1):
+        raise ValueError(
+            "the discrete Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A "
+            "on the "
+            f"unit circle is invisible to Q, so A - BK keeps an eigenvalue of magnitude "
+            f"{np.abs(eigenvalues).max():.3g}; penalize that state in Q"
+        )
+    return np.asarray(K), np.asarray(P), eigenvalues
 
 
 def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
@@ -348,7 +364,10 @@ class PID:
             raise TypeError(f"feedforward must be True or False, got {self.feedforward!r}")
 
     def linear_form(self, n: int, m: int) -> dict:
-        """Matrices of ``u = Dx x + Dz z + Dr r + u0`` and ``zdot = Cx x + Cz z + Cr r``, r = (x_d, xdot_d, xddot_d)."""
+        """The law as matrices: ``u = Dx x + Dz z + Dr r + u0`` and ``zdot = Cx x + Cz z + Cr r``.
+
+        Here z is the integral and ``r = (x_d, xdot_d, xddot_d)`` the reference.
+        """
         if m != 1:
             raise ValueError(f"PID drives a single input, but the plant has {m} inputs")
         if n == 1 and self.kd != 0:
@@ -376,4 +395,6 @@ class PID:
 
 def _check_gain_shape(K: np.ndarray, n: int, m: int) -> None:
     if K.shape != (m, n):
-        raise ValueError(f"K must have shape ({m}, {n}) for a plant with {n} states and {m} inputs, got {K.shape}")
+        raise ValueError(
+            f"K must have shape ({m}, {n}) for a plant with {n} states and {m} inputs, got {K.shape}"
+        )

@@ -1,4 +1,4 @@
-"""Plants: the two integrators, zero-order-hold discretization, and the planar quadrotor (Chapters 1 and 9)."""
+"""Plants: the two integrators, their zero-order-hold discretization, the planar quadrotor (Chapters 1, 9)."""
 
 from __future__ import annotations
 

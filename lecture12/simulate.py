@@ -9,7 +9,8 @@ How each case is integrated:
   so the result is exact for constant or piecewise-linear signals;
 - a continuous linear plant with any other policy ``u = policy(t, x)``: the policy is sampled every ``dt``
   and held (a digital controller); the plant between samples is integrated exactly;
-- a discrete-time plant: iterated exactly, with the PID integral updated as in :func:`~lecture12.laws.pid_step`;
+- a discrete-time plant: iterated exactly, with the PID integral updated as in
+  :func:`~lecture12.laws.pid_step`;
 - a nonlinear plant with ``f(x, u)`` (the planar quadrotor): classic RK4 with step ``dt``, the policy
   evaluated at every stage.
 
@@ -242,8 +243,14 @@ class _Plant:
                 raise ValueError("system is discrete-time with an unspecified sample period; give it a dt")
             return _Plant("discrete", n, m, A, B, sample_period=float(system.dt))
         if isinstance(system, PlanarQuadrotor):
-            return _Plant("nonlinear", system.n_states, system.n_inputs, f=lambda x, u: quadrotor_dynamics(x, u, system))
-        if callable(getattr(system, "f", None)) and hasattr(system, "n_states") and hasattr(system, "n_inputs"):
+            return _Plant(
+                "nonlinear", system.n_states, system.n_inputs, f=lambda x, u: quadrotor_dynamics(x, u, system)
+            )
+        if (
+            callable(getattr(system, "f", None))
+            and hasattr(system, "n_states")
+            and hasattr(system, "n_inputs")
+        ):
             return _Plant("nonlinear", int(system.n_states), int(system.n_inputs), f=system.f)
         raise TypeError(
             "system must be a control.StateSpace or a nonlinear model with f(x, u), n_states and n_inputs, "
@@ -252,8 +259,12 @@ class _Plant:
 
     def step(self, dt) -> float:
         if self.kind == "discrete":
-            if dt is not None and not np.isclose(_validate.scalar(dt, "dt", positive=True), self.sample_period):
-                raise ValueError(f"dt must match the discrete system's sample period {self.sample_period}, got {dt}")
+            if dt is not None and not np.isclose(
+                _validate.scalar(dt, "dt", positive=True), self.sample_period
+            ):
+                raise ValueError(
+                    f"dt must match the discrete system's sample period {self.sample_period}, got {dt}"
+                )
             return self.sample_period
         return 0.01 if dt is None else _validate.scalar(dt, "dt", positive=True)
 
@@ -269,7 +280,8 @@ def _controller(policy, plant: _Plant):
         K = _validate.matrix(policy, "policy")
     except TypeError:
         raise TypeError(
-            f"policy must be None, a gain matrix, a StateFeedback, a PID or a callable, got {type(policy).__name__}"
+            "policy must be None, a gain matrix, a StateFeedback, a PID or a callable, "
+            f"got {type(policy).__name__}"
         ) from None
     if K.shape != (plant.m, plant.n):
         raise ValueError(
@@ -418,7 +430,9 @@ def _evaluate_policy(policy, t, x, m) -> np.ndarray:
     try:
         u = np.asarray(policy(t, x), dtype=float).reshape(-1)
     except Exception as error:
-        raise RuntimeError(f"policy(t, x) failed at t = {t:.3f} s: {type(error).__name__}: {error}") from error
+        raise RuntimeError(
+            f"policy(t, x) failed at t = {t:.3f} s: {type(error).__name__}: {error}"
+        ) from error
     if u.size != m:
         raise ValueError(f"policy(t, x) must return {m} input value(s), got {u.size}")
     return u
