@@ -116,12 +116,14 @@ def main() -> None:
         "## simulate() vs python-control and scipy",
         "",
         f"Workload: double integrator + PID (Kp={KP}, Kd={KD}, Ki={KI}), constant wind {WIND}, "
-        f"{T_FINAL:g} s at {1 / DT:g} Hz ({TIMES.size - 1} steps). Median of {args.repeats} interleaved repeats; "
-        "error = max |x - exact| over all samples and both states, exact = expm of the augmented closed loop.",
+        f"{T_FINAL:g} s at {1 / DT:g} Hz ({TIMES.size - 1} steps). "
+        f"Median of {args.repeats} interleaved repeats; error = max |x - exact| over all samples and both "
+        "states, exact = expm of the augmented closed loop.",
         "",
         f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
         f"numpy {np.__version__}, scipy {scipy.__version__}, control {control.__version__}.",
-        f"Command: `python benchmarks/simulate_speed.py --repeats {args.repeats} --write benchmarks/RESULTS.md`",
+        "Command: `python benchmarks/simulate_speed.py "
+        f"--repeats {args.repeats} --write benchmarks/RESULTS.md`",
         "",
         "| method | median time [ms] | time / forced_response | max error |",
         "| --- | ---: | ---: | ---: |",
