@@ -28,8 +28,8 @@ chromium:
 	fi
 
 lint: $(STAMP)
-	$(BIN)/ruff check lecture12 tests benchmarks notebooks
-	$(BIN)/ruff format --check lecture12 tests benchmarks notebooks
+	$(BIN)/ruff check
+	$(BIN)/ruff format --check
 
 test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest
