@@ -30,5 +30,7 @@ __all__ = ["Interactive", "FACTORIES", *FACTORIES]
 def __getattr__(name: str):
     if name in FACTORIES:
         module = importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}")
-        return getattr(module, name)
+        factory = getattr(module, name)
+        globals()[name] = factory  # the import bound the submodule to this name; the factory wins
+        return factory
     raise AttributeError(f"module 'lecture12.widgets' has no attribute {name!r}")
