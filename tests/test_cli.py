@@ -1,0 +1,42 @@
+"""The lecture12 command."""
+
+import subprocess
+import sys
+
+import pytest
+
+from lecture12 import cli
+
+
+def test_help_explains_every_subcommand(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["--help"])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    for command in ("lab", "slides", "student"):
+        assert command in out
+
+
+def test_no_arguments_prints_help(capsys):
+    assert cli.main([]) == 0
+    assert "usage: lecture12" in capsys.readouterr().out
+
+
+def test_lab_starts_jupyterlab_on_the_notebooks(monkeypatch):
+    calls = []
+    monkeypatch.setattr(subprocess, "call", lambda command, env=None: calls.append(command) or 0)
+    assert cli.main(["lab", "--no-browser", "--port", "8899"]) == 0
+    (command,) = calls
+    assert command[:4] == [sys.executable, "-m", "jupyter", "lab"]
+    assert f"--ServerApp.root_dir={cli.NOTEBOOKS}" in command
+    assert "--no-browser" in command and "--port=8899" in command and "--ip=127.0.0.1" in command
+
+
+def test_missing_notebook_folder_is_a_clear_error(tmp_path):
+    with pytest.raises(SystemExit, match="does not exist"):
+        cli.main(["--notebooks", str(tmp_path / "nope"), "lab"])
+
+
+def test_console_script_is_installed_or_module_runs():
+    result = subprocess.run([sys.executable, "-m", "lecture12.cli", "--help"], capture_output=True, text=True)
+    assert result.returncode == 0 and "JupyterLab" in result.stdout
