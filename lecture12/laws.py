@@ -308,6 +308,13 @@ class TimeVaryingFeedback:
     """``u_t = -K[t] x_t`` for a sequence of gains, as :func:`riccati_recursion` returns them.
 
     Step ``t`` covers the time ``[t dt, (t+1) dt)``; after the last gain the last one is held.
+
+    Examples
+    --------
+    >>> K, _ = riccati_recursion(1, 1, 1, 1, 1, N=2)
+    >>> policy = TimeVaryingFeedback(K, dt=1.0)
+    >>> policy(0.0, [1.0]).tolist(), policy(1.0, [1.0]).tolist(), policy(5.0, [1.0]).tolist()
+    ([-0.6], [-0.5], [-0.5])
     """
 
     K: np.ndarray

@@ -153,6 +153,14 @@ def quadrotor_dynamics(x: np.ndarray, u: np.ndarray, p: PlanarQuadrotor) -> np.n
     """The planar quadrotor's nonlinear dynamics as a pure function of arrays and parameters.
 
     Unlike :meth:`PlanarQuadrotor.f` this does not validate, so integrators can call it in a hot loop.
+
+    Examples
+    --------
+    Level, with twice the hover thrust, the drone accelerates upward at g:
+
+    >>> drone = PlanarQuadrotor()
+    >>> float(quadrotor_dynamics(np.zeros(6), np.array([2 * drone.hover_thrust, 0.0]), drone)[4])
+    9.81
     """
     theta = x[2]
     thrust, torque = u[0], u[1]

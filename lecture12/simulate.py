@@ -51,6 +51,13 @@ class Trajectory:
         True if the run was cut short because the state left the bound or overflowed.
     message : str
         A one-line description, for example ``"unstable: diverged at t = 3.20 s"``.
+
+    Examples
+    --------
+    >>> from lecture12.models import double_integrator
+    >>> t, x, u = simulate(double_integrator(), [0.0, 1e-3], 10.0)
+    >>> x.shape, round(float(x[-1, 0]), 6)
+    ((1001, 2), 0.01)
     """
 
     t: np.ndarray
@@ -82,7 +89,13 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class constant:  # noqa: N801 - reads as a function at the call site
-    """A constant signal, for a steady wind: ``disturbance=constant(0.4)``."""
+    """A constant signal, for a steady wind: ``disturbance=constant(0.4)``.
+
+    Examples
+    --------
+    >>> constant(0.4).sample(np.array([0.0, 1.0, 2.0])).tolist()
+    [0.4, 0.4, 0.4]
+    """
 
     value: float | np.ndarray
 
@@ -95,7 +108,13 @@ class constant:  # noqa: N801 - reads as a function at the call site
 
 @dataclass(frozen=True)
 class pulse:  # noqa: N801
-    """``value`` for ``start <= t < stop`` and 0 otherwise: a brief shove or an input pulse."""
+    """``value`` for ``start <= t < stop`` and 0 otherwise: a brief shove or an input pulse.
+
+    Examples
+    --------
+    >>> pulse(1.0, start=0.5, stop=1.0).sample(np.array([0.0, 0.5, 0.9, 1.0])).tolist()
+    [0.0, 1.0, 1.0, 0.0]
+    """
 
     value: float | np.ndarray
     start: float
@@ -118,7 +137,13 @@ class pulse:  # noqa: N801
 
 @dataclass(frozen=True)
 class setpoint:  # noqa: N801
-    """A fixed target: ``x_d = value``, ``xdot_d = xddot_d = 0``."""
+    """A fixed target: ``x_d = value``, ``xdot_d = xddot_d = 0``.
+
+    Examples
+    --------
+    >>> setpoint(1.0)(3.0)
+    (1.0, 0.0, 0.0)
+    """
 
     value: float
 
@@ -133,7 +158,13 @@ class setpoint:  # noqa: N801
 
 @dataclass(frozen=True)
 class sine:  # noqa: N801
-    """A moving target ``x_d(t) = amplitude sin(omega t)`` with its two derivatives (Chapter 6)."""
+    """A moving target ``x_d(t) = amplitude sin(omega t)`` with its two derivatives (Chapter 6).
+
+    Examples
+    --------
+    >>> [round(float(v), 6) for v in sine(amplitude=2.0, omega=0.5)(0.0)]
+    [0.0, 1.0, -0.0]
+    """
 
     amplitude: float = 1.0
     omega: float = 1.0
