@@ -39,7 +39,16 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["build", "chapter_notebooks", "external_resources", "Deck", "SlideBuildError"]
+__all__ = [
+    "Deck",
+    "SlideBuildError",
+    "build",
+    "chapter_notebooks",
+    "external_resources",
+    "hide_solution",
+    "render_deck",
+    "slide_count",
+]
 
 PACKAGE = Path(__file__).resolve().parent
 ASSETS = PACKAGE / "assets"

@@ -1,0 +1,170 @@
+"""A deck in headless Chromium with the network cut off: reveal.js starts, math typesets, the scrubber scrubs.
+
+Skipped when /usr/bin/chromium is missing, except under CI=true, where that is a failure.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from test_slides import expected_structure, synthetic_notebook
+
+from lecture12 import slides
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    if not os.access(CHROMIUM, os.X_OK):
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{CHROMIUM} is missing (apt-get install chromium); CI must run the browser tests")
+        pytest.skip(f"{CHROMIUM} is missing")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield browser
+        browser.close()
+
+
+@pytest.fixture(scope="module")
+def deck(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("notebooks")
+    notebook = synthetic_notebook(folder / "02_synthetic.ipynb", title="Feedback, synthetic")
+    (built,) = slides.build(folder, tmp_path_factory.mktemp("slides"))
+    return built, notebook
+
+
+class Offline:
+    """A page whose every request that is not a local file (or 127.0.0.1) is aborted and recorded."""
+
+    def __init__(self, browser, *, width=1280, height=800):
+        self.blocked: list[str] = []
+        self.failed: list[str] = []
+        self.errors: list[str] = []
+        self.page = browser.new_page(viewport={"width": width, "height": height})
+        self.page.route("**/*", self._route)
+        self.page.on(
+            "requestfailed", lambda request: self.failed.append(f"{request.url[:120]} {request.failure}")
+        )
+        self.page.on("pageerror", lambda error: self.errors.append(str(error)))
+
+    def _route(self, route):
+        url = route.request.url
+        if url.startswith(("file://", "data:", "http://127.0.0.1", "http://localhost")):
+            route.continue_()
+        else:
+            self.blocked.append(url)
+            route.abort()
+
+    def open(self, path: Path):
+        self.page.goto(path.resolve().as_uri())
+        return self.page
+
+    def assert_clean(self):
+        assert self.blocked == [], f"the page tried the network: {self.blocked}"
+        assert self.failed == [], f"requests failed: {self.failed}"
+        assert self.errors == [], f"script errors: {self.errors}"
+
+
+def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
+    built, notebook = deck
+    ARTIFACTS.mkdir(exist_ok=True)
+    browser = Offline(chromium)
+    page = browser.open(built.path)
+    page.wait_for_function("window.Reveal && Reveal.isReady()", timeout=20_000)
+    page.wait_for_function("document.documentElement.getAttribute('data-mathjax') === 'done'", timeout=30_000)
+
+    horizontal, leaves = expected_structure(notebook)
+    assert page.evaluate("Reveal.getTotalSlides()") == leaves
+    assert page.evaluate("Reveal.getHorizontalSlides().length") == horizontal
+    # MathJax drew the title slide's equations as SVG
+    assert page.locator(".slides mjx-container svg").count() == 2
+    assert page.locator(".slides mjx-container[display='true']").count() == 1
+    page.screenshot(path=str(ARTIFACTS / "slides-title.png"))
+
+    # go to the demo's slide
+    indices = page.evaluate(
+        "(() => { const s = document.querySelector('.lecture12-scrubber').closest('section');"
+        " Reveal.slide(Reveal.getIndices(s).h, Reveal.getIndices(s).v); return Reveal.getIndices(); })()"
+    )
+    page.wait_for_timeout(800)
+    scrubber = page.locator(".lecture12-scrubber")
+    image, slider, caption = (
+        scrubber.locator("img"),
+        scrubber.locator("input[type=range]"),
+        scrubber.locator(".caption"),
+    )
+    assert scrubber.is_visible()
+    before = {
+        "src": image.get_attribute("src"),
+        "caption": caption.inner_text(),
+        "pixels": image.screenshot(),
+    }
+    start = int(slider.input_value())
+    assert "gain k = 0.8 " in before["caption"]
+
+    # the keyboard moves the slider, not the slides
+    slider.focus()
+    for _ in range(4):
+        page.keyboard.press("ArrowRight")
+    page.wait_for_timeout(300)
+    assert int(slider.input_value()) == start + 4
+    assert page.evaluate("Reveal.getIndices()") == indices
+    after = {"src": image.get_attribute("src"), "caption": caption.inner_text(), "pixels": image.screenshot()}
+    assert after["src"] != before["src"] and after["caption"] != before["caption"]
+    assert after["pixels"] != before["pixels"]
+    assert "gain k = 1.8 " in after["caption"]
+    page.screenshot(path=str(ARTIFACTS / "slides-scrubber.png"))
+
+    # setting the value and dispatching input (what a drag does) jumps to any frame
+    last = int(slider.get_attribute("max"))
+    slider.evaluate(f"(el) => {{ el.value = {last}; el.dispatchEvent(new Event('input')); }}")
+    assert "gain k = 5 " in caption.inner_text()
+    assert image.screenshot() != after["pixels"]
+    browser.assert_clean()
+
+
+def test_the_index_opens_offline_and_links_the_deck(chromium, deck):
+    built, _ = deck
+    browser = Offline(chromium, width=1000, height=600)
+    page = browser.open(built.path.parent / "index.html")
+    link = page.get_by_role("link", name="Feedback, synthetic")
+    assert link.get_attribute("href") == built.path.name
+    link.click()
+    page.wait_for_function("window.Reveal && Reveal.isReady()", timeout=20_000)
+    browser.assert_clean()
+
+
+def test_a_projector_sized_window_shows_the_whole_demo_slide(chromium, deck):
+    built, _ = deck
+    browser = Offline(chromium, width=1920, height=1080)
+    page = browser.open(built.path)
+    page.wait_for_function("window.Reveal && Reveal.isReady()", timeout=20_000)
+    page.evaluate(
+        "(() => { const s = document.querySelector('.lecture12-scrubber').closest('section');"
+        " const i = Reveal.getIndices(s); Reveal.slide(i.h, i.v, 99); })()"
+    )
+    page.wait_for_timeout(800)
+    # the figure, the slider, the caption and the fragment after them all fit on the screen
+    for selector in (".lecture12-scrubber img", ".lecture12-scrubber input", ".lecture12-scrubber .caption"):
+        box = page.locator(selector).bounding_box()
+        assert box and box["y"] >= 0 and box["y"] + box["height"] <= 1080, selector
+    fragment = page.locator("section.present .fragment").last
+    box = fragment.bounding_box()
+    assert box and box["y"] + box["height"] <= 1080
+    page.screenshot(path=str(ARTIFACTS / "slides-projector.png"))
+    browser.assert_clean()
