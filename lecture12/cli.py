@@ -34,12 +34,18 @@ def _lab(args: argparse.Namespace) -> int:
 def _slides(args: argparse.Namespace) -> int:
     from lecture12 import slides
 
-    slides.build(
-        _notebook_dir(args.notebooks),
-        Path(args.outdir),
-        chapters=args.chapters,
-        show_solutions=args.show_solutions,
-    )
+    try:
+        decks = slides.build(
+            _notebook_dir(args.notebooks),
+            Path(args.outdir),
+            chapters=args.chapters,
+            show_solutions=args.show_solutions,
+        )
+    except (slides.SlideBuildError, ValueError) as error:
+        raise SystemExit(f"lecture12 slides: {error}") from None
+    for deck in decks:
+        print(deck)
+    print(f"open {Path(args.outdir) / 'index.html'}")
     return 0
 
 

@@ -524,3 +524,19 @@ def test_every_real_chapter_builds(tmp_path):
     started = time.perf_counter()
     assert not any(deck.built for deck in slides.build(NOTEBOOKS, tmp_path))
     assert time.perf_counter() - started < 5
+
+
+def test_the_lecture12_slides_command(synthetic, tmp_path, capsys):
+    from lecture12 import cli
+
+    notebooks = shutil.copytree(synthetic.notebooks, tmp_path / "notebooks")
+    outdir = shutil.copytree(synthetic.outdir, tmp_path / "slides")
+    assert cli.main(["--notebooks", str(notebooks), "slides", str(outdir), "--chapters", "5", "2"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed == [
+        "chapter 2: 02_synthetic.html (4 slides) unchanged, skipped",
+        "chapter 5: 05_other.html (5 slides) unchanged, skipped",
+        f"open {outdir / 'index.html'}",
+    ]
+    with pytest.raises(SystemExit, match=r"lecture12 slides: chapters: no notebook for chapter\(s\) \[9\]"):
+        cli.main(["--notebooks", str(notebooks), "slides", str(outdir), "--chapters", "9"])
