@@ -60,13 +60,34 @@ def test_loaded_question_is_immutable():
         question.answer = 0
 
 
+#: A phrase of the choice that the lecture says is right, per chapter: catches a wrong "answer" index.
+ANSWER_KEY = {
+    0: "uses the known dynamics to design a feedback policy",
+    1: "A (n×n) says how the state evolves on its own",
+    2: "With k > 0 the push always points back",
+    3: "Add an integral term",
+    4: "Stable, but not asymptotically stable",
+    5: "strictly negative real part",
+    6: "acceleration the desired trajectory itself demands",
+    7: "gentler",
+    8: "dynamic programming",
+    9: "Linearize at an equilibrium",
+}
+
+
+@pytest.mark.parametrize("chapter", CHAPTERS)
+def test_the_marked_answer_is_the_one_the_lecture_gives(chapter):
+    question = quiz.load(chapter)
+    assert [ANSWER_KEY[chapter] in text for text in question.choices] == [
+        i == question.answer for i in range(4)
+    ]
+
+
 def test_lecture_facts_are_carried_over():
     # Spot checks against the lecture's own worked numbers and wording.
     assert "$K_d = 0$" in quiz.load(5).feedback[2] and r"\pm i" in quiz.load(5).feedback[2]
     assert r"1 \to 1.5 \to 1.6" in quiz.load(8).feedback[2] and r"0.5 \to 0.6" in quiz.load(8).feedback[2]
-    chapter_3 = quiz.load(3)
-    assert "integral" in chapter_3.choices[chapter_3.answer].lower()
-    assert r"$\dot x = 0$" in chapter_3.feedback[0]  # at rest the D term is zero
+    assert r"$\dot x = 0$" in quiz.load(3).feedback[0]  # at rest the D term is zero
 
 
 # --- grading --------------------------------------------------------------------------------------------
@@ -101,7 +122,7 @@ def test_grade_rejects_something_that_is_not_a_question():
 @pytest.mark.parametrize("bad", [-1, 10, 12])
 def test_bad_chapter_number_is_a_value_error_naming_chapter(bad):
     for function in (quiz.load, quiz.show, quiz.answer_notes):
-        with pytest.raises(ValueError, match="chapter"):
+        with pytest.raises(ValueError, match=r"chapter must be one of 0\.\.9, got"):
             function(bad)
 
 
