@@ -250,7 +250,8 @@ class Quiz(ipywidgets.VBox):
         self.reveal.on_click(self._on_reveal)
         self.choices.observe(self._on_select, names="value")
         buttons = ipywidgets.HBox([self.check, self.reveal])
-        super().__init__([self.prompt, self.choices, buttons, self.feedback])
+        style = ipywidgets.HTML(value=_STYLE, layout=ipywidgets.Layout(display="none"))
+        super().__init__([style, self.prompt, self.choices, buttons, self.feedback])
         self.add_class("lecture12-quiz")
 
     def _on_check(self, _button=None) -> None:
@@ -352,6 +353,16 @@ def _html(text: str) -> str:
     """Escape ``<``, ``>``, ``&`` for innerHTML; MathJax reads the decoded text, so ``$a < b$`` survives."""
     return html.escape(text, quote=False)
 
+
+# RadioButtons give each label a fixed one-line height, so a long choice that wraps overlaps the next one.
+# This lets labels grow, with the radio button to the left of the text (scoped to the quiz).
+_STYLE = """<style>
+.lecture12-quiz .widget-radio-box label {
+  height: auto; line-height: 1.4; margin-bottom: 4px;
+  display: flex; flex-direction: row-reverse; justify-content: flex-end; align-items: flex-start;
+}
+.lecture12-quiz .widget-radio-box input { float: none; flex: none; margin-top: 0.2em; }
+</style>"""
 
 _COLORS = {
     "right": "var(--jp-success-color1, #2e7d32)",

@@ -252,6 +252,9 @@ def test_widget_starts_with_nothing_selected_and_math_capable_text():
     assert widget.choices.options[1][0].startswith("B. ")
     assert widget.feedback.value == ""
     assert widget.reveal.layout.display == "none"
+    # Long choices wrap: the quiz carries a scoped style that lets radio labels grow.
+    assert ".lecture12-quiz .widget-radio-box label" in widget.children[0].value
+    assert "lecture12-quiz" in widget._dom_classes
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
