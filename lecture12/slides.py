@@ -562,7 +562,10 @@ def _widget_html(model_id: str, state: dict, buffers: dict, depth: int = 0) -> s
     if name == "LabelModel":
         return f"<div>{html.escape(str(model.get('value', '')))}</div>" if model.get("value") else ""
     if name in _CHOICES:
-        items = "".join(f"<li>{html.escape(str(label))}</li>" for label in model.get("_options_labels", []))
+        items = "".join(
+            f"<li>{html.escape(_unlettered(i, str(label)))}</li>"
+            for i, label in enumerate(model.get("_options_labels", []))
+        )
         return f"<div>{description}<ol type='A'>{items}</ol></div>"
     if name in {"CheckboxModel", "ToggleButtonModel"}:
         return f"<div>{'☑' if model.get('value') else '☐'} {description}</div>"
@@ -575,6 +578,12 @@ def _widget_html(model_id: str, state: dict, buffers: dict, depth: int = 0) -> s
     if name == "OutputModel":
         return "".join(_output_html(output) for output in model.get("outputs", []))
     return ""
+
+
+def _unlettered(index: int, label: str) -> str:
+    """``"B. text"`` -> ``"text"`` for the second choice: the lettered list puts the letter back."""
+    prefix = f"{chr(ord('A') + index)}. "
+    return label[len(prefix) :] if index < 26 and label.startswith(prefix) else label
 
 
 def _model_ref(reference) -> str:
@@ -615,7 +624,7 @@ window.MathJax = {
     processEnvironments: true,
     tags: 'ams'
   },
-  svg: {fontCache: 'global'},
+  svg: {fontCache: 'local'},
   options: {enableMenu: false},
   startup: {
     pageReady: function () {

@@ -10,7 +10,6 @@ import html
 import json
 import re
 import shutil
-import sys
 import time
 import types
 from html.parser import HTMLParser
@@ -21,7 +20,6 @@ import nbformat
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
-import lecture12
 from lecture12 import slides
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
@@ -424,54 +422,39 @@ def _state(widget) -> dict:
     return {model_id: entry["state"] for model_id, entry in managed.items()}
 
 
-def test_a_quiz_widget_is_rendered_statically_and_its_answer_goes_to_the_notes(monkeypatch):
-    feedback = ipywidgets.HTML("<b>Correct</b> because ...", layout={"display": "none"})
-    question = ipywidgets.VBox(
-        [
-            ipywidgets.HTML("<p>What do <i>A</i> and $B$ represent?</p>"),
-            ipywidgets.RadioButtons(
-                options=["the physics and the input map", "two gains", "noise"], value=None
-            ),
-            ipywidgets.Button(description="Check"),
-            feedback,
-        ]
-    )
-    state = _state(question)
+def test_a_quiz_widget_is_rendered_statically_and_its_answer_goes_to_the_notes():
+    from lecture12 import quiz
+
+    widget = quiz.show(2)
+    question = quiz.load(2)
     notebook = new_notebook(
-        cells=[_cell("md", "# Quiz", "slide"), _cell("code", "quiz.show(1)", tags=["quiz"])]
+        cells=[_cell("md", "# Quiz", "slide"), _cell("code", "quiz.show(2)", tags=["quiz"])]
     )
     notebook.cells[1].outputs = [
         nbformat.v4.new_output(
             "display_data",
             data={
-                "text/plain": "VBox(...)",
-                "application/vnd.jupyter.widget-view+json": {
-                    "model_id": question.model_id,
-                    "version_major": 2,
-                },
+                "text/plain": "Quiz(...)",
+                "application/vnd.jupyter.widget-view+json": {"model_id": widget.model_id, "version_major": 2},
             },
         )
     ]
-    stub = types.ModuleType("lecture12.quiz")
-    stub.answer_notes = lambda chapter: f"Answer for chapter {chapter}: A. A is the physics, B the input map."
-    monkeypatch.setitem(sys.modules, "lecture12.quiz", stub)
-    monkeypatch.setattr(lecture12, "quiz", stub, raising=False)
-
-    slides._prepare(notebook, 1, {}, state, {}, show_solutions=False)
+    slides._prepare(notebook, 2, {}, _state(widget), {}, show_solutions=False)
 
     (output,) = notebook.cells[1].outputs
     rendered = output["data"]["text/html"]
     assert set(output["data"]) == {"text/html"}
     assert rendered.startswith("<div class='lecture12-quiz'>")
-    assert "What do <i>A</i> and $B$ represent?" in rendered
-    assert re.search(
-        r"<ol type='A'><li>the physics and the input map</li><li>two gains</li><li>noise</li></ol>", rendered
-    )
-    assert "Check" not in rendered and "Correct" not in rendered  # no dead button, no answer on the slide
+    assert html.escape(question.question, quote=False) in rendered
+    items = "".join(f"<li>{html.escape(choice)}</li>" for choice in question.choices)
+    assert f"<ol type='A'>{items}</ol>" in rendered  # each choice once, lettered by the list
+    assert "Check" not in rendered and "Show answer" not in rendered  # no dead buttons
+    assert "<style>" not in rendered  # widgets with display: none (the quiz's lab styling) are left out
+    assert question.feedback[question.answer] not in rendered  # the answer is not on the slide
     notes = notebook.cells[2]
     assert notes.metadata["slideshow"]["slide_type"] == "notes"
-    assert notes.source == "Answer for chapter 1: A. A is the physics, B the input map."
-    question.close_all()
+    assert notes.source == quiz.answer_notes(2)
+    widget.close_all()
 
 
 # --- the real chapters ----------------------------------------------------------------------------
