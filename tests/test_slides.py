@@ -523,3 +523,17 @@ def test_the_lecture12_slides_command(synthetic, tmp_path, capsys):
     ]
     with pytest.raises(SystemExit, match=r"lecture12 slides: chapters: no notebook for chapter\(s\) \[9\]"):
         cli.main(["--notebooks", str(notebooks), "slides", str(outdir), "--chapters", "9"])
+
+
+def test_the_vendored_assets_are_not_git_ignored():
+    """A fresh clone must have every asset a deck loads (``dist/`` is ignored elsewhere in the repo)."""
+    import subprocess
+
+    root = Path(slides.__file__).resolve().parent.parent
+    if not (root / ".git").exists() or shutil.which("git") is None:
+        pytest.skip("not a git checkout")
+    assets = [str(p.relative_to(root)) for p in slides.ASSETS.rglob("*") if p.is_file()]
+    result = subprocess.run(
+        ["git", "check-ignore", "--no-index", *assets], cwd=root, capture_output=True, text=True
+    )
+    assert result.stdout.split() == [], f"git would leave these out of a commit: {result.stdout}"
