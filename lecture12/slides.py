@@ -58,6 +58,8 @@ FORMAT_VERSION = 1
 #: dots per inch of the scrubber frames: the widgets draw at 100 dpi for a laptop screen
 SCRUBBER_DPI = 150
 SLIDE_WIDTH, SLIDE_HEIGHT = 1280, 760
+#: a slide too tall for the screen is zoomed out down to this factor; past it, the slide scrolls
+MIN_ZOOM = 0.7
 KERNEL_NAME = "python3"
 SOLUTION_BEGIN, SOLUTION_END = "### BEGIN SOLUTION", "### END SOLUTION"
 HIDDEN_SOLUTION = "solution hidden: build the slides with --show-solutions"
@@ -630,7 +632,7 @@ window.MathJax = {
     pageReady: function () {
       return MathJax.startup.defaultPageReady().then(function () {
         document.documentElement.setAttribute('data-mathjax', 'done');
-        if (window.Reveal && Reveal.isReady()) { Reveal.layout(); }
+        if (window.Reveal && Reveal.isReady()) { Reveal.layout(); lecture12Fit(Reveal.getCurrentSlide()); }
       });
     }
   }
@@ -651,6 +653,27 @@ window.MathJax = {
 <script src="assets/reveal.js/dist/reveal.js"></script>
 <script src="assets/reveal.js/plugin/notes/notes.js"></script>
 <script>
+// Each slide's content goes in a box that is zoomed out (down to 70%) when it would not fit the screen.
+document.querySelectorAll('.reveal .slides section').forEach(function (slide) {
+  if (slide.querySelector('section')) { return; }
+  var box = document.createElement('div');
+  box.className = 'lecture12-fit';
+  while (slide.firstChild) { box.appendChild(slide.firstChild); }
+  slide.appendChild(box);
+});
+window.lecture12Fit = function (slide) {
+  var box = slide && slide.querySelector(':scope > .lecture12-fit');
+  if (!box) { return; }
+  var zoom = 1;
+  box.style.zoom = '';
+  while (slide.scrollHeight > slide.clientHeight + 1 && zoom > {{ resources.lecture12.min_zoom }}) {
+    zoom = Math.round((zoom - 0.05) * 100) / 100;
+    box.style.zoom = zoom;
+  }
+};
+Reveal.on('ready', function (event) { lecture12Fit(event.currentSlide); });
+Reveal.on('slidechanged', function (event) { lecture12Fit(event.currentSlide); });
+window.addEventListener('load', function () { lecture12Fit(Reveal.getCurrentSlide()); });
 Reveal.initialize({
   controls: true,
   progress: true,
@@ -684,7 +707,8 @@ def _export(notebook, title: str) -> str:
         embed_images=True,
     )
     notebook.metadata["title"] = title
-    page, _ = exporter.from_notebook_node(notebook, resources={"metadata": {"name": title}})
+    resources = {"metadata": {"name": title}, "lecture12": {"min_zoom": MIN_ZOOM}}
+    page, _ = exporter.from_notebook_node(notebook, resources=resources)
     return page
 
 

@@ -67,7 +67,8 @@ def synthetic_notebook(path: Path, *, title: str = "Synthetic chapter", extra_su
         _cell("code", "print('checked:', double_it(2.0))", tags=["check"]),
     ]
     if extra_subslide:
-        cells.append(_cell("md", "## Things to try\n\n- Set $k = 5$.", "subslide"))
+        things = "".join(f"\n- Set $k = {k}$ and watch the decay." for k in range(1, 19))
+        cells.append(_cell("md", f"## Things to try\n{things}", "subslide"))  # taller than the screen
         cells.append(_cell("md", "Never shown.", "skip"))
     notebook = new_notebook(
         cells=cells,

@@ -43,7 +43,9 @@ def chromium():
 @pytest.fixture(scope="module")
 def deck(tmp_path_factory):
     folder = tmp_path_factory.mktemp("notebooks")
-    notebook = synthetic_notebook(folder / "02_synthetic.ipynb", title="Feedback, synthetic")
+    notebook = synthetic_notebook(
+        folder / "02_synthetic.ipynb", title="Feedback, synthetic", extra_subslide=True
+    )
     (built,) = slides.build(folder, tmp_path_factory.mktemp("slides"))
     return built, notebook
 
@@ -92,8 +94,10 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     assert page.evaluate("Reveal.getTotalSlides()") == leaves
     assert page.evaluate("Reveal.getHorizontalSlides().length") == horizontal
     # MathJax drew the title slide's equations as SVG
-    assert page.locator(".slides mjx-container svg").count() == 2
-    assert page.locator(".slides mjx-container[display='true']").count() == 1
+    title = "Reveal.getSlides()[0].querySelectorAll"
+    assert page.evaluate(f"{title}('mjx-container svg').length") == 2
+    assert page.evaluate(f"{title}('mjx-container[display=\"true\"]').length") == 1
+    assert page.locator(".slides mjx-container").count() == 2 + 18  # and the 18 on "Things to try"
     page.screenshot(path=str(ARTIFACTS / "slides-title.png"))
 
     # go to the demo's slide
@@ -167,4 +171,26 @@ def test_a_projector_sized_window_shows_the_whole_demo_slide(chromium, deck):
     box = fragment.bounding_box()
     assert box and box["y"] + box["height"] <= 1080
     page.screenshot(path=str(ARTIFACTS / "slides-projector.png"))
+    browser.assert_clean()
+
+
+def test_a_slide_taller_than_the_screen_is_zoomed_to_fit(chromium, deck):
+    built, _ = deck
+    browser = Offline(chromium)
+    page = browser.open(built.path)
+    page.wait_for_function("window.Reveal && Reveal.isReady()", timeout=20_000)
+    page.wait_for_function("document.documentElement.getAttribute('data-mathjax') === 'done'", timeout=30_000)
+    fit = page.evaluate(
+        """(() => {
+        const slide = Array.from(Reveal.getSlides()).find(s => s.textContent.includes('Things to try'));
+        const i = Reveal.getIndices(slide);
+        Reveal.slide(i.h, i.v);
+        const box = slide.querySelector(':scope > .lecture12-fit');
+        return {zoom: box.style.zoom, scroll: slide.scrollHeight, client: slide.clientHeight};
+    })()"""
+    )
+    assert fit["zoom"] and float(fit["zoom"]) < 1, fit
+    assert float(fit["zoom"]) >= slides.MIN_ZOOM and fit["scroll"] <= fit["client"] + 1, fit
+    page.wait_for_timeout(800)
+    page.screenshot(path=str(ARTIFACTS / "slides-zoomed-to-fit.png"))
     browser.assert_clean()
