@@ -776,10 +776,10 @@ def _copy_assets(target: Path) -> None:
 
 def _package_digest() -> str:
     """A hash of every file of the lecture12 package: widgets, plots, quizzes, this builder, the assets."""
-    import nbclient
-    import nbconvert
+    from importlib.metadata import version
 
-    digest = hashlib.sha256(f"{FORMAT_VERSION}|{nbconvert.__version__}|{nbclient.__version__}".encode())
+    # the versions, not the modules: importing nbconvert to read its version costs more than the hashing
+    digest = hashlib.sha256(f"{FORMAT_VERSION}|{version('nbconvert')}|{version('nbclient')}".encode())
     for path in sorted(PACKAGE.rglob("*")):
         if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc":
             digest.update(str(path.relative_to(PACKAGE)).encode() + b"\0" + path.read_bytes() + b"\0")
