@@ -660,6 +660,8 @@ document.querySelectorAll('.reveal .slides section').forEach(function (slide) {
   box.className = 'lecture12-fit';
   while (slide.firstChild) { box.appendChild(slide.firstChild); }
   slide.appendChild(box);
+  // a notes cell after a fragment lands inside it, and reveal.js would show it only on that fragment
+  box.querySelectorAll('.fragment aside.notes').forEach(function (notes) { box.appendChild(notes); });
 });
 window.lecture12Fit = function (slide) {
   var box = slide && slide.querySelector(':scope > .lecture12-fit');

@@ -25,6 +25,7 @@ from lecture12 import slides
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SECRET = "SECRET_GAIN_417"
 NOTE = "SPEAKER_NOTE_MARKER"
+DEMO_NOTE = "DEMO_NOTE_MARKER"
 
 
 # --- synthetic chapters ---------------------------------------------------------------------------
@@ -57,6 +58,7 @@ def synthetic_notebook(path: Path, *, title: str = "Synthetic chapter", extra_su
         _cell("md", "## The demo", "slide"),
         _cell("code", "widgets.p_gain()", tags=["demo"]),
         _cell("md", "Drag the gain: larger k, faster decay.", "fragment"),
+        _cell("md", f"Ask: {DEMO_NOTE} what does k = 0.1 look like?", "notes"),
         _cell("md", "## Exercise: double it", "slide", ["exercise"]),
         _cell(
             "code",

@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 
 import pytest
-from test_slides import expected_structure, synthetic_notebook
+from test_slides import DEMO_NOTE, expected_structure, synthetic_notebook
 
 from lecture12 import slides
 
@@ -194,3 +194,36 @@ def test_a_slide_taller_than_the_screen_is_zoomed_to_fit(chromium, deck):
     page.wait_for_timeout(800)
     page.screenshot(path=str(ARTIFACTS / "slides-zoomed-to-fit.png"))
     browser.assert_clean()
+
+
+def test_the_speaker_view_shows_the_notes_of_the_demo_slide(chromium, deck):
+    built, _ = deck
+    context = chromium.new_context(viewport={"width": 1280, "height": 800})
+    blocked = []
+
+    def route(route):
+        if route.request.url.startswith(("file://", "data:", "about:")):
+            route.continue_()
+        else:
+            blocked.append(route.request.url)
+            route.abort()
+
+    context.route("**/*", route)
+    page = context.new_page()
+    page.goto(built.path.resolve().as_uri())
+    page.wait_for_function("window.Reveal && Reveal.isReady()", timeout=20_000)
+    # the demo slide, before its fragment is shown: the notes cell after the fragment still belongs to it
+    page.evaluate(
+        "(() => { const s = document.querySelector('.lecture12-scrubber').closest('section');"
+        " const i = Reveal.getIndices(s); Reveal.slide(i.h, i.v, -1); })()"
+    )
+    with context.expect_page() as opened:
+        page.keyboard.press("s")
+    speaker = opened.value
+    speaker.wait_for_function(
+        f"(document.querySelector('.speaker-controls-notes') || {{}}).innerText?.includes('{DEMO_NOTE}')",
+        timeout=20_000,
+    )
+    speaker.screenshot(path=str(ARTIFACTS / "slides-speaker-view.png"))
+    assert blocked == []
+    context.close()
