@@ -33,6 +33,7 @@ import json
 import multiprocessing
 import os
 import re
+import tempfile
 import time
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -343,6 +344,7 @@ _SCRUBBER_CODE = f"import lecture12.slides as _l12_slides\n_l12_slides._kernel_s
 def _execute(notebook, folder: Path, timeout: int):
     """Run every cell; after each ``demo`` cell, fetch its scrubber. Returns scrubbers and widget state."""
     from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
     from nbformat.v4 import new_code_cell
 
     client = NotebookClient(
@@ -362,8 +364,27 @@ def _execute(notebook, folder: Path, timeout: int):
         finally:
             client.nb.cells[index] = own
 
+    # the kernel's stderr goes to a file, not the terminal (it greets with a warning on every start); it is
+    # shown if the kernel dies
+    with tempfile.TemporaryFile() as kernel_stderr:
+        try:
+            return _run_cells(client, hidden, stderr=kernel_stderr)
+        except CellExecutionError:
+            raise
+        except Exception as error:
+            kernel_stderr.seek(0)
+            lines = kernel_stderr.read().decode(errors="replace").splitlines()
+            log = "\n".join(line for line in lines if "without encryption" not in line).strip()
+            if not log:
+                raise
+            message = f"{type(error).__name__}: {error}\nthe kernel said:\n{log[-3000:]}"
+            raise SlideBuildError(message) from error
+
+
+def _run_cells(client, hidden, *, stderr):
+    notebook = client.nb
     scrubbers: dict[int, str] = {}
-    with client.setup_kernel(env=_kernel_env()):
+    with client.setup_kernel(env=_kernel_env(), stderr=stderr):
         reply = client.wait_for_reply(client.kc.kernel_info())
         if reply is not None and "language_info" in reply["content"]:
             notebook.metadata["language_info"] = reply["content"]["language_info"]
