@@ -7,6 +7,8 @@ cell. Its ``update(**params)`` is pure and can be called without a browser.
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 
 from lecture12.widgets._base import Interactive
 
@@ -32,3 +34,19 @@ def __getattr__(name: str):
         module = importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}")
         return getattr(module, name)
     raise AttributeError(f"module 'lecture12.widgets' has no attribute {name!r}")
+
+
+class _Package(types.ModuleType):
+    """Keeps ``widgets.<name>`` the factory once its module is imported.
+
+    Importing ``lecture12.widgets.pid_cart`` binds the submodule as the package attribute ``pid_cart``, which
+    would shadow the factory of the same name, so a second ``widgets.pid_cart()`` would call a module.
+    """
+
+    def __setattr__(self, name, value):
+        if name in FACTORIES and isinstance(value, types.ModuleType):
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
