@@ -66,5 +66,43 @@ def complex_plane(ax, *, discrete: bool = False, extent: float = 3.0) -> None:
 # --- chapters 0 to 4 (feedback cart, integrators, P gain, PID cart, stability flavours) ---------------
 
 
+def trace_axes(ax, *, t_final: float, ylim: tuple[float, float], ylabel: str, target: float | None = None):
+    """Axes for a signal over time: fixed limits, labels, and the target as a dashed line if given."""
+    ax.set_xlim(0.0, t_final)
+    ax.set_ylim(*ylim)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, color="0.92", lw=0.8)
+    if target is not None:
+        ax.axhline(target, color=COLORS["target"], ls="--", lw=1.2, label="target")
+
+
+def legend_above(ax, **kwargs):
+    """A one-row legend above the axes, outside the data area, so blitted traces never cover it."""
+    options = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4, fontsize=8, frameon=False)
+    return ax.legend(**{**options, **kwargs})
+
+
+def cart_track(ax, *, xlim: tuple[float, float], target: float):
+    """A horizontal track with the dashed target; returns the cart marker (move it with ``set_data``)."""
+    ax.set_xlim(*xlim)
+    ax.set_ylim(-1.0, 1.0)
+    ax.set_yticks([])
+    ax.set_xlabel("position")
+    ax.axhline(-0.55, color="0.5", lw=1.5)
+    ax.axvline(target, color=COLORS["target"], ls="--", lw=1.2)
+    (cart,) = ax.plot([], [], marker="s", ms=16, color=COLORS["state"], mec="black", ls="none")
+    return cart
+
+
+def time_leaving_view(t, y, ylim: tuple[float, float]) -> float | None:
+    """The first time at which the plotted signal ``y(t)`` leaves the window ``ylim``, or None."""
+    low, high = ylim
+    outside = (y < low) | (y > high)
+    if not outside.any():
+        return None
+    return float(t[int(outside.argmax())])
+
+
 # --- chapters 5 to 9 (eigenvalues, tracking, LQR, Riccati, quadrotor) --------------------------------
 

@@ -12,6 +12,7 @@ from lecture12.widgets._base import Interactive
 
 X0 = 1.0
 T_FINAL = 5.0
+DT = 0.02
 
 
 class PGain(Interactive):
@@ -21,26 +22,45 @@ class PGain(Interactive):
 
     def build(self, figure) -> None:
         ax = figure.add_subplot()
-        ax.axhline(0.0, color=plots.COLORS["target"], ls="--", lw=1, label="target")
-        ax.set_xlim(0, T_FINAL)
-        ax.set_ylim(-0.05, 1.05)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("x(t)")
-        (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2, label="x(t) = e^{-kt} x(0)")
-        self.dynamic(self.line)
-        ax.legend(loc="upper right")
+        plots.trace_axes(ax, t_final=T_FINAL, ylim=(-0.05, 1.05), ylabel="error x(t)", target=0.0)
+        (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2, label=r"$x(t) = e^{-kt}\,x(0)$")
+        # one time constant 1/k: the error is down to x(0)/e
+        (self.time_constant,) = ax.plot(
+            [],
+            [],
+            color=plots.COLORS["second"],
+            marker="o",
+            markevery=[1],
+            ls=":",
+            lw=1.2,
+            label=r"$t = 1/k$: $x = x(0)/e$",
+        )
+        plots.legend_above(ax)
+        self.dynamic(self.line, self.time_constant)
         self.ax = ax
 
     def make_controls(self):
         return {
-            "k": ipywidgets.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1, description="gain k"),
+            "k": ipywidgets.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1, description="Gain k"),
         }
 
+    @staticmethod
+    def trajectory(k: float):
+        """The run shown for gain k (the tests recompute it the same way)."""
+        return simulate(single_integrator(), [X0], T_FINAL, policy=[[k]], dt=DT)
+
     def update(self, *, k: float) -> str:
-        trajectory = simulate(single_integrator(), [X0], T_FINAL, policy=[[k]], dt=0.02)
+        trajectory = self.trajectory(k)
         self.line.set_data(trajectory.t, trajectory.position)
         time_constant = 1.0 / k
-        return f"k = {k:.2f}: the error shrinks by e every {time_constant:.2f} s. Larger k = faster decay."
+        level = X0 / np.e
+        if time_constant <= T_FINAL:
+            self.time_constant.set_data([time_constant, time_constant, 0.0], [0.0, level, level])
+            where = f"the error shrinks by e every {time_constant:.2f} s"
+        else:
+            self.time_constant.set_data([], [])
+            where = f"one time constant is {time_constant:.1f} s, past the end of the plot: it crawls home"
+        return f"k = {k:.2f}: {where}. Larger k = faster decay toward the target."
 
 
 def p_gain() -> PGain:

@@ -1,0 +1,151 @@
+"""The interactives of Chapters 0 to 4: every control swept over its range, the plotted data checked against
+the package, and the lecture's facts read off the status line."""
+
+from __future__ import annotations
+
+import importlib
+import warnings
+
+import numpy as np
+import pytest
+
+import lecture12 as l12
+from lecture12 import widgets
+
+
+def _module(widget):
+    return importlib.import_module(type(widget).__module__)
+
+
+def _set(widget, **values) -> str:
+    """Set controls the way a student does (through the observed ``value``), warnings as errors."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name, value in values.items():
+            widget.controls[name].value = value
+        widget.render()
+    return widget.status_text
+
+
+def _assert_ok(status: str) -> None:
+    assert status.strip(), "empty status line"
+    assert not status.startswith("error"), status
+
+
+def _slider_grid(control, count: int = 5) -> list[float]:
+    """Values across a slider's whole range, min and max included, on its step grid."""
+    values = np.linspace(control.min, control.max, count)
+    steps = np.round((values - control.min) / control.step)
+    return [float(np.clip(control.min + s * control.step, control.min, control.max)) for s in steps]
+
+
+def _line_xy(line):
+    return np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
+
+
+def test_factories_can_be_called_again():
+    """Re-running a demo cell calls the factory a second time."""
+    for name in ("feedback_cart", "integrator_pulse", "p_gain", "pid_cart", "stability_flavours"):
+        first = getattr(widgets, name)()
+        second = getattr(widgets, name)()
+        assert type(first) is type(second)
+        assert first.main_parameter in first.controls
+
+
+# --- Chapter 0: feedback_cart ------------------------------------------------------------------------
+
+
+def test_feedback_cart_defaults_follow_the_lecture():
+    widget = widgets.feedback_cart()
+    assert widget.controls["disturbance"].value == pytest.approx(0.40)
+    assert widget.controls["disturbance"].description == "Disturbance"
+    assert widget.controls["feedback"].value is True
+    assert widget.controls["feedback"].description == "feedback on"
+    assert "settled 0.04 from the target" in widget.status_text
+
+
+@pytest.mark.parametrize("feedback", [True, False])
+def test_feedback_cart_sweep_matches_the_package(feedback):
+    widget = widgets.feedback_cart()
+    module = _module(widget)
+    for disturbance in _slider_grid(widget.controls["disturbance"], 7):
+        status = _set(widget, disturbance=disturbance, feedback=feedback)
+        _assert_ok(status)
+        t, x = _line_xy(widget.line)
+        if feedback:
+            # the same PD law, built independently as a PID tracking the target
+            expected = l12.simulate(
+                l12.double_integrator(),
+                [0.0, 0.0],
+                module.T_FINAL,
+                policy=l12.PID(kp=module.KP, kd=module.KD),
+                reference=module.TARGET,
+                disturbance=disturbance,
+                dt=module.DT,
+            )
+            np.testing.assert_allclose(t, expected.t)
+            np.testing.assert_allclose(x, expected.position, atol=1e-9)
+            # it settles at the steady offset push / Kp, whatever the push
+            assert abs(x[-1] - module.TARGET) == pytest.approx(disturbance / module.KP, abs=1e-3)
+            assert f"settled {abs(x[-1] - module.TARGET):.2f} from the target" in status
+            cart_x, _ = _line_xy(widget.cart)
+            np.testing.assert_allclose(cart_x, [x[-1]])
+        else:
+            # no feedback: the push integrates twice, x = d t^2 / 2 from rest at 0
+            np.testing.assert_allclose(x, disturbance * t**2 / 2, atol=1e-9)
+            if disturbance > 0:
+                assert "drifting away: no feedback" in status
+            else:
+                assert "nothing pulls it home" in status
+
+
+def test_feedback_cart_without_feedback_leaves_the_view():
+    widget = widgets.feedback_cart()
+    module = _module(widget)
+    status = _set(widget, disturbance=0.40, feedback=False)
+    low, high = module.VIEW
+    # x = 0.2 t^2 passes the top of the view at t = sqrt(high / 0.2)
+    assert f"left the view at t = {np.sqrt(high / 0.2):.1f} s" in status
+    assert widget.cart.get_xdata() == [] or len(widget.cart.get_xdata()) == 0
+    assert "off the track" in widget.off_track.get_text()
+
+
+def test_feedback_cart_render_changes_with_each_control():
+    widget = widgets.feedback_cart()
+    before = widget.render()
+    _set(widget, disturbance=1.2)
+    after_push = widget.render()
+    _set(widget, feedback=False)
+    after_toggle = widget.render()
+    assert before != after_push != after_toggle
+
+
+# --- Chapter 2: p_gain -------------------------------------------------------------------------------
+
+
+def test_p_gain_sweep_is_the_exponential():
+    widget = widgets.p_gain()
+    module = _module(widget)
+    assert widget.controls["k"].value == pytest.approx(0.80)
+    for k in _slider_grid(widget.controls["k"], 11):
+        status = _set(widget, k=k)
+        _assert_ok(status)
+        assert "Larger k = faster decay" in status
+        t, x = _line_xy(widget.line)
+        np.testing.assert_allclose(t[-1], module.T_FINAL)
+        np.testing.assert_allclose(x, np.exp(-k * t) * module.X0, rtol=1e-9, atol=1e-12)
+        marker_t, marker_x = _line_xy(widget.time_constant)
+        if 1 / k <= module.T_FINAL:
+            assert marker_t[1] == pytest.approx(1 / k)
+            assert marker_x[1] == pytest.approx(module.X0 / np.e)
+            assert f"every {1 / k:.2f} s" in status
+        else:
+            assert marker_t.size == 0
+            assert "crawls home" in status
+
+
+def test_p_gain_render_changes():
+    widget = widgets.p_gain()
+    before = widget.render()
+    _set(widget, k=3.0)
+    assert widget.render() != before
