@@ -149,3 +149,53 @@ def test_p_gain_render_changes():
     before = widget.render()
     _set(widget, k=3.0)
     assert widget.render() != before
+
+
+# --- Chapter 1: integrator_pulse ---------------------------------------------------------------------
+
+
+def _pulse_response(t, system):
+    """Closed forms for the unit pulse on [1, 2) from rest."""
+    inside = np.clip(t - 1.0, 0.0, 1.0)
+    if system == "single":
+        return inside, None
+    position = np.where(t < 2.0, inside**2 / 2, 0.5 + (t - 2.0))
+    return position, inside
+
+
+@pytest.mark.parametrize("system", ["single", "double"])
+def test_integrator_pulse_matches_the_closed_form(system):
+    widget = widgets.integrator_pulse()
+    _set(widget, system="double" if system == "single" else "single")
+    status = _set(widget, system=system)
+    _assert_ok(status)
+    t, x = _line_xy(widget.position)
+    position, velocity = _pulse_response(t, system)
+    np.testing.assert_allclose(x, position, atol=1e-9)
+    t_u, u = _line_xy(widget.input_line)
+    np.testing.assert_allclose(u, l12.pulse(1.0, 1.0, 2.0).sample(t_u), atol=0)
+    _, v = _line_xy(widget.velocity)
+    if system == "single":
+        assert status.startswith("Single integrator: input sets velocity directly.")
+        assert "holds at 1.00" in status
+        assert v.size == 0
+    else:
+        assert status.startswith("Double integrator: input sets acceleration.")
+        assert "keeps drifting at 1.00 per second" in status and "= 4.50" in status
+        np.testing.assert_allclose(v, velocity, atol=1e-9)
+    # the faint curve is the other integrator
+    _, other = _line_xy(widget.other)
+    other_position, _ = _pulse_response(t, "double" if system == "single" else "single")
+    np.testing.assert_allclose(other, other_position, atol=1e-9)
+
+
+def test_integrator_pulse_defaults_and_render():
+    widget = widgets.integrator_pulse()
+    assert widget.controls["system"].value == "single"
+    assert widget.status_text.startswith("Single integrator: input sets velocity directly.")
+    assert widget.sweep_values() == ["single", "double"]
+    before = widget.render()
+    _set(widget, system="double")
+    assert widget.render() != before
+    with pytest.raises(ValueError, match="system"):
+        _module(widget).response("triple")
