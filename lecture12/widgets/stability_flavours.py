@@ -1,0 +1,90 @@
+"""Chapter 4: the flavours of stability on ``xddot = -x - c xdot``, released from the same nudge."""
+
+from __future__ import annotations
+
+import ipywidgets
+
+from lecture12 import plots
+from lecture12.laws import StateFeedback
+from lecture12.models import double_integrator
+from lecture12.simulate import simulate
+from lecture12.stability import EXPONENTIALLY_STABLE, MARGINALLY_STABLE, classify, closed_loop
+from lecture12.widgets._base import Interactive
+
+#: the nudge: displaced by 1, at rest
+X0 = (1.0, 0.0)
+T_FINAL = 20.0
+DT = 0.02
+VIEW = (-2.0, 2.0)
+BOUND = 1e3
+#: the faint curves: one of each flavour
+REFERENCES = (
+    (-0.1, "c = -0.1: unstable", "unstable"),
+    (0.0, "c = 0: stable only", "marginal"),
+    (2.0, "c = 2: exponentially stable", "input"),
+)
+
+
+def damped_loop(damping: float):
+    """``u = -x - c xdot`` on the double integrator, so ``xddot = -x - c xdot``."""
+    return StateFeedback([[1.0, damping]])
+
+
+def loop_matrix(damping: float):
+    """The closed-loop matrix ``[[0, 1], [-1, -c]]`` of ``xddot = -x - c xdot``."""
+    plant = double_integrator()
+    return closed_loop(plant.A, plant.B, damped_loop(damping).K)
+
+
+def release(damping: float):
+    """The run from the nudge ``X0`` with damping c."""
+    return simulate(double_integrator(), X0, T_FINAL, policy=damped_loop(damping), dt=DT, bound=BOUND)
+
+
+class StabilityFlavours(Interactive):
+    """Slide the damping c through negative (runs away), zero (oscillates) and positive (comes home)."""
+
+    main_parameter = "damping"
+
+    def build(self, figure) -> None:
+        ax = figure.add_subplot()
+        plots.trace_axes(ax, t_final=T_FINAL, ylim=VIEW, ylabel="x(t)", target=0.0)
+        handles = []
+        for damping, label, color in REFERENCES:
+            reference = release(damping)
+            handles += ax.plot(
+                reference.t, reference.position, color=plots.COLORS[color], lw=1.2, alpha=0.4, label=label
+            )
+        (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2.2, label="your damping")
+        plots.legend_above(ax, handles=[*handles, self.line])
+        self.dynamic(self.line)
+
+    def make_controls(self):
+        return {
+            "damping": ipywidgets.FloatSlider(
+                value=0.60, min=-0.5, max=2.0, step=0.05, description="Damping", readout_format=".2f"
+            ),
+        }
+
+    def update(self, *, damping: float) -> str:
+        run = release(damping)
+        self.line.set_data(run.t, run.position)
+        stability = classify(loop_matrix(damping))
+        start = (X0[0] ** 2 + X0[1] ** 2) / 2
+        end = float((run.x[-1] ** 2).sum() / 2)
+        energy = f"energy (x² + ẋ²)/2 went {start:.2g} → {end:.2g} by t = {run.t[-1]:.0f} s"
+        head = f"{stability} (c = {damping:.2f})"
+        if stability == MARGINALLY_STABLE:
+            return f"{head}: zero damping, stable only: it oscillates forever, never settles; {energy}."
+        if stability == EXPONENTIALLY_STABLE:
+            how = "it slides home without a swing" if damping >= 2.0 else "the swings die out"
+            return f"{head}: positive damping drains energy, {how}; {energy}."
+        left = plots.time_leaving_view(run.t, run.position, VIEW)
+        where = f" (leaves the view at t = {left:.1f} s)" if left is not None else ""
+        cut = f"; {run.message}" if run.diverged else ""
+        return f"{head}: negative damping pumps energy in, it blows up{where}; {energy}{cut}."
+
+
+def stability_flavours() -> StabilityFlavours:
+    """The Chapter 4 interactive: ``lecture12.widgets.stability_flavours()``."""
+    return StabilityFlavours()
