@@ -4,7 +4,11 @@ the package, and the lecture's facts read off the status line."""
 from __future__ import annotations
 
 import importlib
+import os
+import subprocess
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -52,6 +56,21 @@ def test_factories_can_be_called_again():
         second = getattr(widgets, name)()
         assert type(first) is type(second)
         assert first.main_parameter in first.controls
+
+
+def test_factory_survives_a_direct_submodule_import():
+    """Importing a widget's module first (as a test or a benchmark does) must not shadow its factory."""
+    script = (
+        "from lecture12.widgets.pid_cart import PIDCart\n"
+        "from lecture12 import widgets\n"
+        "assert isinstance(widgets.pid_cart(), PIDCart)\n"
+        "assert isinstance(widgets.pid_cart(), PIDCart)\n"
+    )
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": str(root), "MPLBACKEND": "Agg"}
+    command = [sys.executable, "-c", script]
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
 
 
 # --- Chapter 0: feedback_cart ------------------------------------------------------------------------
