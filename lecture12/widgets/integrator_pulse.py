@@ -60,8 +60,8 @@ class IntegratorPulse(Interactive):
             "system": ipywidgets.ToggleButtons(
                 options=[("single integrator  ẋ = u", "single"), ("double integrator  ẍ = u", "double")],
                 value="single",
-                description="Drive the",
-                style={"button_width": "190px"},
+                description="Model",
+                style={"button_width": "190px", "description_width": "initial"},
             ),
         }
 
