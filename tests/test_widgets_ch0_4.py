@@ -18,6 +18,8 @@ from hypothesis import strategies as st
 import lecture12 as l12
 from lecture12 import widgets
 
+CHAPTER_WIDGETS = ("feedback_cart", "integrator_pulse", "p_gain", "pid_cart", "stability_flavours")
+
 
 def _module(widget):
     return importlib.import_module(type(widget).__module__)
@@ -51,7 +53,7 @@ def _line_xy(line):
 
 def test_factories_can_be_called_again():
     """Re-running a demo cell calls the factory a second time."""
-    for name in ("feedback_cart", "integrator_pulse", "p_gain", "pid_cart", "stability_flavours"):
+    for name in CHAPTER_WIDGETS:
         first = getattr(widgets, name)()
         second = getattr(widgets, name)()
         assert type(first) is type(second)
@@ -71,6 +73,22 @@ def test_factory_survives_a_direct_submodule_import():
     command = [sys.executable, "-c", script]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.parametrize("name", CHAPTER_WIDGETS)
+def test_scrubber_frames_sweep_the_main_parameter(name):
+    widget = getattr(widgets, name)()
+    status = widget.status_text
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        frames = widget.frames()
+    values = [value for value, _, _ in frames]
+    assert values == widget.sweep_values() and len(values) >= 2
+    for _, png, frame_status in frames:
+        assert png.startswith(b"\x89PNG")
+        _assert_ok(frame_status)
+    assert len({png for _, png, _ in frames}) == len(frames), "two settings drew the same picture"
+    assert widget.update(**widget.values) == status  # the sweep left the controls' setting in place
 
 
 # --- Chapter 0: feedback_cart ------------------------------------------------------------------------
