@@ -68,3 +68,11 @@ def complex_plane(ax, *, discrete: bool = False, extent: float = 3.0) -> None:
 
 # --- chapters 5 to 9 (eigenvalues, tracking, LQR, Riccati, quadrotor) --------------------------------
 
+
+def pole_markers(ax, *, color: str, hollow: bool = False, label: str | None = None, size: float = 60):
+    """An empty scatter for eigenvalues on a complex plane; fill it with ``set_offsets``."""
+    if hollow:
+        return ax.scatter(
+            [], [], s=size * 1.6, facecolors="none", edgecolors=color, lw=1.2, label=label, zorder=3
+        )
+    return ax.scatter([], [], s=size, color=color, label=label, zorder=4)

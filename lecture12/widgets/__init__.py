@@ -30,5 +30,8 @@ __all__ = ["Interactive", "FACTORIES", *FACTORIES]
 def __getattr__(name: str):
     if name in FACTORIES:
         module = importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}")
-        return getattr(module, name)
+        factory = getattr(module, name)
+        # importing the submodule bound its name (the same as the factory's) to the module: rebind it
+        globals()[name] = factory
+        return factory
     raise AttributeError(f"module 'lecture12.widgets' has no attribute {name!r}")

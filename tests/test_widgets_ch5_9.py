@@ -1,0 +1,109 @@
+"""The chapter 5-9 interactives: every control over its range, the plotted data against the package."""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+
+import numpy as np
+import pytest
+
+import lecture12 as l12
+from lecture12 import widgets
+
+
+def grid(control, count: int = 5) -> list:
+    """``count`` values spread over a slider's whole range, ends included (exponents for a log slider)."""
+    if hasattr(control, "base"):
+        return [float(control.base**e) for e in np.linspace(control.min, control.max, count)]
+    if isinstance(control.value, bool):
+        return [False, True]
+    values = np.linspace(control.min, control.max, count)
+    if isinstance(control.value, int):
+        return sorted({int(round(v)) for v in values})
+    return [float(v) for v in values]
+
+
+def drive(widget, **values) -> str:
+    """Set controls the way a student does (through ``control.value``) and return the status shown."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name, value in values.items():
+            widget.controls[name].value = value
+    status = widget.status_text
+    assert status, f"empty status for {values}"
+    assert not status.startswith("error"), f"{values}: {status}"
+    return status
+
+
+def sweep(widget, names: list[str], count: int = 5):
+    """Every combination of ``count`` values of each named control, driven through the controls."""
+    for combination in itertools.product(*(grid(widget.controls[name], count) for name in names)):
+        values = dict(zip(names, combination, strict=True))
+        yield values, drive(widget, **values)
+
+
+def assert_render_changes(widget, name: str, value) -> None:
+    before = widget.render()
+    drive(widget, **{name: value})
+    assert widget.render() != before, f"the figure did not change when {name} changed"
+
+
+def offsets_as_complex(scatter) -> np.ndarray:
+    points = np.asarray(scatter.get_offsets(), dtype=float)
+    return np.sort_complex(points[:, 0] + 1j * points[:, 1])
+
+
+# --- chapter 5: eigenvalue placement ---------------------------------------------------------------
+
+
+@pytest.fixture
+def placement():
+    return widgets.eigenvalue_placement()
+
+
+def test_placement_defaults_read_the_lecture(placement):
+    assert placement.values == {"Kp": 1.0, "Kd": 2.0, "T": pytest.approx(0.1)}
+    assert placement.status_text.startswith("Both poles in the left half-plane: exponentially stable.")
+    np.testing.assert_allclose(offsets_as_complex(placement.poles), [-1, -1], atol=1e-6)
+
+
+def test_placement_sweep_plots_the_package_eigenvalues(placement):
+    plant = l12.double_integrator()
+    for values, status in sweep(placement, ["Kp", "Kd", "T"], count=4):
+        K = [[values["Kp"], values["Kd"]]]
+        A_cl = l12.closed_loop(plant.A, plant.B, K)
+        np.testing.assert_allclose(
+            offsets_as_complex(placement.poles), np.sort_complex(np.linalg.eigvals(A_cl)), atol=1e-9
+        )
+        sampled = l12.discretize(plant, values["T"])
+        A_sampled = l12.closed_loop(sampled.A, sampled.B, K)
+        np.testing.assert_allclose(
+            offsets_as_complex(placement.sampled), np.sort_complex(np.linalg.eigvals(A_sampled)), atol=1e-9
+        )
+        continuous = l12.classify(A_cl)
+        if continuous == "exponentially stable":
+            assert status.startswith("Both poles in the left half-plane")
+        else:
+            assert continuous in status.lower()
+        sampled_unstable = l12.classify(A_sampled, discrete=True) == "unstable"
+        assert ("digital loop is unstable" in status) == sampled_unstable
+
+
+def test_placement_kd_zero_is_marginal_and_negative_kp_unstable(placement):
+    status = drive(placement, Kd=0.0, Kp=1.0)
+    assert "marginally stable" in status and "+1.00i" in status
+    assert "unstable" in drive(placement, Kp=-1.0, Kd=2.0).split(".")[0].lower()
+    assert "double pole at 0" in drive(placement, Kp=0.0, Kd=0.0)
+
+
+def test_placement_long_sample_period_breaks_a_stable_loop(placement):
+    status = drive(placement, Kp=8.0, Kd=6.0, T=0.6)
+    assert status.startswith("Both poles in the left half-plane")
+    assert "digital loop is unstable" in status and "sample period is too long" in status
+    assert "outside the view" in status
+
+
+def test_placement_render_changes(placement):
+    assert_render_changes(placement, "Kd", 0.0)
+    assert_render_changes(placement, "T", 0.5)
