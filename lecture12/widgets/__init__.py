@@ -31,7 +31,6 @@ def __getattr__(name: str):
     if name in FACTORIES:
         module = importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}")
         factory = getattr(module, name)
-        # importing the submodule bound its name (the same as the factory's) to the module: rebind it
-        globals()[name] = factory
+        globals()[name] = factory  # the import bound the submodule to this name; the factory wins
         return factory
     raise AttributeError(f"module 'lecture12.widgets' has no attribute {name!r}")
