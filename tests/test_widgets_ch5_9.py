@@ -357,3 +357,20 @@ def test_hover_small_tilt_matches_and_large_tilt_falls(hover):
 
 def test_hover_render_changes(hover):
     assert_render_changes(hover, "tilt", 60.0)
+
+
+# --- every chapter 5-9 widget ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "factory", ["eigenvalue_placement", "tracking_wind", "lqr_tradeoff", "riccati_stepper", "quadrotor_hover"]
+)
+def test_scrubber_sweeps_the_main_parameter(factory):
+    widget = getattr(widgets, factory)()
+    before = dict(widget.values)
+    frames = widget.frames()
+    assert len(frames) >= 2
+    assert all(status and not status.startswith("error") for _, _, status in frames)
+    assert len({png for _, png, _ in frames}) == len(frames), "two scrubber frames are identical"
+    assert widget.values == before
+    assert "<input type='range'" in widget.scrubber_html(values=[frames[0][0], frames[-1][0]])

@@ -70,6 +70,12 @@ class RiccatiStepper(Interactive):
             "steps": ipywidgets.IntSlider(value=2, min=0, max=MAX_HORIZON, description="steps back"),
         }
 
+    def sweep_values(self, parameter: str | None = None) -> list:
+        """A scrubber over "steps back" stops at the horizon: further steps would repeat t = 0."""
+        if (parameter or self.main_parameter) == "steps":
+            return list(range(0, int(self.controls["N"].value) + 1))
+        return super().sweep_values(parameter)
+
     def update(self, *, N: int, Q: float, R: float, Qf: float, A: float, steps: int) -> str:
         K, P = riccati_recursion(A, B, Q, R, Qf, N)
         K_inf, P_inf, _ = dlqr(A, B, Q, R)
