@@ -1,0 +1,258 @@
+"""What every checker shares: the failure type, the result type, calling the student's code safely.
+
+A checker calls the student's function only through :func:`call`, so that any exception of theirs (the
+student edition's ``NotImplementedError`` stub included) becomes a :class:`CheckFailed` with a teaching
+message, and reads what they returned only through the ``as_*`` helpers, which turn None, a wrong type,
+a wrong shape or NaN into one as well.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import functools
+import html
+import linecache
+import numbers
+import traceback
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["CheckFailed", "CheckResult", "HINTS", "exercise", "call", "as_array", "as_pair", "as_scalar"]
+
+#: exercise function name -> a short, specific hint; the student edition's stub raises it.
+HINTS: dict[str, str] = {}
+
+#: the message prefix of an exercise the student has not written yet
+NOT_IMPLEMENTED = "not implemented yet: "
+
+
+class CheckFailed(AssertionError):
+    """An exercise check failed; the message says, in control terms, what is wrong.
+
+    IPython shows only the message (through ``_render_traceback_``), not a traceback into the checker.
+    """
+
+    def __init__(self, message: str, *, exercise: str | None = None):
+        super().__init__(message)
+        self.message = message
+        self.exercise = exercise
+
+    def __str__(self) -> str:
+        return self.message
+
+    def _render_traceback_(self) -> list[str]:
+        lines = self.message.splitlines() or [""]
+        where = f" (check_{self.exercise})" if self.exercise else ""
+        return [f"\x1b[1;31mCheckFailed{where}\x1b[0m: {lines[0]}", *lines[1:]]
+
+
+CheckFailed.__module__ = "lecture12.checks"  # how students see it: lecture12.checks.CheckFailed
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """What a passing checker verified: shown as a short list in a notebook."""
+
+    exercise: str
+    verified: tuple[str, ...]
+    details: tuple[str, ...] = ()
+
+    @property
+    def passed(self) -> bool:
+        return True
+
+    def __bool__(self) -> bool:
+        return True
+
+    def __repr__(self) -> str:
+        lines = [f"check_{self.exercise}: passed"]
+        lines += [f"  - {line}" for line in self.verified]
+        lines += [f"  {line}" for line in self.details]
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        items = "".join(f"<li>{html.escape(line)}</li>" for line in self.verified)
+        details = "".join(f"<div>{html.escape(line)}</div>" for line in self.details)
+        return (
+            '<div style="border-left: 4px solid #2e7d32; padding: 4px 10px; background: #f1f8e9">'
+            f"<b>&#10003; check_{html.escape(self.exercise)} passed</b><ul style='margin: 4px 0'>{items}</ul>"
+            f"{details}</div>"
+        )
+
+
+def exercise(name: str, hint: str) -> Callable:
+    """Register a checker for the exercise function ``name`` and its hint.
+
+    The wrapped checker refuses a non-callable argument with a teaching message and tags every
+    :class:`CheckFailed` it raises with the exercise name.
+    """
+    if name in HINTS:
+        raise ValueError(f"exercise {name!r} is registered twice")
+    HINTS[name] = hint
+
+    def decorate(checker: Callable) -> Callable:
+        @functools.wraps(checker)
+        def wrapper(fn, *args, **kwargs):
+            try:
+                if not callable(fn):
+                    got = "None" if fn is None else f"{type(fn).__name__} {_short(fn)}"
+                    raise CheckFailed(
+                        f"check_{name} needs your function itself, e.g. check_{name}({name}) "
+                        f"(without calling it), got {got}"
+                    )
+                return checker(fn, *args, **kwargs)
+            except CheckFailed as failure:
+                if failure.exercise is None:
+                    failure.exercise = name
+                raise
+
+        wrapper.exercise = name
+        return wrapper
+
+    return decorate
+
+
+def not_implemented(name: str) -> str:
+    return NOT_IMPLEMENTED + HINTS[name]
+
+
+def call(fn: Callable, name: str, *args, shown: str | Callable[[], str] | None = None, **kwargs):
+    """Call the student's ``fn`` on copies of the arguments; turn any exception into a CheckFailed.
+
+    ``shown`` is how the call is described in a failure message (a string, or a function making one).
+    """
+    args_copy = [a.copy() if isinstance(a, np.ndarray) else copy.deepcopy(a) for a in args]
+    kwargs_copy = copy.deepcopy(kwargs)
+    try:
+        with quiet():
+            return fn(*args_copy, **kwargs_copy)
+    except NotImplementedError:
+        raise CheckFailed(not_implemented(name)) from None
+    except CheckFailed:
+        raise
+    except Exception as error:  # the student's bug, reported rather than crashing the checker
+        if shown is None:
+            parts = [_short(a) for a in args] + [f"{k}={_short(v)}" for k, v in kwargs.items()]
+            shown = f"{name}({', '.join(parts)})"
+        elif callable(shown):
+            shown = shown()
+        message = f"your {shown} raised {type(error).__name__}: {error}{_student_line(error, fn)}"
+        raise CheckFailed(message) from None
+
+
+@contextlib.contextmanager
+def quiet():
+    """Silence numpy's floating-point warnings from student code; the checks report NaN and overflow."""
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
+def _student_line(error: BaseException, fn: Callable) -> str:
+    code = getattr(fn, "__code__", None)
+    if code is None:
+        return ""
+    frames = [f for f in traceback.extract_tb(error.__traceback__) if f.filename == code.co_filename]
+    if not frames:
+        return ""
+    frame = frames[-1]
+    text = (frame.line or linecache.getline(frame.filename, frame.lineno)).strip()
+    return f"\n  at line {frame.lineno} of your code: {text}" if text else ""
+
+
+def _short(value, limit: int = 60) -> str:
+    if isinstance(value, np.ndarray):
+        text = np.array2string(value, precision=3, separator=", ", threshold=8).replace("\n", "")
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def as_array(value, what: str, *, shape: tuple[int, ...] | None = None, hint: str = "") -> np.ndarray:
+    """``value`` as a finite float array of the given shape, or a CheckFailed naming ``what``."""
+    if value is None:
+        raise CheckFailed(f"{what} is None: did you forget a return statement?")
+    if isinstance(value, str):
+        raise CheckFailed(f"{what} must be an array of numbers, got the string {value!r}")
+    try:
+        array = np.asarray(value)
+        if np.iscomplexobj(array):
+            raise CheckFailed(f"{what} has complex entries; it must be real")
+        array = np.asarray(value, dtype=float)
+    except CheckFailed:
+        raise
+    except (TypeError, ValueError) as error:
+        raise CheckFailed(
+            f"{what} must be an array of numbers, got {type(value).__name__} {_short(value)} ({error})"
+        ) from None
+    if shape is not None and array.shape != tuple(shape):
+        raise CheckFailed(f"wrong shape: expected {tuple(shape)} for {what}, got {array.shape}{hint}")
+    if not np.all(np.isfinite(array)):
+        raise CheckFailed(f"{what} has NaN or infinite entries: {_short(array)}")
+    return array
+
+
+def as_scalar(value, what: str) -> float:
+    """``value`` as one finite float (a size-1 array is fine), or a CheckFailed naming ``what``."""
+    if value is None:
+        raise CheckFailed(f"{what} is None: did you forget a return statement?")
+    if isinstance(value, bool | np.bool_):
+        raise CheckFailed(f"{what} must be a number, got the boolean {value!r}")
+    if not isinstance(value, numbers.Real):
+        array = as_array(value, what)
+        if array.size != 1:
+            raise CheckFailed(
+                f"wrong shape: {what} must be a single number, got an array with shape {array.shape}"
+            )
+        value = array.reshape(())
+    number = float(value)
+    if not np.isfinite(number):
+        raise CheckFailed(f"{what} is {number}: it must be a finite number")
+    return number
+
+
+def as_pair(value, what: str, names: Sequence[str]) -> tuple:
+    """``value`` as a tuple of ``len(names)`` items (a tuple or a list)."""
+    wanted = ", ".join(names)
+    if value is None:
+        raise CheckFailed(
+            f"{what} returned None: it must return ({wanted}); did you forget `return {wanted}`?"
+        )
+    if not isinstance(value, tuple | list) or len(value) != len(names):
+        got = (
+            f"{type(value).__name__} of length {len(value)}"
+            if isinstance(value, tuple | list)
+            else (f"{type(value).__name__} {_short(value)}")
+        )
+        raise CheckFailed(f"{what} must return {len(names)} things, ({wanted}); got a {got}")
+    return tuple(value)
+
+
+def simulate_policy(system, x0, t_final: float, policy: Callable, **options):
+    """:func:`lecture12.simulate.simulate` with a student policy: their failure surfaces as the CheckFailed."""
+    from lecture12.simulate import simulate
+
+    try:
+        return simulate(system, x0, t_final, policy=policy, **options)
+    except RuntimeError as error:  # simulate wraps what the policy raised
+        if isinstance(error.__cause__, CheckFailed):
+            raise error.__cause__ from None
+        raise
+
+
+def close(a, b, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return a.shape == b.shape and bool(np.allclose(a, b, rtol=rtol, atol=atol))
+
+
+def fmt(value, precision: int = 4) -> str:
+    """A compact rendering of a number or array for messages."""
+    array = np.asarray(value, dtype=float)
+    if array.ndim == 0:
+        return f"{float(array):.{precision}g}"
+    return np.array2string(array, precision=precision, separator=", ", suppress_small=True).replace("\n", "")
