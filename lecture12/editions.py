@@ -49,7 +49,9 @@ def _enclosing_function(lines: list[str], marker: int) -> str | None:
     return None
 
 
-def strip_solutions(source: str, *, code: bool = True, where: str = "a cell", hints: dict | None = None) -> str:
+def strip_solutions(
+    source: str, *, code: bool = True, where: str = "a cell", hints: dict | None = None
+) -> str:
     """Replace every solution region of ``source`` (markers included) by its stub.
 
     Parameters
@@ -71,9 +73,9 @@ def strip_solutions(source: str, *, code: bool = True, where: str = "a cell", hi
 
     Examples
     --------
-    >>> cell = "def double_integrator_matrices():\\n    ### BEGIN SOLUTION\\n    return 1, 2\\n    ### END SOLUTION\\n"
-    >>> print(strip_solutions(cell, hints={"double_integrator_matrices": "two matrices"}))
-    def double_integrator_matrices():
+    >>> cell = "def f():\\n    ### BEGIN SOLUTION\\n    return 1, 2\\n    ### END SOLUTION\\n"
+    >>> print(strip_solutions(cell, hints={"f": "two matrices"}))
+    def f():
         raise NotImplementedError("two matrices")
     <BLANKLINE>
     """
@@ -123,7 +125,9 @@ def _stub(lines: list[str], start: int, *, code: bool, where: str, hints: dict) 
 def student_notebook(notebook: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:
     """A copy of ``notebook`` with solutions stubbed, outputs cleared and metadata scrubbed."""
     student = nbformat.from_dict(json.loads(json.dumps(notebook)))
-    student.metadata = nbformat.from_dict({k: v for k, v in student.metadata.items() if k in NOTEBOOK_METADATA})
+    student.metadata = nbformat.from_dict(
+        {k: v for k, v in student.metadata.items() if k in NOTEBOOK_METADATA}
+    )
     for index, cell in enumerate(student.cells):
         where = f"{name}, cell {index}"
         cell.metadata = nbformat.from_dict({k: v for k, v in cell.metadata.items() if k in CELL_METADATA})
@@ -151,7 +155,9 @@ def write_student_edition(notebook_dir, outdir) -> list[Path]:
     if not notebook_dir.is_dir():
         raise ValueError(f"notebook_dir must be a folder of notebooks, got {str(notebook_dir)!r}")
     if outdir.resolve() == notebook_dir.resolve():
-        raise ValueError("outdir must differ from notebook_dir: the student edition would overwrite the course")
+        raise ValueError(
+            "outdir must differ from notebook_dir: the student edition would overwrite the course"
+        )
     sources = sorted(p for p in notebook_dir.glob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
     editions = []
     for path in sources:  # convert everything first, so that a bad notebook leaves no half-written edition

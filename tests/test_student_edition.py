@@ -74,7 +74,9 @@ def synthetic_notebook() -> nbformat.NotebookNode:
         _cell("markdown", "Write `closed_loop_matrix` and `is_exponentially_stable`.", tags=["exercise"]),
         solution,
         notes,
-        _cell("code", "checks.check_closed_loop_matrix(closed_loop_matrix)", slide="fragment", tags=["check"]),
+        _cell(
+            "code", "checks.check_closed_loop_matrix(closed_loop_matrix)", slide="fragment", tags=["check"]
+        ),
         _cell("code", "checks.check_is_exponentially_stable(is_exponentially_stable)", tags=["check"]),
         _cell("code", "print('after the checks')", slide="skip"),
     ]
@@ -217,7 +219,10 @@ def test_cli_writes_the_edition(synthetic_course, tmp_path, capsys):
             "is still open",
         ),
         ("### BEGIN SOLUTION\nx = 1\n### END SOLUTION\n", "is not inside a function"),
-        ("def helper():\n    ### BEGIN SOLUTION\n    x = 1\n    ### END SOLUTION\n", "helper(), which has no hint"),
+        (
+            "def helper():\n    ### BEGIN SOLUTION\n    x = 1\n    ### END SOLUTION\n",
+            "helper(), which has no hint",
+        ),
     ],
 )
 def test_bad_markers_are_refused(source, complaint):

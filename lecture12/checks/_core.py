@@ -233,7 +233,7 @@ def as_pair(value, what: str, names: Sequence[str]) -> tuple:
 
 
 def simulate_policy(system, x0, t_final: float, policy: Callable, **options):
-    """:func:`lecture12.simulate.simulate` with a student policy: their failure surfaces as the CheckFailed."""
+    """``simulate`` with a student policy: what the policy raised surfaces as its CheckFailed."""
     from lecture12.simulate import simulate
 
     try:

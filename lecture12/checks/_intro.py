@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 import scipy.linalg
 
@@ -97,9 +99,9 @@ def check_hold_target(hold_target):
             if swing > SETTLE_TOL or np.abs(velocity).max() > 0.05:
                 if abs(damping) <= 1e-9:
                     raise CheckFailed(
-                        f"your cart never settles {start}: it still swings between {fmt(position.min(), 3)} "
-                        f"and {fmt(position.max(), 3)} after {SETTLED_AFTER:g} s. Your u ignores the velocity: "
-                        "add damping (a velocity term -kd x[1])."
+                        f"your cart never settles: add damping (a velocity term -kd x[1]). {start} it still "
+                        f"swings between {fmt(position.min(), 3)} and {fmt(position.max(), 3)} after "
+                        f"{SETTLED_AFTER:g} s: your u ignores the velocity, so nothing removes the energy."
                     )
                 raise CheckFailed(
                     f"your cart has not settled {start}: it still moves between {fmt(position.min(), 3)} "
@@ -139,7 +141,8 @@ def check_double_integrator_matrices(double_integrator_matrices):
     A = as_array(A, "A", shape=(2, 2), hint=" (2 states x 2 states)")
     if np.ndim(B) == 1:
         raise CheckFailed(
-            f"wrong shape: expected (2, 1) for B (2 states x 1 input), got {np.shape(B)}: write B as a column, "
+            f"wrong shape: expected (2, 1) for B (2 states x 1 input), got {np.shape(B)}: write B as a "
+            "column, "
             "[[0], [1]]"
         )
     B = as_array(
@@ -153,12 +156,14 @@ def check_double_integrator_matrices(double_integrator_matrices):
     if not close(A, A_ref):
         if close(A, A_ref.T):
             raise CheckFailed(
-                "you wrote A transposed: row i of A gives the rate of state i, and the position's rate is the "
+                "you wrote A transposed: row i of A gives the rate of state i, and the position's rate "
+                "is the "
                 "velocity, so A = [[0, 1], [0, 0]] (A[0, 1] = 1)."
             )
         rate = A @ np.array([0.3, 0.7])
         raise CheckFailed(
-            f"A is wrong: for x = [0.3, 0.7] your A x = {fmt(rate)}, but without input the position changes at "
+            f"A is wrong: for x = [0.3, 0.7] your A x = {fmt(rate)}, but without input the position "
+            "changes at "
             "the velocity (0.7) and the velocity does not change (0)."
         )
     if not close(B, B_ref):
@@ -205,7 +210,7 @@ def check_p_closed_loop(p_closed_loop):
     for k, x0, t in _P_CASES:
         shown = f"p_closed_loop(k={k}, x0={x0}, t={fmt(t, 3)})"
         x = call(p_closed_loop, "p_closed_loop", k, x0, t.copy(), shown=shown)
-        if x is not None and np.ndim(x) == 0 and t.size > 1:
+        if (isinstance(x, numbers.Real) or (isinstance(x, np.ndarray) and x.ndim == 0)) and t.size > 1:
             raise CheckFailed(
                 f"wrong shape: expected {t.shape} (one value per time in t) for {shown}, got a single number"
             )
@@ -235,7 +240,8 @@ def check_p_closed_loop(p_closed_loop):
             )
         worst = int(np.argmax(np.abs(x - expected)))
         raise CheckFailed(
-            f"{shown}: at t = {t[worst]:g} yours is {fmt(x[worst])}, but exp(-k t) x0 = {fmt(expected[worst])}."
+            f"{shown}: at t = {t[worst]:g} yours is {fmt(x[worst])}, but exp(-k t) x0 = "
+            f"{fmt(expected[worst])}."
         )
     # The closed form against the simulated loop u = -k x on the single integrator.
     k, x0, t = _P_CASES[0]

@@ -55,7 +55,7 @@ def _named_mistake(A, B, A_ref, B_ref, mass, inertia, gravity) -> str | None:
     "T = m g; the state is [x, z, theta, xdot, zdot, thetadot], the input [thrust, torque]",
 )
 def check_linearize_drone(linearize_drone):
-    """Compare with the numerical Jacobians of :class:`lecture12.PlanarQuadrotor` for several drones (Chapter 9)."""
+    """Compare with the Jacobians of :class:`lecture12.PlanarQuadrotor` for several drones (Chapter 9)."""
     answers = []
     for mass, inertia, gravity in _PARAMETERS:
         shown = f"linearize_drone(mass={mass}, inertia={inertia}, gravity={gravity})"
@@ -74,7 +74,8 @@ def check_linearize_drone(linearize_drone):
         return CheckResult(
             "linearize_drone",
             (
-                f"A (6x6) and B (6x2) match the Jacobians of the nonlinear drone at hover for {len(_PARAMETERS)} "
+                "A (6x6) and B (6x2) match the Jacobians of the nonlinear drone at hover for "
+                f"{len(_PARAMETERS)} "
                 "drones (mass, inertia and gravity varied)",
                 "near hover: xddot = -g theta, zddot = (extra thrust)/m, thetaddot = tau/I",
             ),

@@ -36,7 +36,7 @@ def settling_time(t: np.ndarray, position: np.ndarray, band: float = SETTLE_BAND
     "grow R as u_max shrinks (e.g. R ~ 1/u_max^2)",
 )
 def check_effort_limited_lqr(effort_limited_lqr):
-    """Design LQR with the student's weights for several ``u_max`` and simulate from ``x0 = [1, 0]`` (Chapter 7)."""
+    """LQR with the student's weights for several ``u_max``, simulated from ``x0 = [1, 0]`` (Chapter 7)."""
     plant = double_integrator()
     verified = []
     for u_max in _EFFORT_LIMITS:
@@ -58,7 +58,8 @@ def check_effort_limited_lqr(effort_limited_lqr):
             )
         if R[0, 0] <= 0:
             raise CheckFailed(
-                f"R of {shown} is {R[0, 0]:g}: it must be > 0 - free control has no optimal gain (infinitely aggressive)"
+                f"R of {shown} is {R[0, 0]:g}: it must be > 0 - free control has no optimal gain "
+                "(infinitely aggressive)"
             )
         try:
             K, _, _ = lqr(plant.A, plant.B, Q, R)
@@ -80,8 +81,10 @@ def check_effort_limited_lqr(effort_limited_lqr):
         if settle > SETTLE_LIMIT:
             took = "never" if np.isinf(settle) else f"only after {settle:.1f} s"
             raise CheckFailed(
-                f"for u_max = {u_max} your weights give {gains}: the peak |u| = {peak:.3g} is within the limit, "
-                f"but the cart settles within {SETTLE_BAND:.0%} {took} (limit {SETTLE_LIMIT:g} s). Your control is "
+                f"for u_max = {u_max} your weights give {gains}: the peak |u| = {peak:.3g} is within "
+                "the limit, "
+                f"but the cart settles within {SETTLE_BAND:.0%} {took} (limit {SETTLE_LIMIT:g} s). "
+                "Your control is "
                 "too timid: lower R (or raise Q) toward the effort limit."
             )
         verified.append(
@@ -90,7 +93,8 @@ def check_effort_limited_lqr(effort_limited_lqr):
     return CheckResult(
         "effort_limited_lqr",
         (
-            f"LQR (lecture12.lqr) with your Q, R from x0 = [1, 0] on the double integrator, for {len(_EFFORT_LIMITS)} "
+            "LQR (lecture12.lqr) with your Q, R from x0 = [1, 0] on the double integrator, for "
+            f"{len(_EFFORT_LIMITS)} "
             "limits: the peak |u| stays below u_max and the cart settles in under 25 s",
             *verified,
         ),
@@ -181,7 +185,8 @@ def _run_riccati(riccati_recursion_fn, case):
     if K.shape[1:] == want_K[1:] and P.shape[1:] == want_P[1:] and (K.shape[0] != N or P.shape[0] != N + 1):
         raise CheckFailed(
             f"off-by-one in the horizon: for N = {N} you returned {K.shape[0]} gains and {P.shape[0]} "
-            f"cost-to-go matrices ({shown}). There is a gain for each step t = 0..N-1 ({N} gains) and a P for "
+            f"cost-to-go matrices ({shown}). There is a gain for each step t = 0..N-1 ({N} gains) and "
+            "a P for "
             f"each t = 0..N ({N + 1} matrices, with P[N] = Qf)."
         )
     if K.shape != want_K:
@@ -198,7 +203,10 @@ def _run_riccati(riccati_recursion_fn, case):
     "P[t] = Q + A'P[t+1]A - A'P[t+1]B K[t]; return K (N, m, n) and P (N+1, n, n)",
 )
 def check_riccati_recursion(riccati_recursion_fn):
-    """Compare with :func:`lecture12.laws.riccati_recursion`; prove ``K[0]`` of a long horizon stabilizes (Chapter 8)."""
+    """Compare with :func:`lecture12.laws.riccati_recursion`; show that a long horizon's ``K[0]`` stabilizes.
+
+    Chapter 8.
+    """
     cases = _riccati_cases()
     for case in cases:
         _, A, B, Q, R, Qf, N = case
@@ -218,7 +226,8 @@ def check_riccati_recursion(riccati_recursion_fn):
     radius = float(np.abs(np.linalg.eigvals(A - B @ K[0])).max())
     if not close(K[0], K_are, rtol=1e-6, atol=1e-8) or radius >= 1:  # pragma: no cover - implied above
         raise CheckFailed(
-            f"K[0] of your N = {N} recursion is {fmt(K[0])}, but scipy's solve_discrete_are gives {fmt(K_are)}; "
+            f"K[0] of your N = {N} recursion is {fmt(K[0])}, but scipy's solve_discrete_are gives "
+            f"{fmt(K_are)}; "
             f"A - B K[0] has spectral radius {radius:.4f}"
         )
     return CheckResult(
@@ -241,12 +250,15 @@ def _diagnose_riccati(shown, case, K, P, K_ref, P_ref):
     if not close(P[N], Qf) and close(P[0], Qf) and N > 1:
         if close(P[::-1], P_ref) and close(K[::-1], K_ref):
             raise CheckFailed(
-                f"P is in the wrong time order (P[N] must be Qf; yours has P[0] = Qf), and K with it ({shown}). "
-                "The values are right: this looks like a forward recursion, or the backward sweep stored in the "
+                "P is in the wrong time order (P[N] must be Qf; yours has P[0] = Qf), and K with it "
+                f"({shown}). "
+                "The values are right: this looks like a forward recursion, or the backward sweep "
+                "stored in the "
                 "order it was computed. Store P[t] and K[t] at index t."
             )
         raise CheckFailed(
-            f"this looks like a forward recursion: your P[0] is Qf ({shown}). The recursion starts at the END, "
+            f"this looks like a forward recursion: your P[0] is Qf ({shown}). The recursion starts at "
+            "the END, "
             "P[N] = Qf, and runs backward, t = N-1 down to 0, each P[t] computed from P[t+1]."
         )
     if not close(P[N], Qf):
@@ -273,7 +285,8 @@ def _diagnose_riccati(shown, case, K, P, K_ref, P_ref):
                 raise CheckFailed(f"{message} (first wrong at t = {t}, {shown}).")
         if t < N - 1 and np.allclose(K[: t + 1], 0) and all(close(P[s], Q) for s in range(t + 1)):
             raise CheckFailed(
-                f"this looks like a forward recursion ({shown}): only the last step is right, and before it your "
+                f"this looks like a forward recursion ({shown}): only the last step is right, and "
+                "before it your "
                 "gains are zero and P[t] = Q, as if each P[t] were computed before P[t+1] was known. Loop "
                 "t = N-1 down to 0."
             )
@@ -285,7 +298,8 @@ def _diagnose_riccati(shown, case, K, P, K_ref, P_ref):
         )
         got, want = (K[t], K_local) if which == "K_t" else (P[t], P_local)
         raise CheckFailed(
-            f"your {which} differs from the recursion from t = {t} on, counting backward from t = N-1 = {N - 1} "
+            f"your {which} differs from the recursion from t = {t} on, counting backward from t = N-1 "
+            f"= {N - 1} "
             f"({shown}): yours is {fmt(got)}, but {right} gives {fmt(want)}."
         )
     raise CheckFailed(f"your K, P differ from the backward Riccati recursion ({shown}).")  # pragma: no cover

@@ -53,8 +53,8 @@ _MISTAKES = {
     "i_sign": "sign error in the I term: your integral pushes the same way as the accumulated error "
     "(use -ki I).",
     "no_wind": "the wind never reaches your plant: the cart moves as x[t+1] = Ad x[t] + Bd (u[t] + wind).",
-    "wind_in_controls": "your controls include the wind: return the controller's own u, and add the wind only "
-    "inside the plant update.",
+    "wind_in_controls": "your controls include the wind: return the controller's own u, and add the wind "
+    "only inside the plant update.",
     "euler_bd": "your Bd is [[0], [dt]]: within a step the position also moves by u dt^2/2, so "
     "Bd = [[dt^2/2], [dt]].",
 }
@@ -79,7 +79,10 @@ def _cases():
 
 def _run(pid_loop, case):
     x0, v0, kp, kd, ki, wind, dt, steps = case
-    shown = f"pid_loop(x0={x0:.3g}, v0={v0:.3g}, kp={kp:.3g}, kd={kd:.3g}, ki={ki:.3g}, wind={wind:.3g}, dt={dt}, steps={steps})"
+    shown = (
+        f"pid_loop(x0={x0:.3g}, v0={v0:.3g}, kp={kp:.3g}, kd={kd:.3g}, ki={ki:.3g}, wind={wind:.3g}, "
+        f"dt={dt}, steps={steps})"
+    )
     result = call(pid_loop, "pid_loop", x0, v0, kp, kd, ki, wind, dt, steps, shown=shown)
     positions, controls = as_pair(result, shown, ("positions", "controls"))
     positions = _sequence(positions, "positions", steps + 1, shown)
@@ -98,7 +101,8 @@ def _sequence(value, what, length, shown):
     if array.size != length:
         first = " (x0 first, then one position after each step)" if what == "positions" else " (one per step)"
         raise CheckFailed(
-            f"off-by-one: {what} must have {length} entries{first} for steps = {length - (what == 'positions')}, "
+            f"off-by-one: {what} must have {length} entries{first} for steps = "
+            f"{length - (what == 'positions')}, "
             f"got {array.size} ({shown})"
         )
     return array
@@ -134,8 +138,10 @@ def check_pid_loop(pid_loop):
             )
         step = int(bad_p[0])
         raise CheckFailed(
-            f"your positions differ from the plant from step {step} on ({shown}): yours {fmt(positions[step])}, "
-            f"expected {fmt(expected_positions[step])}. The cart moves as x[t+1] = Ad x[t] + Bd (u[t] + wind)."
+            f"your positions differ from the plant from step {step} on ({shown}): yours "
+            f"{fmt(positions[step])}, "
+            f"expected {fmt(expected_positions[step])}. The cart moves as x[t+1] = Ad x[t] + Bd (u[t] "
+            "+ wind)."
         )
 
     # The lesson of the lab, computed with the student's own loop: the integral erases the wind offset.
@@ -146,13 +152,15 @@ def check_pid_loop(pid_loop):
         offsets[ki] = float(positions[-1])
     if not np.isclose(offsets[0.0], wind / kp, atol=2e-3) or abs(offsets[1.0]) > 2e-3:  # pragma: no cover
         raise CheckFailed(
-            f"with wind = {wind} your loop settles at {offsets[0.0]:.4f} (Ki = 0) and {offsets[1.0]:.4f} (Ki = 1); "
+            f"with wind = {wind} your loop settles at {offsets[0.0]:.4f} (Ki = 0) and "
+            f"{offsets[1.0]:.4f} (Ki = 1); "
             f"expected wind/Kp = {wind / kp:.4f} and 0"
         )
     return CheckResult(
         "pid_loop",
         (
-            f"positions and controls match the discrete PID loop on {len(cases)} cases (one seeded at random), "
+            f"positions and controls match the discrete PID loop on {len(cases)} cases (one seeded at "
+            "random), "
             "including the wind, the start velocity and a single step",
             "u uses the integral before the step; I <- I + p dt afterwards",
         ),

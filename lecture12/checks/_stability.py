@@ -30,38 +30,47 @@ def _lyapunov_cases():
     "lyapunov_rate", "V = x'x/2 changes at Vdot = x' xdot, and along xdot = -K x that is -x' K x (one number)"
 )
 def check_lyapunov_rate(lyapunov_rate):
-    """Compare ``lyapunov_rate(K, x)`` with ``-x'Kx`` on square, non-symmetric and random gains (Chapter 4)."""
+    """Compare ``lyapunov_rate(K, x)`` with ``-x'Kx`` on non-symmetric and random gains (Chapter 4)."""
     cases = _lyapunov_cases()
+    answers = []
     for K, x in cases:
         shown = f"lyapunov_rate(K={fmt(K, 3)}, x={fmt(x, 3)})"
-        result = call(lyapunov_rate, "lyapunov_rate", K.copy(), x.copy(), shown=shown)
+        result = call(lyapunov_rate, "lyapunov_rate", K, x, shown=shown)
         if result is not None and np.ndim(result) >= 1 and np.size(result) == x.size and x.size > 1:
-            xdot = -K @ x
-            if close(np.ravel(result), xdot):
+            if close(np.ravel(result), -K @ x):
                 raise CheckFailed(
                     f"you returned xdot = -K x, a vector ({shown}); Vdot is the scalar x' xdot = -x' K x."
                 )
-        rate = as_scalar(result, f"the result of {shown}")
-        expected = stability.lyapunov_rate(K, x)
-        if np.isclose(rate, expected, rtol=1e-9, atol=1e-12):
-            continue
-        if np.isclose(rate, -expected, rtol=1e-9, atol=1e-12):
-            raise CheckFailed(
-                f"sign error ({shown}): you returned +x'Kx = {fmt(rate)}. Along xdot = -K x, "
-                "Vdot = x' xdot = -x' K x."
-            )
-        if np.isclose(rate, expected / 2, rtol=1e-9):
-            raise CheckFailed(
-                f"you returned -x'Kx/2 ({shown}): V = x'x/2, but its rate is x' xdot - the 1/2 cancels "
-                "against the 2 from differentiating x'x."
-            )
-        if np.isclose(rate, -float(x @ x), rtol=1e-9):
-            raise CheckFailed(f"your rate ignores K ({shown}): Vdot = x' xdot with xdot = -K x.")
-        raise CheckFailed(f"{shown}: yours is {fmt(rate)}, but Vdot = -x' K x = {fmt(expected)}.")
+        answers.append(as_scalar(result, f"the result of {shown}"))
+    expected = [stability.lyapunov_rate(K, x) for K, x in cases]
+    if not np.allclose(answers, expected, rtol=1e-9, atol=1e-12):
+        mistakes = (
+            (
+                [-e for e in expected],
+                "sign error: you returned +x'Kx. Along xdot = -K x, Vdot = x' xdot = -x' K x.",
+            ),
+            (
+                [e / 2 for e in expected],
+                "you returned -x'Kx/2: V = x'x/2, but its rate is x' xdot - the 1/2 cancels against "
+                "the 2 from "
+                "differentiating x'x.",
+            ),
+            ([-float(x @ x) for _, x in cases], "your rate ignores K: Vdot = x' xdot with xdot = -K x."),
+        )
+        for wrong, message in mistakes:
+            if np.allclose(answers, wrong, rtol=1e-9, atol=1e-12):
+                raise CheckFailed(message)
+        i = int(np.argmax(~np.isclose(answers, expected, rtol=1e-9, atol=1e-12)))
+        K, x = cases[i]
+        raise CheckFailed(
+            f"lyapunov_rate(K={fmt(K, 3)}, x={fmt(x, 3)}): yours is {fmt(answers[i])}, but Vdot = -x' K x = "
+            f"{fmt(expected[i])}."
+        )
     return CheckResult(
         "lyapunov_rate",
         (
-            f"Vdot = -x' K x on {len(cases)} cases: 1x1, 2x2, non-symmetric, skew (Vdot = 0), random 3x3 and 4x4",
+            f"Vdot = -x' K x on {len(cases)} cases: 1x1, 2x2, non-symmetric, skew (Vdot = 0), random "
+            "3x3 and 4x4",
             "for a positive definite K, Vdot < 0 whenever x != 0: V proves exponential stability",
         ),
     )
@@ -95,9 +104,10 @@ def check_closed_loop_matrix(closed_loop_matrix):
             continue
         if close(A_cl, A + B @ K):
             raise CheckFailed(
-                f"sign error: you returned A + BK ({shown}). The law u = -K x gives xdot = A x - B K x = (A - BK) x."
+                f"sign error: you returned A + BK ({shown}). The law u = -K x gives xdot = A x - B K x "
+                "= (A - BK) x."
             )
-        if B.shape[0] == B.shape[1] and close(A_cl, A - K @ B):
+        if _broadcasts(A, K, B) and close(A_cl, A - K @ B):
             raise CheckFailed(
                 f"you returned A - KB ({shown}): the input enters as B u = B (-K x), so the product is B K."
             )
@@ -113,11 +123,21 @@ def check_closed_loop_matrix(closed_loop_matrix):
     return CheckResult(
         "closed_loop_matrix",
         (
-            f"A_cl = A - BK on {len(cases)} systems: the PD double integrator, 3 states x 2 inputs, a square B "
+            f"A_cl = A - BK on {len(cases)} systems: the PD double integrator, 3 states x 2 inputs, a "
+            "square B "
             "(where A - KB would also fit), 4 states x 1 input",
             "for the double integrator with K = [1, 2]: A_cl = [[0, 1], [-1, -2]], a double eigenvalue at -1",
         ),
     )
+
+
+def _broadcasts(A, K, B) -> bool:
+    """Whether the mistaken A - K B can even be formed (K B is m x m)."""
+    try:
+        np.broadcast_shapes(A.shape, (K.shape[0], B.shape[1]))
+    except ValueError:
+        return False
+    return True
 
 
 def _rotation(angle, radius):
@@ -156,10 +176,10 @@ def _mistaken_answers(A_cl, discrete):
     eigenvalues = np.linalg.eigvals(A_cl)
     continuous = bool(np.all(eigenvalues.real < 0))
     return {
-        "you applied the continuous-time test (real part < 0) to a discrete system: for x[t+1] = A_cl x[t] "
-        "every eigenvalue must satisfy |lambda| < 1 (inside the unit circle)": continuous
-        if discrete
-        else None,
+        "you applied the continuous-time test (real part < 0) to a discrete system: use |lambda| < 1 "
+        "(for x[t+1] = A_cl x[t] every eigenvalue must lie inside the unit circle)": (
+            continuous if discrete else None
+        ),
         "you applied the discrete-time test (|lambda| < 1) to a continuous system: for xdot = A_cl x every "
         "eigenvalue needs a negative real part": None if discrete else bool(np.all(np.abs(eigenvalues) < 1)),
         "you used <= where the test is strict: an eigenvalue ON the boundary (real part 0, or |lambda| = 1) "
@@ -213,7 +233,8 @@ def check_is_exponentially_stable(is_exponentially_stable):
             (
                 f"the right verdict on {len(answers)} matrices, continuous and discrete",
                 "continuous: every real part < 0 (marginal cases on the imaginary axis rejected)",
-                "discrete: every |lambda| < 1 (eigenvalues on the unit circle, and a left-half-plane eigenvalue "
+                "discrete: every |lambda| < 1 (eigenvalues on the unit circle, and a left-half-plane "
+                "eigenvalue "
                 "outside it, rejected)",
             ),
         )
@@ -236,11 +257,20 @@ def _fail(message, case, answer):
     eigenvalues = np.linalg.eigvals(A_cl)
     if discrete:
         worst = eigenvalues[np.argmax(np.abs(eigenvalues))]
-        fact = f"its largest eigenvalue {fmt(worst)} has |lambda| = {abs(worst):.3g}"
+        fact = f"its largest eigenvalue {_complex(worst)} has |lambda| = {abs(worst):.3g}"
     else:
         worst = eigenvalues[np.argmax(eigenvalues.real)]
-        fact = f"its rightmost eigenvalue {fmt(worst)} has real part {worst.real:+.3g}"
+        fact = f"its rightmost eigenvalue {_complex(worst)} has real part {worst.real:+.3g}"
     kind = "x[t+1] = A_cl x[t]" if discrete else "xdot = A_cl x"
     verdict = "stable" if answer else "not stable"
-    text = f"for {why} ({kind}) you said {verdict}, but {fact}"
+    text = (
+        f"for {why} ({kind}) you said {verdict}, but {fact}: the loop is {stability.classify(A_cl, discrete)}"
+    )
     raise CheckFailed(f"{message}.\n{text}." if message else text + ".")
+
+
+def _complex(value) -> str:
+    value = complex(value)
+    if abs(value.imag) < 1e-12:
+        return f"{value.real:.3g}"
+    return f"{value.real:.3g} {'+' if value.imag > 0 else '-'} {abs(value.imag):.3g}i"

@@ -8,8 +8,7 @@ from lecture12.laws import tracking_law
 from lecture12.models import double_integrator
 from lecture12.simulate import sine
 
-from ._core import CheckFailed, CheckResult, as_scalar, call, exercise, fmt
-from ._core import simulate_policy
+from ._core import CheckFailed, CheckResult, as_scalar, call, exercise, fmt, simulate_policy
 
 _NAMES = ("x", "xdot", "x_d", "xdot_d", "xddot_d", "kp", "kd")
 
@@ -66,7 +65,8 @@ _MISTAKES = (
 
 @exercise(
     "tracking_control",
-    "PD on the tracking error plus the reference's acceleration: u = -kp (x - x_d) - kd (xdot - xdot_d) + xddot_d",
+    "PD on the tracking error plus the reference's acceleration: u = -kp (x - x_d) - kd (xdot - "
+    "xdot_d) + xddot_d",
 )
 def check_tracking_control(tracking_control):
     """Compare with :func:`lecture12.laws.tracking_law`, then track a moving sine with it (Chapter 6)."""
