@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 from lecture12 import stability
+from lecture12.laws import lqr
 
 from ._core import CheckFailed, CheckResult, as_array, as_scalar, call, close, exercise, fmt
 
@@ -146,7 +148,7 @@ def _rotation(angle, radius):
 
 
 # (A_cl, discrete, why the case is there)
-_STABILITY_CASES = (
+_FIXED_CASES = (
     (np.array([[0.0, 1.0], [-1.0, -2.0]]), False, "the PD double integrator, eigenvalues -1, -1"),
     (np.array([[0.0, 1.0], [-1.0, 0.0]]), False, "the undamped spring, eigenvalues +-i (marginal)"),
     (np.array([[0.0, 0.0], [0.0, -1.0]]), False, "an eigenvalue exactly at 0 (marginal)"),
@@ -169,6 +171,31 @@ _STABILITY_CASES = (
     ),
     (np.array([[0.2, 0.3, 0.0], [-0.3, 0.2, 0.0], [0.0, 0.0, -0.4]]), True, "the same matrix, now discrete"),
 )
+
+
+def _sampled_and_random_loops():
+    """Seeded random systems under an LQR gain and a random gain, and sampled (discrete) loops."""
+    rng = np.random.default_rng(_RNG_SEED + 2)
+    A, B = rng.normal(size=(4, 4)), rng.normal(size=(4, 2))
+    K_lqr, _, _ = lqr(A, B, np.eye(4), np.eye(2))
+    Ad, Bd = np.array([[1.0, 0.1], [0.0, 1.0]]), np.array([[0.005], [0.1]])
+    return (
+        (A - B @ K_lqr, False, "a random 4-state, 2-input system under its LQR gain"),
+        (A - B @ rng.normal(size=(2, 4)), False, "the same system under a random gain"),
+        (
+            scipy.linalg.expm(0.1 * np.array([[0.0, 1.0], [-1.0, -2.0]])),
+            True,
+            "the PD loop sampled every 0.1 s",
+        ),
+        (
+            Ad - Bd @ np.array([[150.0, 5.0]]),
+            True,
+            "the sampled double integrator with a gain too large for dt = 0.1",
+        ),
+    )
+
+
+_STABILITY_CASES = _FIXED_CASES + _sampled_and_random_loops()
 
 
 def _mistaken_answers(A_cl, discrete):
@@ -231,11 +258,11 @@ def check_is_exponentially_stable(is_exponentially_stable):
         return CheckResult(
             "is_exponentially_stable",
             (
-                f"the right verdict on {len(answers)} matrices, continuous and discrete",
+                f"the right verdict on {len(answers)} matrices, continuous and discrete, with seeded random "
+                "systems and sampled loops among them",
                 "continuous: every real part < 0 (marginal cases on the imaginary axis rejected)",
                 "discrete: every |lambda| < 1 (eigenvalues on the unit circle, and a left-half-plane "
-                "eigenvalue "
-                "outside it, rejected)",
+                "eigenvalue outside it, rejected)",
             ),
         )
     correct = [
