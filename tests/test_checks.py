@@ -18,6 +18,13 @@ from lecture12.checks import CheckFailed
 
 TARGET = 1.0
 
+# np.matrix, which some students still use, warns that it is old; it must still pass.
+pytestmark = pytest.mark.filterwarnings("ignore:the matrix subclass:PendingDeprecationWarning")
+
+
+def matrix(rows):
+    return np.matrix(rows)
+
 
 # --- Chapter 0: hold_target(t, x) -> u -------------------------------------------------------------
 
@@ -73,6 +80,7 @@ DOUBLE = dict(
         lambda: [[[0, 1], [0, 0]], [[0], [1]]],  # lists of ints, returned as a list
         lambda: (np.eye(2, k=1), np.eye(2)[:, [1]]),
         lambda: (np.array([[0, 1], [0, 0]], dtype=int), np.array([0, 1]).reshape(2, 1)),
+        lambda: (matrix([[0.0, 1.0], [0.0, 0.0]]), matrix([[0.0], [1.0]])),
     ],
     wrong=[
         (
@@ -258,6 +266,7 @@ CLOSED_LOOP = dict(
         closed_loop_loops,
         lambda A, B, K: np.subtract(A, np.dot(B, K)),
         lambda A, B, K: A - np.einsum("ij,jk->ik", B, K),
+        lambda A, B, K: matrix(A) - matrix(B) * matrix(K),
     ],
     wrong=[
         ("sign flip", lambda A, B, K: A + B @ K, "sign error: you returned A + BK"),
@@ -485,6 +494,7 @@ def riccati_joseph(A, B, Q, R, Qf, N):
 
 def make_riccati(
     *,
+    k_with_a_transposed=False,
     k_uses_current=False,
     k_sign=1,
     with_r=True,
@@ -500,7 +510,10 @@ def make_riccati(
         P[N] = Qf
         for t in range(N - 1, -1, -1):
             P_next = P[t + 1]
-            gain = np.linalg.solve((R if with_r else 0 * R) + B.T @ P_next @ B, B.T @ P_next @ A)
+            gain = np.linalg.solve(
+                (R if with_r else 0 * R) + B.T @ P_next @ B,
+                B.T @ P_next @ (A.T if k_with_a_transposed else A),
+            )
             first = A @ P_next @ A.T if a_transposed else A.T @ P_next @ A
             last = P_next @ B @ gain if asymmetric else A.T @ P_next @ B @ gain
             P[t] = (Q if with_q else 0 * Q) + first + p_sign * last
@@ -570,6 +583,11 @@ RICCATI = dict(
             "K is in the wrong time order",
         ),
         ("K squeezed", riccati_squeezed, "dropped the input axis"),
+        (
+            "K with A'",
+            make_riccati(k_with_a_transposed=True),
+            "your K_t differs from the recursion from t = 29 on",
+        ),
     ],
 )
 

@@ -96,7 +96,7 @@ def exercise(name: str, hint: str) -> Callable:
 
     def decorate(checker: Callable) -> Callable:
         @functools.wraps(checker)
-        def wrapper(fn, *args, **kwargs):
+        def wrapper(fn):
             try:
                 if not callable(fn):
                     got = "None" if fn is None else f"{type(fn).__name__} {_short(fn)}"
@@ -104,7 +104,7 @@ def exercise(name: str, hint: str) -> Callable:
                         f"check_{name} needs your function itself, e.g. check_{name}({name}) "
                         f"(without calling it), got {got}"
                     )
-                return checker(fn, *args, **kwargs)
+                return checker(fn)
             except CheckFailed as failure:
                 if failure.exercise is None:
                     failure.exercise = name

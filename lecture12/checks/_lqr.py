@@ -268,12 +268,6 @@ def _diagnose_riccati(shown, case, K, P, K_ref, P_ref):
             f"K is in the wrong time order ({shown}): K[N-1] is the gain next to the end, computed from "
             "P[N] = Qf, and K[0] the gain at the start."
         )
-    for t in range(N - 1, -1, -1):
-        if not close(P[t], P[t].T, rtol=1e-8, atol=1e-10):
-            raise CheckFailed(
-                f"P_t is not symmetric at t = {t} ({shown}): the cost-to-go x'P_t x has a symmetric P_t. "
-                "Compare your update term by term with Q + A'P A - A'P B (R + B'P B)^-1 B'P A."
-            )
     # Walk backward from the end, redoing each step from the student's own P[t+1].
     for t in range(N - 1, -1, -1):
         K_local = _gain(A, B, R, P[t + 1])
@@ -289,6 +283,11 @@ def _diagnose_riccati(shown, case, K, P, K_ref, P_ref):
                 "before it your "
                 "gains are zero and P[t] = Q, as if each P[t] were computed before P[t+1] was known. Loop "
                 "t = N-1 down to 0."
+            )
+        if close(K[t], K_local) and not close(P[t], P[t].T, rtol=1e-8, atol=1e-10):
+            raise CheckFailed(
+                f"P_t is not symmetric at t = {t} ({shown}): the cost-to-go x'P_t x has a symmetric P_t. "
+                "Compare your update term by term with Q + A'P A - A'P B (R + B'P B)^-1 B'P A."
             )
         which = "K_t" if not close(K[t], K_local) else "P_t"
         right = (
