@@ -76,9 +76,12 @@ class CheckResult:
 
     def _repr_html_(self) -> str:
         items = "".join(f"<li>{html.escape(line)}</li>" for line in self.verified)
-        details = "".join(f"<div>{html.escape(line)}</div>" for line in self.details)
+        details = "".join(
+            f'<div style="white-space: pre-wrap">{html.escape(line)}</div>' for line in self.details
+        )
         return (
-            '<div style="border-left: 4px solid #2e7d32; padding: 4px 10px; background: #f1f8e9">'
+            '<div style="border-left: 4px solid #2e7d32; padding: 4px 10px; margin: 4px 0; '
+            'background: #f1f8e9">'
             f"<b>&#10003; check_{html.escape(self.exercise)} passed</b><ul style='margin: 4px 0'>{items}</ul>"
             f"{details}</div>"
         )
