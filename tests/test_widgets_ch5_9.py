@@ -10,7 +10,16 @@ import numpy as np
 import pytest
 
 import lecture12 as l12
-from lecture12 import widgets
+from lecture12.widgets import FACTORIES
+
+
+def make(name: str):
+    """Build a widget through its factory.
+
+    Looked up in its module rather than as ``lecture12.widgets.<name>``: once something has imported the
+    submodule directly (pytest's doctest collection does), that attribute is the module, not the factory.
+    """
+    return getattr(importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}"), name)()
 
 
 def grid(control, count: int = 5) -> list:
@@ -60,7 +69,7 @@ def offsets_as_complex(scatter) -> np.ndarray:
 
 @pytest.fixture
 def placement():
-    return widgets.eigenvalue_placement()
+    return make("eigenvalue_placement")
 
 
 def test_placement_defaults_read_the_lecture(placement):
@@ -115,7 +124,7 @@ def test_placement_render_changes(placement):
 
 @pytest.fixture
 def tracking():
-    return widgets.tracking_wind()
+    return make("tracking_wind")
 
 
 def status_number(status: str, label: str) -> float:
@@ -178,7 +187,7 @@ def test_tracking_render_changes(tracking):
 
 @pytest.fixture
 def tradeoff():
-    return widgets.lqr_tradeoff()
+    return make("lqr_tradeoff")
 
 
 def test_tradeoff_defaults_read_the_lecture(tradeoff):
@@ -228,7 +237,7 @@ def test_tradeoff_render_changes(tradeoff):
 
 @pytest.fixture
 def stepper():
-    return widgets.riccati_stepper()
+    return make("riccati_stepper")
 
 
 def test_stepper_defaults_read_the_lecture(stepper):
@@ -296,7 +305,7 @@ def test_stepper_render_changes(stepper):
 
 @pytest.fixture
 def hover():
-    return widgets.quadrotor_hover()
+    return make("quadrotor_hover")
 
 
 def hover_runs(tilt: float):
@@ -366,7 +375,7 @@ def test_hover_render_changes(hover):
     "factory", ["eigenvalue_placement", "tracking_wind", "lqr_tradeoff", "riccati_stepper", "quadrotor_hover"]
 )
 def test_scrubber_sweeps_the_main_parameter(factory):
-    widget = getattr(widgets, factory)()
+    widget = make(factory)
     before = dict(widget.values)
     frames = widget.frames()
     assert len(frames) >= 2
