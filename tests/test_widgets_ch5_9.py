@@ -10,16 +10,12 @@ import numpy as np
 import pytest
 
 import lecture12 as l12
-from lecture12.widgets import FACTORIES
+from lecture12 import widgets
 
 
 def make(name: str):
-    """Build a widget through its factory.
-
-    Looked up in its module rather than as ``lecture12.widgets.<name>``: once something has imported the
-    submodule directly (pytest's doctest collection does), that attribute is the module, not the factory.
-    """
-    return getattr(importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}"), name)()
+    """Build a widget through its factory, as a notebook does."""
+    return getattr(widgets, name)()
 
 
 def grid(control, count: int = 5) -> list:

@@ -199,8 +199,8 @@ def _run_riccati(riccati_recursion_fn, case):
 
 @exercise(
     "riccati_recursion",
-    "start from P[N] = Qf and loop t = N-1 down to 0: K[t] = (R + B'P[t+1]B)^-1 B'P[t+1]A, "
-    "P[t] = Q + A'P[t+1]A - A'P[t+1]B K[t]; return K (N, m, n) and P (N+1, n, n)",
+    "the cost-to-go at the horizon is the terminal weight Qf; sweep t backward from N-1 to 0, getting "
+    "K_t and then P_t from P_{t+1} with the chapter's two equations; return K (N, m, n) and P (N+1, n, n)",
 )
 def check_riccati_recursion(riccati_recursion_fn):
     """Compare with :func:`lecture12.laws.riccati_recursion`; show that a long horizon's ``K[0]`` stabilizes.

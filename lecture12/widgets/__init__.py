@@ -2,15 +2,22 @@
 
 Each factory returns an :class:`~lecture12.widgets._base.Interactive`; display it by leaving it last in a
 cell. Its ``update(**params)`` is pure and can be called without a browser.
+
+Each module is named like its factory. The factories are imported here, after their modules, so the package
+attribute is the factory and stays the factory however the submodule is imported later.
 """
 
-from __future__ import annotations
-
-import importlib
-import sys
-import types
-
 from lecture12.widgets._base import Interactive
+from lecture12.widgets.eigenvalue_placement import eigenvalue_placement
+from lecture12.widgets.feedback_cart import feedback_cart
+from lecture12.widgets.integrator_pulse import integrator_pulse
+from lecture12.widgets.lqr_tradeoff import lqr_tradeoff
+from lecture12.widgets.p_gain import p_gain
+from lecture12.widgets.pid_cart import pid_cart
+from lecture12.widgets.quadrotor_hover import quadrotor_hover
+from lecture12.widgets.riccati_stepper import riccati_stepper
+from lecture12.widgets.stability_flavours import stability_flavours
+from lecture12.widgets.tracking_wind import tracking_wind
 
 #: factory name -> (module, chapter)
 FACTORIES = {
@@ -26,29 +33,17 @@ FACTORIES = {
     "quadrotor_hover": ("quadrotor_hover", 9),
 }
 
-__all__ = ["Interactive", "FACTORIES", *FACTORIES]
-
-
-def __getattr__(name: str):
-    if name in FACTORIES:
-        module = importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}")
-        factory = getattr(module, name)
-        globals()[name] = factory  # the import bound the submodule to this name; the factory wins
-        return factory
-    raise AttributeError(f"module 'lecture12.widgets' has no attribute {name!r}")
-
-
-class _Package(types.ModuleType):
-    """Keeps ``widgets.<name>`` the factory once its module is imported.
-
-    Importing ``lecture12.widgets.pid_cart`` binds the submodule as the package attribute ``pid_cart``, which
-    would shadow the factory of the same name, so a second ``widgets.pid_cart()`` would call a module.
-    """
-
-    def __setattr__(self, name, value):
-        if name in FACTORIES and isinstance(value, types.ModuleType):
-            value = getattr(value, name)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
+__all__ = [
+    "FACTORIES",
+    "Interactive",
+    "eigenvalue_placement",
+    "feedback_cart",
+    "integrator_pulse",
+    "lqr_tradeoff",
+    "p_gain",
+    "pid_cart",
+    "quadrotor_hover",
+    "riccati_stepper",
+    "stability_flavours",
+    "tracking_wind",
+]

@@ -54,7 +54,11 @@ class Interactive:
         for control in self.controls.values():
             control.observe(self._on_change, names="value")
         self.view = ipywidgets.VBox(
-            [ipywidgets.HBox(list(self.controls.values()), layout={"flex_flow": "row wrap"}), self.image, self.status],
+            [
+                ipywidgets.HBox(list(self.controls.values()), layout={"flex_flow": "row wrap"}),
+                self.image,
+                self.status,
+            ],
             layout={"width": f"{int(self.figsize[0] * self.dpi) + 20}px"},
         )
         self.refresh()
