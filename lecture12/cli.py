@@ -18,6 +18,18 @@ def _notebook_dir(path: str | None) -> Path:
     return folder
 
 
+def kernel_environment() -> dict[str, str]:
+    """The environment for Jupyter and its kernels: one BLAS thread unless the user chose otherwise.
+
+    The course multiplies tiny matrices; on a busy machine extra BLAS threads only contend, and a
+    widget update can get ten times slower.
+    """
+    env = os.environ.copy()
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(name, "1")
+    return env
+
+
 def _lab(args: argparse.Namespace) -> int:
     folder = _notebook_dir(args.notebooks)
     command = [sys.executable, "-m", "jupyter", "lab", f"--ServerApp.root_dir={folder}"]
@@ -28,7 +40,7 @@ def _lab(args: argparse.Namespace) -> int:
     start = folder / "00_index.ipynb"
     if start.exists():
         command.append(str(start))
-    return subprocess.call(command, env=os.environ.copy())
+    return subprocess.call(command, env=kernel_environment())
 
 
 def _slides(args: argparse.Namespace) -> int:

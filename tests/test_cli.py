@@ -32,6 +32,13 @@ def test_lab_starts_jupyterlab_on_the_notebooks(monkeypatch):
     assert "--no-browser" in command and "--port=8899" in command and "--ip=127.0.0.1" in command
 
 
+def test_lab_kernels_get_one_blas_thread_unless_chosen(monkeypatch):
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    assert cli.kernel_environment()["OPENBLAS_NUM_THREADS"] == "1"
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")
+    assert cli.kernel_environment()["OPENBLAS_NUM_THREADS"] == "4"
+
+
 def test_missing_notebook_folder_is_a_clear_error(tmp_path):
     with pytest.raises(SystemExit, match="does not exist"):
         cli.main(["--notebooks", str(tmp_path / "nope"), "lab"])
