@@ -325,8 +325,10 @@ def _tags(cell) -> set[str]:
 
 
 def _kernel_env() -> dict[str, str]:
-    """The kernel's environment: this package first on the path, and the inline figure backend."""
-    env = dict(os.environ)
+    """The kernel's environment: the course's (one BLAS thread), this package first, inline figures."""
+    from lecture12.cli import kernel_environment
+
+    env = kernel_environment()
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(PACKAGE.parent), env.get("PYTHONPATH")) if p)
     # pytest and headless shells set MPLBACKEND=Agg, which would keep figures out of the outputs
     env["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"

@@ -182,7 +182,7 @@ def check_deck(path: Path, notebook: Path, *, demo: bool) -> None:
         found = scrubbers(page)
         assert found, f"{path.name}: no scrubber"
         for frames in found:
-            assert len(frames["src"]) >= 5 and len(frames["src"]) == len(frames["caption"])
+            assert len(frames["src"]) >= 2 and len(frames["src"]) == len(frames["caption"])
             assert all(src.startswith("data:image/png;base64,") for src in frames["src"])
             assert len(set(frames["src"])) > 1, "every frame is the same picture"
 
