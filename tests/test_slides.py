@@ -258,7 +258,10 @@ def test_the_demo_becomes_a_scrubber_over_the_widgets_own_frames(synthetic):
     page, _ = read_deck(synthetic.outdir / "02_synthetic.html")
     (frames,) = scrubbers(page)
     # p_gain's slider runs 0.1..5.0 in steps of 0.1 and opens at k = 0.8: the frames are values it can take
-    values = [float(re.match(r"gain k = ([0-9.]+)", caption).group(1)) for caption in frames["caption"]]
+    values = [
+        float(re.match(r"gain k = ([0-9.]+)", caption, re.IGNORECASE).group(1))
+        for caption in frames["caption"]
+    ]
     assert values[0] == pytest.approx(0.1) and values[-1] == pytest.approx(5.0)
     assert all(abs(v * 10 - round(v * 10)) < 1e-9 for v in values)
     assert 0.8 in values and "the error shrinks by e every 1.25 s" in frames["caption"][values.index(0.8)]

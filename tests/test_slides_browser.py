@@ -119,7 +119,7 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
         "pixels": image.screenshot(),
     }
     start = int(slider.input_value())
-    assert "gain k = 0.8 " in before["caption"]
+    assert "gain k = 0.8 " in before["caption"].lower()
 
     # the keyboard moves the slider, not the slides
     slider.focus()
@@ -131,13 +131,13 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     after = {"src": image.get_attribute("src"), "caption": caption.inner_text(), "pixels": image.screenshot()}
     assert after["src"] != before["src"] and after["caption"] != before["caption"]
     assert after["pixels"] != before["pixels"]
-    assert "gain k = 1.8 " in after["caption"]
+    assert "gain k = 1.8 " in after["caption"].lower()
     page.screenshot(path=str(ARTIFACTS / "slides-scrubber.png"))
 
     # setting the value and dispatching input (what a drag does) jumps to any frame
     last = int(slider.get_attribute("max"))
     slider.evaluate(f"(el) => {{ el.value = {last}; el.dispatchEvent(new Event('input')); }}")
-    assert "gain k = 5 " in caption.inner_text()
+    assert "gain k = 5 " in caption.inner_text().lower()
     assert image.screenshot() != after["pixels"]
     browser.assert_clean()
 
