@@ -181,8 +181,14 @@ def build(
         raise TypeError(f"show_solutions: expected True or False, got {show_solutions!r}")
     if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
         raise ValueError(f"jobs: expected a positive integer or None, got {jobs!r}")
+    if isinstance(timeout, bool) or not isinstance(timeout, int) or timeout < 1:
+        raise ValueError(f"timeout: expected a positive number of seconds, got {timeout!r}")
     selected = _select(chapter_notebooks(notebook_dir), chapters)
     outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise ValueError(
+            f"outdir: expected a folder (or a path to create one at), got the file {str(outdir)!r}"
+        )
     outdir.mkdir(parents=True, exist_ok=True)
     _copy_assets(outdir / "assets")
 

@@ -373,6 +373,10 @@ def test_bad_arguments_are_clear_errors(tmp_path):
         slides.build(tmp_path, tmp_path / "out", show_solutions="yes")
     with pytest.raises(ValueError, match="jobs"):
         slides.build(tmp_path, tmp_path / "out", jobs=0)
+    with pytest.raises(ValueError, match="timeout"):
+        slides.build(tmp_path, tmp_path / "out", timeout=0)
+    with pytest.raises(ValueError, match="outdir: expected a folder"):
+        slides.build(tmp_path, tmp_path / "02_synthetic.ipynb")
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(ValueError, match="no chapter notebooks"):
