@@ -116,6 +116,31 @@ def _check_lq(A, B, Q, R, *, discrete: bool):
     return A, B, Q, R
 
 
+def _solve_lq(A, B, Q, R, *, discrete: bool):
+    """Validate, call python-control's ``lqr``/``dlqr``, and insist on a stabilizing solution."""
+    A, B, Q, R = _check_lq(A, B, Q, R, discrete=discrete)
+    equation, boundary = (
+        ("discrete Riccati", "the unit circle") if discrete else ("Riccati", "the imaginary axis")
+    )
+    problem = (
+        f"the {equation} equation has no stabilizing solution for this (A, B, Q): a mode of A on {boundary}"
+    )
+    try:
+        K, P, eigenvalues = (control.dlqr if discrete else control.lqr)(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError, control.ControlArgument) as error:
+        raise ValueError(f"{problem} is invisible to Q ({error})") from None
+    # without slycot, python-control can return a non-stabilizing solution here instead of failing
+    eigenvalues = np.asarray(eigenvalues)
+    margin = np.abs(eigenvalues) - 1 if discrete else eigenvalues.real
+    if not np.all(margin < 0):
+        worst = eigenvalues[np.argmax(margin)]
+        raise ValueError(
+            f"{problem} is invisible to Q, so A - BK keeps an eigenvalue at {worst:.3g}; "
+            "penalize that state in Q"
+        )
+    return np.asarray(K), np.asarray(P), eigenvalues
+
+
 def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The continuous-time infinite-horizon LQR: ``K = R^-1 B' P`` with P from the algebraic Riccati equation.
 
@@ -147,23 +172,7 @@ def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     >>> np.round(K, 6).tolist()
     [[1.0, 1.732051]]
     """
-    A, B, Q, R = _check_lq(A, B, Q, R, discrete=False)
-    try:
-        K, P, eigenvalues = control.lqr(A, B, Q, R)
-    except (np.linalg.LinAlgError, ValueError, control.ControlArgument) as error:
-        raise ValueError(
-            "the Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A on the "
-            f"imaginary axis is invisible to Q ({error})"
-        ) from None
-    eigenvalues = np.asarray(eigenvalues)
-    if not np.all(eigenvalues.real < 0):
-        raise ValueError(
-            "the Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A on the "
-            "imaginary axis is invisible to Q, so A - BK keeps an eigenvalue at "
-            f"{eigenvalues[np.argmax(eigenvalues.real)]:.3g}; "
-            "penalize that state in Q"
-        )
-    return np.asarray(K), np.asarray(P), eigenvalues
+    return _solve_lq(A, B, Q, R, discrete=False)
 
 
 def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -183,23 +192,7 @@ def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     >>> round(float(P[0, 0]), 6), round(float(K[0, 0]), 6)
     (1.618034, 0.618034)
     """
-    A, B, Q, R = _check_lq(A, B, Q, R, discrete=True)
-    try:
-        K, P, eigenvalues = control.dlqr(A, B, Q, R)
-    except (np.linalg.LinAlgError, ValueError, control.ControlArgument) as error:
-        raise ValueError(
-            "the discrete Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A on "
-            f"the unit circle is invisible to Q ({error})"
-        ) from None
-    eigenvalues = np.asarray(eigenvalues)
-    if not np.all(np.abs(eigenvalues) < 1):
-        raise ValueError(
-            "the discrete Riccati equation has no stabilizing solution for this (A, B, Q): a mode of A "
-            "on the "
-            f"unit circle is invisible to Q, so A - BK keeps an eigenvalue of magnitude "
-            f"{np.abs(eigenvalues).max():.3g}; penalize that state in Q"
-        )
-    return np.asarray(K), np.asarray(P), eigenvalues
+    return _solve_lq(A, B, Q, R, discrete=True)
 
 
 def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
