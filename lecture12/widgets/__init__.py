@@ -30,5 +30,9 @@ __all__ = ["Interactive", "FACTORIES", *FACTORIES]
 def __getattr__(name: str):
     if name in FACTORIES:
         module = importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}")
-        return getattr(module, name)
+        factory = getattr(module, name)
+        # importing the submodule bound its name on this package to the module; bind the factory instead,
+        # so a second ``widgets.p_gain()`` (and ``from lecture12.widgets import p_gain``) gets the function
+        globals()[name] = factory
+        return factory
     raise AttributeError(f"module 'lecture12.widgets' has no attribute {name!r}")
