@@ -1,0 +1,386 @@
+"""How fast do the course's sliders feel, and how fast does the course run headless?
+
+Three measurements, each against a reference measured in the same run (the machines are shared and noisy,
+so only medians and ratios to a same-run reference mean anything):
+
+1. Slider latency in real Chromium + JupyterLab (``--browser``): for every chapter widget in
+   ``lecture12.widgets.FACTORIES`` that exists, the time from the ``keydown`` on its main slider to the frame
+   that paints the updated figure (method: ``tests/browser.py``, "latency probe"). References on the same
+   page: the FLOOR (a slider wired to an HTML label: the bare round trip) and the USUAL PATTERN
+   (``ipywidgets.interact`` redrawing a same-size figure through the inline backend). Also a fast drag:
+   many key presses 16 ms apart; it reports how many figures were painted, when the last one was and
+   whether it shows the final value.
+2. Kernel side (``--kernel``): ``update(**params)`` and ``render()`` time of every widget over its slider.
+3. Headless course (``--headless``): every ``notebooks/NN_*.ipynb`` executed with nbclient, against the
+   floor of executing a notebook that only imports ``lecture12``.
+
+Run from the repository root::
+
+    PYTHONPATH=$PWD python benchmarks/slider_latency.py            # all three
+    PYTHONPATH=$PWD python benchmarks/slider_latency.py --browser --steps 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import importlib.util
+import io
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+import browser  # noqa: E402  (tests/browser.py, the shared harness)
+
+FIGSIZE = (7.2, 3.0)
+
+
+def available_factories() -> list[str]:
+    from lecture12.widgets import FACTORIES
+
+    return [
+        name for name, (module, _) in FACTORIES.items() if importlib.util.find_spec(f"lecture12.widgets.{module}")
+    ]
+
+
+def slider_control(widget) -> tuple[str, int]:
+    """The control the benchmark moves: the main parameter if it is a slider, else the first slider.
+
+    Returns its name and its index among the widget's sliders (their order on the page)."""
+    import ipywidgets
+
+    sliders = [
+        name
+        for name, control in widget.controls.items()
+        if isinstance(control, ipywidgets.FloatSlider | ipywidgets.IntSlider | ipywidgets.FloatLogSlider)
+    ]
+    if not sliders:
+        raise LookupError(f"{type(widget).__name__} has no slider")
+    name = widget.main_parameter if widget.main_parameter in sliders else sliders[0]
+    return name, sliders.index(name)
+
+
+def percentile(values, q) -> float:
+    return float(np.percentile(np.asarray(values, dtype=float), q))
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
+    return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, load {load}"
+
+
+# --- 2. kernel side --------------------------------------------------------------------------------------
+
+
+def kernel_side(names, samples: int = 25) -> dict:
+    import lecture12.widgets as widgets
+
+    out = {}
+    for name in names:
+        widget = getattr(widgets, name)()
+        control_name, _ = slider_control(widget)
+        control = widget.controls[control_name]
+        grid = np.linspace(control.min, control.max, samples)
+        if hasattr(control, "base"):  # FloatLogSlider: min/max are exponents
+            grid = control.base**grid
+        base = widget.values
+        update_ms, render_ms, refresh_ms = [], [], []
+        for value in grid:
+            value = type(control.value)(value)
+            params = {**base, control_name: value}
+            start = time.perf_counter()
+            widget.update(**params)
+            middle = time.perf_counter()
+            widget.render()
+            end = time.perf_counter()
+            update_ms.append((middle - start) * 1e3)
+            render_ms.append((end - middle) * 1e3)
+        for value in grid[::-1]:
+            start = time.perf_counter()
+            control.value = type(control.value)(value)  # the whole path a slider event takes
+            if hasattr(widget, "flush"):
+                widget.flush()
+            refresh_ms.append((time.perf_counter() - start) * 1e3)
+        out[name] = {
+            "update_ms": statistics.median(update_ms),
+            "render_ms": statistics.median(render_ms),
+            "total_ms": statistics.median(u + r for u, r in zip(update_ms, render_ms, strict=True)),
+            "refresh_ms": statistics.median(refresh_ms),
+            "total_p95_ms": percentile([u + r for u, r in zip(update_ms, render_ms, strict=True)], 95),
+            "png_kb": len(widget.image.value) / 1024,
+        }
+    return out
+
+
+# --- 1. slider latency in the browser -------------------------------------------------------------------
+
+FLOOR_CELL = """\
+floor_slider = W.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1, description="floor k")
+floor_label = W.HTML("k = 0.80")
+floor_slider.observe(lambda change: setattr(floor_label, "value", f"k = {change['new']:.2f}"), names="value")
+W.VBox([floor_slider, floor_label])"""
+
+INTERACT_CELL = f"""\
+t = np.linspace(0, 5, 251)
+def show(k=0.8):
+    fig, ax = plt.subplots(figsize={FIGSIZE}, dpi=100, layout="constrained")
+    ax.axhline(0, color="0.3", ls="--", lw=1, label="target")
+    ax.plot(t, np.exp(-k * t), lw=2, label="x(t)")
+    ax.set_xlim(0, 5); ax.set_ylim(-0.05, 1.05); ax.set_xlabel("t [s]"); ax.set_ylabel("x(t)")
+    ax.legend(loc="upper right")
+    plt.show()
+W.interact(show, k=W.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1));"""
+
+
+def benchmark_notebook(path: Path, names) -> list[tuple[str, str]]:
+    """Write the benchmark notebook; returns ``(label, probe kind)`` per cell after the import cell."""
+    import nbformat
+
+    cells = [
+        nbformat.v4.new_code_cell(
+            "%matplotlib inline\nimport ipywidgets as W\nimport matplotlib.pyplot as plt\nimport numpy as np\n"
+            "from lecture12 import widgets"
+        ),
+        nbformat.v4.new_code_cell(FLOOR_CELL),
+        nbformat.v4.new_code_cell(INTERACT_CELL),
+    ]
+    layout = [("floor", "text"), ("interact", "newimg")]
+    for name in names:
+        cells.append(nbformat.v4.new_code_cell(f"widgets.{name}()"))
+        layout.append((name, "img"))
+    notebook = nbformat.v4.new_notebook(cells=cells)
+    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(notebook, path)
+    return layout
+
+
+def image_bytes(img) -> bytes:
+    data = img.evaluate(
+        """async img => { const r = await fetch(img.src); const b = new Uint8Array(await r.arrayBuffer());
+        let s = ''; for (let i = 0; i < b.length; i += 8192) s += String.fromCharCode(...b.subarray(i, i + 8192));
+        return btoa(s); }"""
+    )
+    return base64.b64decode(data)
+
+
+def same_pixels(a: bytes, b: bytes) -> bool:
+    from PIL import Image
+
+    first = np.asarray(Image.open(io.BytesIO(a)).convert("RGB"), dtype=int)
+    second = np.asarray(Image.open(io.BytesIO(b)).convert("RGB"), dtype=int)
+    # a lossy encoding may differ by a few levels; a different figure differs by far more
+    return first.shape == second.shape and float(np.abs(first - second).mean()) < 0.5
+
+
+def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
+    from playwright.sync_api import sync_playwright
+
+    import lecture12.widgets as widgets
+
+    sliders = {name: slider_control(getattr(widgets, name)()) for name in names}
+    results: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        layout = benchmark_notebook(Path(tmp) / "bench.ipynb", names)
+        with browser.LabServer(tmp) as server, sync_playwright() as p:
+            chromium = browser.launch_chromium(p)
+            page = chromium.new_page(viewport={"width": 1280, "height": 1000})
+            browser.open_notebook(page, server, "bench.ipynb")
+            browser.run_all_cells(page)
+            page.wait_for_timeout(1500)
+            errors = browser.errors_on_page(page)
+            if errors:
+                raise RuntimeError("the benchmark notebook failed:\n" + "\n".join(errors))
+            for round_index in range(rounds):
+                for index, (label, kind) in enumerate(layout, start=1):
+                    cell = browser.cell_locator(page, index)
+                    cell.scroll_into_view_if_needed()
+                    slider_index = sliders[label][1] if label in sliders else 0
+                    handle = cell.locator(".noUi-handle").nth(slider_index)
+                    # the floor's probe watches only its label: the slider's own readout changes at once
+                    watched = ".widget-html" if kind == "text" else ".jp-Cell-outputArea"
+                    output = cell.locator(watched).first.element_handle()
+                    browser.install_probe(page, output, kind)
+                    record = results.setdefault(label, {"latencies": [], "extra_paints": 0})
+                    measured = browser.step_latencies(page, handle, steps)
+                    record["latencies"] += measured["latencies"]
+                    record["extra_paints"] += measured["extra_paints"]
+                    if round_index == rounds - 1:
+                        cell.screenshot(path=str(artifacts / f"latency-{label}.png"))
+                        drag = browser.fast_drag(page, handle, presses=25)
+                        record["drag"] = drag
+                        if kind == "img":
+                            record["drag"]["final_figure_ok"] = final_figure_matches(
+                                cell, label, sliders[label][0], drag["final_value"]
+                            )
+                        cell.screenshot(path=str(artifacts / f"latency-{label}-after-drag.png"))
+            chromium.close()
+    floor = results["floor"]["latencies"]
+    floor_p50, floor_p95 = statistics.median(floor), percentile(floor, 95)
+    for record in results.values():
+        record["p50"] = statistics.median(record["latencies"])
+        record["p95"] = percentile(record["latencies"], 95)
+        record["p50_ratio"] = record["p50"] / floor_p50
+        record["p95_ratio"] = record["p95"] / floor_p95
+    return results
+
+
+def final_figure_matches(cell, name: str, control_name: str, final_value: float) -> bool:
+    """Does the image on the page equal a headless render of the widget at the slider's final value?"""
+    import lecture12.widgets as widgets
+
+    widget = getattr(widgets, name)()
+    control = widget.controls[control_name]
+    value = type(control.value)(final_value)
+    shown = image_bytes(cell.locator("img.widget-image").first)
+    # the slider's arithmetic in the browser can leave the last digit different; try the neighbours
+    for candidate in (value, float(np.nextafter(value, np.inf)), float(np.nextafter(value, -np.inf))):
+        if isinstance(control.value, int):
+            candidate = int(round(candidate))
+        control.value = candidate
+        if hasattr(widget, "flush"):
+            widget.flush()
+        if same_pixels(shown, widget.image.value):
+            return True
+    return False
+
+
+# --- 3. headless course ---------------------------------------------------------------------------------
+
+
+def execute(path: Path, cwd: Path) -> float:
+    import nbclient
+    import nbformat
+
+    notebook = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": cwd}})
+    start = time.perf_counter()
+    client.execute()
+    return time.perf_counter() - start
+
+
+def headless_course(repeats: int) -> dict:
+    import nbformat
+
+    notebooks = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    with tempfile.TemporaryDirectory() as tmp:
+        floor_path = Path(tmp) / "floor.ipynb"
+        floor_nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("import lecture12")])
+        nbformat.write(floor_nb, floor_path)
+        floors, times = [], {}
+        for _ in range(repeats):
+            floors.append(execute(floor_path, Path(tmp)))
+            for path in notebooks:
+                times.setdefault(path.name, []).append(execute(path, ROOT / "notebooks"))
+        floors.append(execute(floor_path, Path(tmp)))
+    floor = statistics.median(floors)
+    per_notebook = {name: statistics.median(values) for name, values in times.items()}
+    return {
+        "floor_s": floor,
+        "notebooks": {name: {"s": s, "ratio": s / floor} for name, s in per_notebook.items()},
+        "total_s": sum(per_notebook.values()),
+    }
+
+
+# --- report ---------------------------------------------------------------------------------------------
+
+
+def report(results: dict) -> str:
+    lines = [f"machine: {results['machine']}", f"command: {results['command']}", ""]
+    if "kernel" in results:
+        lines += [
+            "Kernel-side update (median over the slider's range; goal update + render <= 15 ms)",
+            "| widget | update ms | render ms | total ms | total p95 ms | slider event -> image ms | image kB |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        ]
+        for name, r in results["kernel"].items():
+            lines.append(
+                f"| {name} | {r['update_ms']:.2f} | {r['render_ms']:.2f} | {r['total_ms']:.2f} | "
+                f"{r['total_p95_ms']:.2f} | {r['refresh_ms']:.2f} | {r['png_kb']:.1f} |"
+            )
+        lines.append("")
+    if "browser" in results:
+        b = results["browser"]
+        lines += [
+            "Slider latency, keydown -> updated figure painted (goal: p50 <= 2x floor, p95 <= 4x floor)",
+            "| widget | steps | p50 ms | p95 ms | p50 / floor | p95 / floor p95 | fast drag: presses, figures, "
+            "last figure after last key (ms), final figure right |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
+        ]
+        for name, r in b.items():
+            drag = r.get("drag", {})
+            ok = drag.get("final_figure_ok", "-")
+            lines.append(
+                f"| {name} | {len(r['latencies'])} | {r['p50']:.1f} | {r['p95']:.1f} | {r['p50_ratio']:.2f}x | "
+                f"{r['p95_ratio']:.2f}x | {drag.get('presses', '-')}, {drag.get('paints', '-')}, "
+                f"{drag.get('settle_ms', float('nan')):.0f}, {ok} |"
+            )
+        lines.append("")
+    if "headless" in results:
+        h = results["headless"]
+        lines += [
+            f"Headless course (nbclient; floor = a kernel that imports lecture12: {h['floor_s']:.2f} s; "
+            "goal <= 1.5x per notebook)",
+            "| notebook | s | / floor |",
+            "| --- | ---: | ---: |",
+        ]
+        for name, r in h["notebooks"].items():
+            lines.append(f"| {name} | {r['s']:.2f} | {r['ratio']:.2f}x |")
+        lines.append(f"| total | {h['total_s']:.2f} | |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--browser", action="store_true", help="slider latency in Chromium")
+    parser.add_argument("--kernel", action="store_true", help="kernel-side update + render time")
+    parser.add_argument("--headless", action="store_true", help="execute the course with nbclient")
+    parser.add_argument("--steps", type=int, default=12, help="slider steps per widget per round")
+    parser.add_argument("--rounds", type=int, default=2, help="rounds over all widgets (interleaved)")
+    parser.add_argument("--repeats", type=int, default=1, help="headless executions per notebook")
+    parser.add_argument("--widgets", default="", help="comma-separated factory names (default: all that exist)")
+    parser.add_argument("--json", type=Path, help="also write the raw results here")
+    parser.add_argument("--artifacts", type=Path, default=ROOT / "test-artifacts")
+    args = parser.parse_args(argv)
+    if not (args.browser or args.kernel or args.headless):
+        args.browser = args.kernel = args.headless = True
+    names = [n for n in args.widgets.split(",") if n] or available_factories()
+    args.artifacts.mkdir(parents=True, exist_ok=True)
+    results: dict = {"machine": machine(), "command": " ".join(["python", *sys.argv])}
+    if args.kernel:
+        results["kernel"] = kernel_side(names)
+    if args.browser:
+        if not browser.chromium_available():
+            print(f"{browser.CHROMIUM} is missing; skipping the browser measurement", file=sys.stderr)
+        else:
+            results["browser"] = browser_latency(names, args.steps, args.rounds, args.artifacts)
+    if args.headless:
+        results["headless"] = headless_course(args.repeats)
+    text = report(results)
+    print(text)
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

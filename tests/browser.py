@@ -1,0 +1,355 @@
+"""Drive the course in a real browser: JupyterLab 4 served locally, Debian's Chromium via playwright.
+
+Shared by ``tests/test_browser_notebooks.py`` and ``benchmarks/slider_latency.py``. Nothing here is a test.
+
+- :class:`LabServer` starts ``jupyter lab`` on 127.0.0.1 with a free port, a random token, fresh workspace
+  and settings directories (autosave, news and update checks off, notebook windowing off so every cell's
+  output is in the DOM) and ``--LabApp.expose_app_in_browser=True`` so the page has ``window.jupyterapp``.
+  Its root is a temporary copy of the notebooks, so a run never writes outputs into the checkout.
+- :func:`launch_chromium` starts ``/usr/bin/chromium`` (never a playwright-downloaded browser).
+- :func:`open_notebook` / :func:`run_all_cells` open a notebook, accept a "Select Kernel" dialog, run every
+  cell and wait until the kernel is idle and every widget has rendered.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+ROOT = Path(__file__).resolve().parents[1]
+
+# JupyterLab user settings for a quiet, deterministic page
+_SETTINGS = {
+    "@jupyterlab/docmanager-extension/plugin.jupyterlab-settings": {"autosave": False},
+    "@jupyterlab/apputils-extension/notification.jupyterlab-settings": {
+        "fetchNews": "false",
+        "checkForUpdates": False,
+    },
+    "@jupyterlab/notebook-extension/tracker.jupyterlab-settings": {"windowingMode": "none"},
+}
+
+
+def chromium_available() -> bool:
+    return os.access(CHROMIUM, os.X_OK)
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+class LabServer:
+    """``jupyter lab`` serving a temporary copy of ``notebook_dir``; use as a context manager."""
+
+    def __init__(self, notebook_dir: Path | str, *, startup_timeout: float = 90.0):
+        self.source = Path(notebook_dir)
+        if not self.source.is_dir():
+            raise ValueError(f"notebook_dir: expected a directory, got {str(notebook_dir)!r}")
+        self.startup_timeout = startup_timeout
+        self.port = free_port()
+        self.token = secrets.token_hex(16)
+        self.process: subprocess.Popen | None = None
+        self._tmp: tempfile.TemporaryDirectory | None = None
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def url(self, notebook: str) -> str:
+        return f"{self.base_url}/lab/tree/{notebook}?token={self.token}"
+
+    def api(self, path: str, method: str = "GET"):
+        request = urllib.request.Request(
+            f"{self.base_url}/api/{path}", method=method, headers={"Authorization": f"token {self.token}"}
+        )
+        with urllib.request.urlopen(request, timeout=10) as response:
+            body = response.read()
+        return json.loads(body) if body else None
+
+    def __enter__(self) -> LabServer:
+        self._tmp = tempfile.TemporaryDirectory(prefix="lecture12-lab-")
+        tmp = Path(self._tmp.name)
+        self.root = tmp / "notebooks"
+        shutil.copytree(self.source, self.root, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+        settings = tmp / "settings"
+        for name, value in _SETTINGS.items():
+            path = settings / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(value))
+        (tmp / "workspaces").mkdir()
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+        env.pop("MPLBACKEND", None)  # the kernel picks the inline backend, as for a student
+        env["JUPYTER_CONFIG_DIR"] = str(tmp / "config")  # no user config leaks in
+        env["JUPYTER_RUNTIME_DIR"] = str(tmp / "runtime")
+        self.log = open(tmp / "lab.log", "w")  # noqa: SIM115 - closed in __exit__
+        self.process = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "jupyterlab",
+                "--no-browser",
+                "--ip=127.0.0.1",
+                f"--port={self.port}",
+                f"--IdentityProvider.token={self.token}",
+                f"--LabApp.workspaces_dir={tmp / 'workspaces'}",
+                f"--LabApp.user_settings_dir={settings}",
+                "--LabApp.expose_app_in_browser=True",
+                f"--ServerApp.root_dir={self.root}",
+                *(["--allow-root"] if hasattr(os, "geteuid") and os.geteuid() == 0 else []),
+            ],
+            env=env,
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            cwd=self.root,
+        )
+        deadline = time.monotonic() + self.startup_timeout
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                raise RuntimeError(f"jupyter lab exited early:\n{Path(self.log.name).read_text()[-3000:]}")
+            try:
+                self.api("status")
+                return self
+            except OSError:
+                time.sleep(0.3)
+        self.__exit__(None, None, None)
+        raise RuntimeError("jupyter lab did not start in time")
+
+    def shutdown_kernels(self) -> None:
+        """Stop every running kernel (frees the shared cores between notebooks)."""
+        for session in self.api("sessions"):
+            try:
+                self.api(f"sessions/{session['id']}", method="DELETE")
+            except OSError:
+                pass
+
+    def __exit__(self, *exc) -> None:
+        if self.process is not None and self.process.poll() is None:
+            try:
+                self.shutdown_kernels()
+            except OSError:
+                pass
+            self.process.terminate()
+            try:
+                self.process.wait(15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+        if getattr(self, "log", None):
+            self.log.close()
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+
+def launch_chromium(playwright, **kwargs):
+    """Debian's Chromium, headless. Never ``playwright install``."""
+    return playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, **kwargs)
+
+
+# --- the page ---------------------------------------------------------------------------------------
+
+_KERNEL_STATUS = """() => {
+  const panel = window.jupyterapp && window.jupyterapp.shell.currentWidget;
+  const kernel = panel && panel.sessionContext && panel.sessionContext.session
+    && panel.sessionContext.session.kernel;
+  return kernel ? kernel.status : null;
+}"""
+
+_BUSY_CELLS = """() => Array.from(document.querySelectorAll('.jp-Notebook .jp-InputArea-prompt'))
+  .filter(e => e.textContent.includes('*')).length"""
+
+
+def open_notebook(page, server: LabServer, notebook: str, *, timeout: float = 90.0) -> None:
+    """Open a notebook and wait for its kernel; accepts a "Select Kernel" dialog if one appears."""
+    page.goto(server.url(notebook), wait_until="domcontentloaded", timeout=timeout * 1000)
+    page.wait_for_function("() => window.jupyterapp && document.querySelector('.jp-Notebook')", timeout=timeout * 1000)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        dialog = page.locator(".jp-Dialog")
+        if dialog.count() and "Select Kernel" in dialog.first.inner_text():
+            dialog.locator(".jp-mod-accept").first.click()
+        if page.evaluate(_KERNEL_STATUS) == "idle":
+            return
+        page.wait_for_timeout(200)
+    raise TimeoutError(f"{notebook}: the kernel did not become idle ({page.evaluate(_KERNEL_STATUS)})")
+
+
+def wait_idle(page, *, timeout: float = 240.0, settle: float = 0.5) -> None:
+    """Wait until the kernel is idle, no cell shows ``[*]`` and that has held for ``settle`` seconds."""
+    deadline = time.monotonic() + timeout
+    quiet_since = None
+    while time.monotonic() < deadline:
+        idle = page.evaluate(_KERNEL_STATUS) == "idle" and page.evaluate(_BUSY_CELLS) == 0
+        if idle:
+            quiet_since = quiet_since or time.monotonic()
+            if time.monotonic() - quiet_since >= settle:
+                return
+        else:
+            quiet_since = None
+        page.wait_for_timeout(100)
+    raise TimeoutError("the kernel did not go idle")
+
+
+def run_all_cells(page, *, timeout: float = 240.0) -> None:
+    """Run every cell (``notebook:run-all-cells``), then wait for the kernel to go idle."""
+    page.evaluate("() => { window.jupyterapp.commands.execute('notebook:run-all-cells'); }")
+    page.wait_for_timeout(300)
+    wait_idle(page, timeout=timeout)
+
+
+def errors_on_page(page) -> list[str]:
+    """Texts of error outputs and of stderr outputs that carry a traceback."""
+    return page.evaluate(
+        """() => {
+      const out = [];
+      for (const e of document.querySelectorAll(
+          '.jp-OutputArea-output[data-mime-type="application/vnd.jupyter.error"]'))
+        out.push(e.innerText.slice(0, 2000));
+      for (const e of document.querySelectorAll(
+          '.jp-OutputArea-output[data-mime-type="application/vnd.jupyter.stderr"]'))
+        if (/Traceback|Error/.test(e.innerText)) out.push(e.innerText.slice(0, 2000));
+      return out;
+    }"""
+    )
+
+
+def cell_locator(page, index: int):
+    """The ``index``-th cell of the open notebook."""
+    return page.locator(".jp-Notebook .jp-Cell").nth(index)
+
+
+# --- latency probe ----------------------------------------------------------------------------------
+#
+# Method: a capture-phase ``keydown`` listener on the document records ``event.timeStamp`` (the time the
+# browser created the input event, on the ``performance.now()`` clock). A MutationObserver on the demo's
+# output sees the figure change: for an ``<img>`` whose ``src`` changes (ipywidgets.Image) or an ``<img>``
+# that is inserted (the inline backend's output), it waits for ``img.decode()`` (the pixels are decoded and
+# ready to paint), then for the next ``requestAnimationFrame`` callback, and records ``performance.now()``
+# there: the frame that paints the new figure. For a text label the decode step is skipped. Latency is
+# paint time minus keydown time.
+
+_PROBE = """([root, kind]) => {
+  const probe = {keys: [], paints: [], kind};
+  const painted = () => requestAnimationFrame(() => probe.paints.push(performance.now()));
+  const decoded = img => img.decode().then(painted, painted);
+  probe.onkey = e => probe.keys.push(e.timeStamp);
+  document.addEventListener('keydown', probe.onkey, true);
+  probe.observer = new MutationObserver(mutations => {
+    let text = false;
+    for (const m of mutations) {
+      if (kind === 'img' && m.type === 'attributes' && m.target.tagName === 'IMG') decoded(m.target);
+      if (kind === 'newimg' && m.type === 'childList')
+        for (const node of m.addedNodes) {
+          if (node.nodeType !== 1) continue;
+          const imgs = node.tagName === 'IMG' ? [node] : Array.from(node.querySelectorAll('img'));
+          imgs.forEach(decoded);
+        }
+      if (kind === 'text' && (m.type === 'characterData' || m.type === 'childList')) text = true;
+    }
+    if (text) painted();
+  });
+  const options = {subtree: true, childList: true, characterData: kind === 'text'};
+  if (kind === 'img') { options.attributes = true; options.attributeFilter = ['src']; }
+  probe.observer.observe(root, options);
+  if (window.__probe) window.__probe.stop();
+  probe.stop = () => { probe.observer.disconnect(); document.removeEventListener('keydown', probe.onkey, true); };
+  window.__probe = probe;
+}"""
+
+
+def install_probe(page, root, kind: str) -> None:
+    """Watch ``root`` (an element handle) for figure updates of ``kind`` ('img', 'newimg' or 'text')."""
+    if kind not in ("img", "newimg", "text"):
+        raise ValueError(f"kind: expected 'img', 'newimg' or 'text', got {kind!r}")
+    page.evaluate(_PROBE, [root, kind])
+
+
+def probe_state(page) -> dict:
+    return page.evaluate("() => ({keys: window.__probe.keys.slice(), paints: window.__probe.paints.slice()})")
+
+
+def slider_state(handle) -> dict:
+    """``{'now', 'min', 'max'}`` of a noUiSlider handle (ipywidgets 8 sliders)."""
+    return handle.evaluate(
+        "h => ({now: +h.getAttribute('aria-valuenow'), min: +h.getAttribute('aria-valuemin'),"
+        " max: +h.getAttribute('aria-valuemax')})"
+    )
+
+
+def step_latencies(page, handle, steps: int, *, timeout: float = 5.0, gap: float = 0.12) -> dict:
+    """Press an arrow key ``steps`` times, one at a time, each after the previous figure was painted.
+
+    Returns ``{'latencies': [ms, ...], 'extra_paints': n}``; a step that paints nothing in ``timeout`` raises.
+    The direction flips at the end of the slider's range.
+    """
+    handle.focus()
+    direction = "ArrowRight"
+    latencies = []
+    for _ in range(steps):
+        state = slider_state(handle)
+        if state["now"] >= state["max"] - 1e-12:
+            direction = "ArrowLeft"
+        elif state["now"] <= state["min"] + 1e-12:
+            direction = "ArrowRight"
+        before = probe_state(page)
+        page.keyboard.press(direction)
+        deadline = time.monotonic() + timeout
+        while True:
+            now = probe_state(page)
+            if len(now["paints"]) > len(before["paints"]) and len(now["keys"]) > len(before["keys"]):
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no figure update within {timeout} s of {direction}")
+            page.wait_for_timeout(2)
+        latencies.append(now["paints"][len(before["paints"])] - now["keys"][len(before["keys"])])
+        page.wait_for_timeout(gap * 1000)
+    final = probe_state(page)
+    return {"latencies": latencies, "extra_paints": len(final["paints"]) - len(final["keys"])}
+
+
+def fast_drag(page, handle, presses: int, *, interval: float = 0.016, quiet: float = 1.5) -> dict:
+    """Press an arrow key ``presses`` times ``interval`` s apart (a fast drag), then wait until nothing
+    has painted for ``quiet`` s. Returns how many figures were painted and when the last one was, after
+    the last key press (ms), and the slider's final value."""
+    handle.focus()
+    state = slider_state(handle)
+    direction = "ArrowRight" if state["now"] <= (state["min"] + state["max"]) / 2 else "ArrowLeft"
+    before = probe_state(page)
+    for _ in range(presses):
+        page.keyboard.down(direction)
+        page.keyboard.up(direction)
+        page.wait_for_timeout(interval * 1000)
+    last_count, last_change = -1, time.monotonic()
+    while time.monotonic() - last_change < quiet:
+        count = len(probe_state(page)["paints"])
+        if count != last_count:
+            last_count, last_change = count, time.monotonic()
+        page.wait_for_timeout(20)
+    after = probe_state(page)
+    keys = after["keys"][len(before["keys"]) :]
+    paints = after["paints"][len(before["paints"]) :]
+    return {
+        "presses": len(keys),
+        "paints": len(paints),
+        "settle_ms": (paints[-1] - keys[-1]) if paints and keys else float("nan"),
+        "final_value": slider_state(handle)["now"],
+    }
