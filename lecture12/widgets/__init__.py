@@ -31,8 +31,6 @@ def __getattr__(name: str):
     if name in FACTORIES:
         module = importlib.import_module(f"lecture12.widgets.{FACTORIES[name][0]}")
         factory = getattr(module, name)
-        # importing the submodule bound its name on this package to the module; bind the factory instead,
-        # so a second ``widgets.p_gain()`` (and ``from lecture12.widgets import p_gain``) gets the function
-        globals()[name] = factory
+        globals()[name] = factory  # the import bound the submodule to this name; the factory wins
         return factory
     raise AttributeError(f"module 'lecture12.widgets' has no attribute {name!r}")
