@@ -50,7 +50,9 @@ def available_factories() -> list[str]:
     from lecture12.widgets import FACTORIES
 
     return [
-        name for name, (module, _) in FACTORIES.items() if importlib.util.find_spec(f"lecture12.widgets.{module}")
+        name
+        for name, (module, _) in FACTORIES.items()
+        if importlib.util.find_spec(f"lecture12.widgets.{module}")
     ]
 
 
@@ -85,7 +87,8 @@ def machine() -> str:
     except OSError:
         pass
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
-    return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, load {load}"
+    system = f"{platform.system()} {platform.release()}"
+    return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, {system}, load average {load}"
 
 
 # --- 2. kernel side --------------------------------------------------------------------------------------
@@ -157,8 +160,8 @@ def benchmark_notebook(path: Path, names) -> list[tuple[str, str]]:
 
     cells = [
         nbformat.v4.new_code_cell(
-            "%matplotlib inline\nimport ipywidgets as W\nimport matplotlib.pyplot as plt\nimport numpy as np\n"
-            "from lecture12 import widgets"
+            "%matplotlib inline\nimport ipywidgets as W\nimport matplotlib.pyplot as plt\n"
+            "import numpy as np\nfrom lecture12 import widgets"
         ),
         nbformat.v4.new_code_cell(FLOOR_CELL),
         nbformat.v4.new_code_cell(INTERACT_CELL),
@@ -176,7 +179,8 @@ def benchmark_notebook(path: Path, names) -> list[tuple[str, str]]:
 def image_bytes(img) -> bytes:
     data = img.evaluate(
         """async img => { const r = await fetch(img.src); const b = new Uint8Array(await r.arrayBuffer());
-        let s = ''; for (let i = 0; i < b.length; i += 8192) s += String.fromCharCode(...b.subarray(i, i + 8192));
+        let s = '';
+        for (let i = 0; i < b.length; i += 8192) s += String.fromCharCode(...b.subarray(i, i + 8192));
         return btoa(s); }"""
     )
     return base64.b64decode(data)
@@ -271,7 +275,9 @@ def execute(path: Path, cwd: Path) -> float:
     import nbformat
 
     notebook = nbformat.read(path, as_version=4)
-    client = nbclient.NotebookClient(notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": cwd}})
+    client = nbclient.NotebookClient(
+        notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": cwd}}
+    )
     start = time.perf_counter()
     client.execute()
     return time.perf_counter() - start
@@ -309,7 +315,8 @@ def report(results: dict) -> str:
     if "kernel" in results:
         lines += [
             "Kernel-side update (median over the slider's range; goal update + render <= 15 ms)",
-            "| widget | update ms | render ms | total ms | total p95 ms | slider event -> image ms | image kB |",
+            "| widget | update ms | render ms | total ms | total p95 ms | slider event -> image ms "
+            "| image kB |",
             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
         ]
         for name, r in results["kernel"].items():
@@ -322,7 +329,8 @@ def report(results: dict) -> str:
         b = results["browser"]
         lines += [
             "Slider latency, keydown -> updated figure painted (goal: p50 <= 2x floor, p95 <= 4x floor)",
-            "| widget | steps | p50 ms | p95 ms | p50 / floor | p95 / floor p95 | fast drag: presses, figures, "
+            "| widget | steps | p50 ms | p95 ms | p50 / floor | p95 / floor p95 "
+            "| fast drag: presses, figures, "
             "last figure after last key (ms), final figure right |",
             "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
         ]
@@ -330,7 +338,8 @@ def report(results: dict) -> str:
             drag = r.get("drag", {})
             ok = drag.get("final_figure_ok", "-")
             lines.append(
-                f"| {name} | {len(r['latencies'])} | {r['p50']:.1f} | {r['p95']:.1f} | {r['p50_ratio']:.2f}x | "
+                f"| {name} | {len(r['latencies'])} | {r['p50']:.1f} | {r['p95']:.1f} "
+                f"| {r['p50_ratio']:.2f}x | "
                 f"{r['p95_ratio']:.2f}x | {drag.get('presses', '-')}, {drag.get('paints', '-')}, "
                 f"{drag.get('settle_ms', float('nan')):.0f}, {ok} |"
             )
@@ -357,7 +366,9 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=12, help="slider steps per widget per round")
     parser.add_argument("--rounds", type=int, default=2, help="rounds over all widgets (interleaved)")
     parser.add_argument("--repeats", type=int, default=1, help="headless executions per notebook")
-    parser.add_argument("--widgets", default="", help="comma-separated factory names (default: all that exist)")
+    parser.add_argument(
+        "--widgets", default="", help="comma-separated factory names (default: all that exist)"
+    )
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--artifacts", type=Path, default=ROOT / "test-artifacts")
     args = parser.parse_args(argv)

@@ -7,8 +7,10 @@ they are drawn exactly where the caller puts them and never shown twice.
 
 from __future__ import annotations
 
-import io
+import struct
+import zlib
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
@@ -35,15 +37,38 @@ def new_figure(width: float = 7.2, height: float = 3.0, dpi: int = 100) -> Figur
 
 
 def png_bytes(figure: Figure, *, compress_level: int = 1) -> bytes:
-    """Encode the figure's current Agg buffer as PNG (it must have been drawn)."""
-    from PIL import Image
+    """Encode the figure's current Agg buffer as an RGB PNG (it must have been drawn).
 
-    canvas = figure.canvas
-    width, height = canvas.get_width_height(physical=True)
-    image = Image.frombuffer("RGBA", (width, height), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-    out = io.BytesIO()
-    image.convert("RGB").save(out, format="PNG", compress_level=compress_level)
-    return out.getvalue()
+    This sits on every slider step, so it is a direct encoder: the rows with PNG filter type 0 and one
+    zlib stream, about twice as fast as Pillow at level 1 for these mostly flat figures, and lossless.
+
+    Examples
+    --------
+    >>> figure = new_figure(2, 1, dpi=50)
+    >>> figure.canvas.draw()
+    >>> png_bytes(figure)[:8]
+    b'\\x89PNG\\r\\n\\x1a\\n'
+    """
+    if not 0 <= compress_level <= 9:
+        raise ValueError(f"compress_level: expected an integer from 0 to 9, got {compress_level!r}")
+    pixels = np.asarray(figure.canvas.buffer_rgba())
+    height, width = pixels.shape[:2]
+    rows = np.empty((height, 1 + 3 * width), dtype=np.uint8)
+    rows[:, 0] = 0  # filter type None: for these figures it compresses as well as the others, faster
+    rows[:, 1:] = pixels[:, :, :3].reshape(height, 3 * width)
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB, no interlace
+    return b"".join(
+        [
+            b"\x89PNG\r\n\x1a\n",
+            _png_chunk(b"IHDR", header),
+            _png_chunk(b"IDAT", zlib.compress(rows, compress_level)),
+            _png_chunk(b"IEND", b""),
+        ]
+    )
+
+
+def _png_chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
 def complex_plane(ax, *, discrete: bool = False, extent: float = 3.0) -> None:
@@ -67,4 +92,3 @@ def complex_plane(ax, *, discrete: bool = False, extent: float = 3.0) -> None:
 
 
 # --- chapters 5 to 9 (eigenvalues, tracking, LQR, Riccati, quadrotor) --------------------------------
-

@@ -96,7 +96,10 @@ class LabServer:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(value))
         (tmp / "workspaces").mkdir()
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+        env = {
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+        }
         env.pop("MPLBACKEND", None)  # the kernel picks the inline backend, as for a student
         env["JUPYTER_CONFIG_DIR"] = str(tmp / "config")  # no user config leaks in
         env["JUPYTER_RUNTIME_DIR"] = str(tmp / "runtime")
@@ -181,7 +184,9 @@ _BUSY_CELLS = """() => Array.from(document.querySelectorAll('.jp-Notebook .jp-In
 def open_notebook(page, server: LabServer, notebook: str, *, timeout: float = 90.0) -> None:
     """Open a notebook and wait for its kernel; accepts a "Select Kernel" dialog if one appears."""
     page.goto(server.url(notebook), wait_until="domcontentloaded", timeout=timeout * 1000)
-    page.wait_for_function("() => window.jupyterapp && document.querySelector('.jp-Notebook')", timeout=timeout * 1000)
+    page.wait_for_function(
+        "() => window.jupyterapp && document.querySelector('.jp-Notebook')", timeout=timeout * 1000
+    )
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         dialog = page.locator(".jp-Dialog")
@@ -271,7 +276,10 @@ _PROBE = """([root, kind]) => {
   if (kind === 'img') { options.attributes = true; options.attributeFilter = ['src']; }
   probe.observer.observe(root, options);
   if (window.__probe) window.__probe.stop();
-  probe.stop = () => { probe.observer.disconnect(); document.removeEventListener('keydown', probe.onkey, true); };
+  probe.stop = () => {
+    probe.observer.disconnect();
+    document.removeEventListener('keydown', probe.onkey, true);
+  };
   window.__probe = probe;
 }"""
 

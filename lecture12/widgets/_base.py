@@ -11,13 +11,29 @@ A widget subclass provides three things:
 Rendering: the figure lives on an Agg canvas (no pyplot, so it is never shown twice). The static
 background is drawn once; each update restores it, draws only the dynamic artists (blitting), and sends a
 PNG to an :class:`ipywidgets.Image`.
+
+Scheduling (what makes a slider feel instant; measured in ``benchmarks/slider_latency.py``):
+
+- A change that comes from the browser (a slider message) does not render inside the message handler. It
+  marks the widget dirty and schedules one refresh on the kernel's event loop, so a burst of queued
+  changes renders once, with the latest values (latest value wins: a fast drag never builds a backlog).
+- A change made in Python (``controls["k"].value = 2`` in a cell or a test) refreshes synchronously, exactly
+  as before; :meth:`Interactive.flush` runs a scheduled refresh now.
+- After a slider moved in the browser, the frames of its neighbouring steps are rendered ahead, one per
+  event-loop turn while the kernel is idle, into a small cache of PNGs keyed by the control values. The next
+  step of the hand is then a cache hit: only the transfer and the browser's decode remain. This relies on
+  ``update`` being pure (the figure is a function of the control values); a subclass whose figure depends
+  on anything else sets ``precompute = 0``. Nothing is rendered ahead without a browser (headless runs).
 """
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import html
+import math
 import traceback
+from collections import OrderedDict
 from typing import Any, ClassVar
 
 import ipywidgets
@@ -39,6 +55,12 @@ class Interactive:
     #: how many frames a scrubber precomputes over a slider's range
     sweep_frames: ClassVar[int] = 21
 
+    #: slider steps on each side of the value a browser slider moved to that are rendered ahead while the
+    #: kernel is idle (0 turns rendering ahead off)
+    precompute: ClassVar[int] = 6
+    #: how many rendered frames (PNG + status) a widget keeps
+    cache_size: ClassVar[int] = 128
+
     #: the most recently built interactive (the slide builder asks it for a scrubber after a demo cell)
     latest: ClassVar[Interactive | None] = None
 
@@ -46,6 +68,11 @@ class Interactive:
         self.figure = plots.new_figure(*self.figsize, dpi=self.dpi)
         self._dynamic: list = []
         self._background = None
+        self._cache: OrderedDict = OrderedDict()
+        self._scheduled = False  # a refresh is waiting on the event loop
+        self._ahead: list[dict] = []  # parameter sets to render ahead, nearest first
+        self._ahead_handle = None
+        self._figure_values = None  # the values the figure's artists were last updated for
         self.build(self.figure)
         self.controls: dict[str, ipywidgets.ValueWidget] = self.make_controls()
         self.status_text = ""
@@ -54,7 +81,11 @@ class Interactive:
         for control in self.controls.values():
             control.observe(self._on_change, names="value")
         self.view = ipywidgets.VBox(
-            [ipywidgets.HBox(list(self.controls.values()), layout={"flex_flow": "row wrap"}), self.image, self.status],
+            [
+                ipywidgets.HBox(list(self.controls.values()), layout={"flex_flow": "row wrap"}),
+                self.image,
+                self.status,
+            ],
             layout={"width": f"{int(self.figsize[0] * self.dpi) + 20}px"},
         )
         self.refresh()
@@ -106,9 +137,27 @@ class Interactive:
 
     def refresh(self) -> str:
         """Run ``update`` with the controls' values and show the result; errors appear in the widget."""
+        return self._refresh(use_cache=False)
+
+    def flush(self) -> str:
+        """Run a refresh that a browser change scheduled, now (a no-op if none is pending)."""
+        if self._scheduled:
+            self._refresh(use_cache=True)
+        return self.status_text
+
+    def _refresh(self, *, use_cache: bool) -> str:
+        self._scheduled = False
+        values = self.values
+        key = _cache_key(values)
         try:
-            self.status_text = self.update(**self.values)
-            self.image.value = self.render()
+            hit = self._cache.get(key) if use_cache and key is not None else None
+            if hit is None:
+                png, status = self._render_frame(values, key)
+            else:
+                self._cache.move_to_end(key)
+                png, status = hit
+            self.status_text = status
+            self.image.value = png
             self.status.value = f"<span class='lecture12-status'>{html.escape(self.status_text)}</span>"
         except Exception as error:  # shown to the student, not swallowed
             self.status_text = f"error: {type(error).__name__}: {error}"
@@ -119,8 +168,73 @@ class Interactive:
             )
         return self.status_text
 
+    def _render_frame(self, values: dict, key) -> tuple[bytes, str]:
+        """``update`` + ``render`` for ``values``; the frame is cached under ``key`` (None: not cacheable)."""
+        status = self.update(**values)
+        self._figure_values = values
+        png = self.render()
+        if key is not None and self.cache_size > 0:
+            self._cache[key] = (png, status)
+            self._cache.move_to_end(key)
+            while len(self._cache) > self.cache_size:
+                self._cache.popitem(last=False)
+        return png, status
+
     def _on_change(self, change) -> None:
-        self.refresh()
+        owner = change["owner"]
+        loop = _running_loop()
+        # a browser message sets the value inside ``_lock_property``; a change made in Python does not
+        from_browser = change["name"] in getattr(owner, "_property_lock", {})
+        if not from_browser or loop is None:
+            self.refresh()
+            return
+        if not self._scheduled:
+            self._scheduled = True
+            loop.call_soon(self._refresh_scheduled, loop)
+        self._plan_ahead(owner)
+
+    def _refresh_scheduled(self, loop) -> None:
+        if self._scheduled:
+            self._refresh(use_cache=True)
+        if self._ahead_handle is None and (self._ahead or self._figure_values != self.values):
+            self._ahead_handle = loop.call_soon(self._render_ahead, loop)
+
+    # --- rendering ahead ----------------------------------------------------------------------------
+
+    def _plan_ahead(self, control) -> None:
+        """Queue the neighbouring steps of the slider that moved, nearest first."""
+        name = next((n for n, c in self.controls.items() if c is control), None)
+        steps = _slider_neighbours(control, self.precompute)
+        if name is None or not steps:
+            self._ahead = []
+            return
+        base = self.values
+        self._ahead = [{**base, name: value} for value in steps]
+
+    def _render_ahead(self, loop) -> None:
+        """Render one queued frame, then yield to the event loop (slider messages come first)."""
+        self._ahead_handle = None
+        if self._scheduled:  # a live refresh is due; it reschedules us
+            return
+        while self._ahead:
+            values = self._ahead.pop(0)
+            key = _cache_key(values)
+            if key is None or key in self._cache:
+                continue
+            try:
+                self._render_frame(values, key)
+            except Exception:  # noqa: BLE001 - the live refresh shows the error when the hand gets there
+                pass
+            break
+        if self._ahead:
+            self._ahead_handle = loop.call_soon(self._render_ahead, loop)
+        elif self._figure_values is not None and self._figure_values != self.values:
+            # leave the artists as the controls say, for code that inspects the figure afterwards
+            try:
+                self.update(**self.values)
+                self._figure_values = self.values
+            except Exception:  # noqa: BLE001 - already shown by the live refresh
+                pass
 
     def _repr_mimebundle_(self, **kwargs):
         return self.view._repr_mimebundle_(**kwargs)
@@ -154,6 +268,7 @@ class Interactive:
                 out.append((value, self.render(), status))
         finally:
             self.update(**base)
+            self._figure_values = base
         return out
 
     def scrubber_html(self, parameter: str | None = None, values=None) -> str:
@@ -187,6 +302,52 @@ class Interactive:
             "input.addEventListener('keydown',function(e){e.stopPropagation();});})();</script>"
             "</div>"
         )
+
+
+def _running_loop():
+    try:
+        return asyncio.get_running_loop()
+    except RuntimeError:
+        return None
+
+
+def _quantize(value):
+    if isinstance(value, float) and math.isfinite(value):
+        return float(f"{value:.12g}")  # a slider's float arithmetic must not defeat the cache
+    return value
+
+
+def _cache_key(values: dict):
+    key = tuple((name, _quantize(value)) for name, value in values.items())
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+def _slider_neighbours(control, count: int) -> list:
+    """Up to ``count`` slider steps on each side of the control's value, nearest first, within its range."""
+    if count <= 0 or not isinstance(
+        control, ipywidgets.FloatSlider | ipywidgets.IntSlider | ipywidgets.FloatLogSlider
+    ):
+        return []
+    step = control.step
+    if not step or step <= 0:
+        return []
+    if isinstance(control, ipywidgets.FloatLogSlider):
+        exponent = math.log(control.value, control.base)
+        candidates = [(exponent + sign * i * step) for i in range(1, count + 1) for sign in (1, -1)]
+        return [
+            _quantize(float(control.base**e))
+            for e in candidates
+            if control.min - 1e-9 <= e <= control.max + 1e-9
+        ]
+    candidates = [control.value + sign * i * step for i in range(1, count + 1) for sign in (1, -1)]
+    inside = [v for v in candidates if control.min - 1e-9 * abs(step) <= v <= control.max + 1e-9 * abs(step)]
+    if isinstance(control, ipywidgets.IntSlider):
+        return [int(v) for v in inside]
+    return [_quantize(float(v)) for v in inside]
 
 
 def _format(value) -> str:
