@@ -129,7 +129,7 @@ def kernel_side(names, samples: int = 25) -> dict:
             "total_ms": statistics.median(u + r for u, r in zip(update_ms, render_ms, strict=True)),
             "refresh_ms": statistics.median(refresh_ms),
             "total_p95_ms": percentile([u + r for u, r in zip(update_ms, render_ms, strict=True)], 95),
-            "png_kb": len(widget.image.value) / 1024,
+            "png_kb": len(widget.png) / 1024,
         }
     return out
 
@@ -170,6 +170,9 @@ def benchmark_notebook(path: Path, names) -> list[tuple[str, str]]:
     for name in names:
         cells.append(nbformat.v4.new_code_cell(f"widgets.{name}()"))
         layout.append((name, "img"))
+        # the same widget without frames rendered ahead: every step renders live
+        cells.append(nbformat.v4.new_code_cell(f"cold = widgets.{name}()\ncold.precompute = 0\ncold"))
+        layout.append((f"{name}/live", "img"))
     notebook = nbformat.v4.new_notebook(cells=cells)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nbformat.write(notebook, path)
@@ -217,7 +220,8 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                 for index, (label, kind) in enumerate(layout, start=1):
                     cell = browser.cell_locator(page, index)
                     cell.scroll_into_view_if_needed()
-                    slider_index = sliders[label][1] if label in sliders else 0
+                    widget_name = label.split("/")[0]
+                    slider_index = sliders[widget_name][1] if widget_name in sliders else 0
                     handle = cell.locator(".noUi-handle").nth(slider_index)
                     # the floor's probe watches only its label: the slider's own readout changes at once
                     watched = ".widget-html" if kind == "text" else ".jp-Cell-outputArea"
@@ -228,14 +232,15 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                     record["latencies"] += measured["latencies"]
                     record["extra_paints"] += measured["extra_paints"]
                     if round_index == rounds - 1:
-                        cell.screenshot(path=str(artifacts / f"latency-{label}.png"))
+                        shot = label.replace("/", "-")
+                        cell.screenshot(path=str(artifacts / f"latency-{shot}.png"))
                         drag = browser.fast_drag(page, handle, presses=25)
                         record["drag"] = drag
                         if kind == "img":
                             record["drag"]["final_figure_ok"] = final_figure_matches(
-                                cell, label, sliders[label][0], drag["final_value"]
+                                cell, widget_name, sliders[widget_name][0], drag["final_value"]
                             )
-                        cell.screenshot(path=str(artifacts / f"latency-{label}-after-drag.png"))
+                        cell.screenshot(path=str(artifacts / f"latency-{shot}-after-drag.png"))
             chromium.close()
     floor = results["floor"]["latencies"]
     floor_p50, floor_p95 = statistics.median(floor), percentile(floor, 95)
@@ -262,7 +267,7 @@ def final_figure_matches(cell, name: str, control_name: str, final_value: float)
         control.value = candidate
         if hasattr(widget, "flush"):
             widget.flush()
-        if same_pixels(shown, widget.image.value):
+        if same_pixels(shown, widget.png):
             return True
     return False
 

@@ -4,6 +4,7 @@ frames rendered ahead that equal the frames rendered live, and the PNG encoder."
 from __future__ import annotations
 
 import asyncio
+import base64
 import importlib.util
 import io
 
@@ -82,7 +83,7 @@ def test_a_browser_burst_renders_once_with_the_final_value():
     assert "k = 2.00" in widget.status_text
     reference = widgets.p_gain()
     reference.controls["k"].value = 2.0
-    np.testing.assert_array_equal(pixels(widget.image.value), pixels(reference.image.value))
+    np.testing.assert_array_equal(pixels(widget.png), pixels(reference.png))
     # the rendering ahead is bounded: one live frame, the neighbours, one resync of the artists
     assert count.updates <= 2 + 2 * widget.precompute
 
@@ -170,13 +171,13 @@ def test_a_frame_rendered_ahead_equals_the_frame_rendered_live(name):
         await settle(400)
 
     asyncio.run(move())
-    cached = {key: png for key, (png, _) in widget._cache.items()}
+    cached = {key: base64.b64decode(url.split(b",", 1)[1]) for key, (url, _) in widget._cache.items()}
     assert len(cached) > 2, "nothing was rendered ahead"
     for key, png in cached.items():
         fresh = getattr(widgets, name)()
         for param, value in key:
             fresh.controls[param].value = value  # each refreshes synchronously; the last one counts
-        np.testing.assert_array_equal(pixels(png), pixels(fresh.image.value), err_msg=f"{name} at {key}")
+        np.testing.assert_array_equal(pixels(png), pixels(fresh.png), err_msg=f"{name} at {key}")
 
 
 def test_png_bytes_is_lossless():

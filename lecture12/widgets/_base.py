@@ -12,6 +12,10 @@ Rendering: the figure lives on an Agg canvas (no pyplot, so it is never shown tw
 background is drawn once; each update restores it, draws only the dynamic artists (blitting), and sends a
 PNG to an :class:`ipywidgets.Image`.
 
+The PNG goes to the browser as a ``data:`` URL (``Image(format="url")``): Chromium shows a data URL
+without the round trip through its blob registry that the default blob URL costs (about one frame per
+update, measured). :attr:`Interactive.png` is the PNG currently shown.
+
 Scheduling (what makes a slider feel instant; measured in ``benchmarks/slider_latency.py``):
 
 - A change that comes from the browser (a slider message) does not render inside the message handler. It
@@ -76,7 +80,7 @@ class Interactive:
         self.build(self.figure)
         self.controls: dict[str, ipywidgets.ValueWidget] = self.make_controls()
         self.status_text = ""
-        self.image = ipywidgets.Image(format="png")
+        self.image = ipywidgets.Image(format="url")
         self.status = ipywidgets.HTML()
         for control in self.controls.values():
             control.observe(self._on_change, names="value")
@@ -135,6 +139,11 @@ class Interactive:
                 self.figure.draw_artist(artist)
         return plots.png_bytes(self.figure)
 
+    @property
+    def png(self) -> bytes:
+        """The PNG the widget shows now."""
+        return base64.b64decode(self.image.value[len(_DATA_URL) :])
+
     def refresh(self) -> str:
         """Run ``update`` with the controls' values and show the result; errors appear in the widget."""
         return self._refresh(use_cache=False)
@@ -152,12 +161,12 @@ class Interactive:
         try:
             hit = self._cache.get(key) if use_cache and key is not None else None
             if hit is None:
-                png, status = self._render_frame(values, key)
+                url, status = self._render_frame(values, key)
             else:
                 self._cache.move_to_end(key)
-                png, status = hit
+                url, status = hit
             self.status_text = status
-            self.image.value = png
+            self.image.value = url
             self.status.value = f"<span class='lecture12-status'>{html.escape(self.status_text)}</span>"
         except Exception as error:  # shown to the student, not swallowed
             self.status_text = f"error: {type(error).__name__}: {error}"
@@ -169,16 +178,16 @@ class Interactive:
         return self.status_text
 
     def _render_frame(self, values: dict, key) -> tuple[bytes, str]:
-        """``update`` + ``render`` for ``values``; the frame is cached under ``key`` (None: not cacheable)."""
+        """``update`` + ``render`` for ``values`` as (data URL, status), cached under ``key`` unless None."""
         status = self.update(**values)
         self._figure_values = values
-        png = self.render()
+        url = _DATA_URL + base64.b64encode(self.render())
         if key is not None and self.cache_size > 0:
-            self._cache[key] = (png, status)
+            self._cache[key] = (url, status)
             self._cache.move_to_end(key)
             while len(self._cache) > self.cache_size:
                 self._cache.popitem(last=False)
-        return png, status
+        return url, status
 
     def _on_change(self, change) -> None:
         owner = change["owner"]
@@ -302,6 +311,9 @@ class Interactive:
             "input.addEventListener('keydown',function(e){e.stopPropagation();});})();</script>"
             "</div>"
         )
+
+
+_DATA_URL = b"data:image/png;base64,"
 
 
 def _running_loop():
