@@ -75,7 +75,9 @@ class LabServer:
         return f"http://127.0.0.1:{self.port}"
 
     def url(self, notebook: str) -> str:
-        return f"{self.base_url}/lab/tree/{notebook}?token={self.token}"
+        """The notebook in a workspace of its own (no tabs restored from an earlier page)."""
+        self._pages = getattr(self, "_pages", 0) + 1
+        return f"{self.base_url}/lab/workspaces/page{self._pages}/tree/{notebook}?reset&token={self.token}"
 
     def api(self, path: str, method: str = "GET"):
         request = urllib.request.Request(
@@ -238,8 +240,9 @@ def errors_on_page(page) -> list[str]:
 
 
 def cell_locator(page, index: int):
-    """The ``index``-th cell of the open notebook."""
-    return page.locator(".jp-Notebook .jp-Cell").nth(index)
+    """The ``index``-th cell of the notebook in the current tab."""
+    panel = page.evaluate("() => window.jupyterapp.shell.currentWidget.id")
+    return page.locator(f'[id="{panel}"] .jp-Notebook .jp-Cell').nth(index)
 
 
 # --- latency probe ----------------------------------------------------------------------------------

@@ -1,0 +1,105 @@
+"""Every chapter notebook in real Chromium + JupyterLab: it runs, its demo answers the keyboard, no errors.
+
+One JupyterLab server and one browser for the whole session (``tests/browser.py``); each notebook gets a
+fresh page and its kernel is shut down afterwards. Screenshots go to ``test-artifacts/``.
+Skipped when /usr/bin/chromium is missing, except under ``CI=true``, where that is a failure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import browser
+import pytest
+
+pytestmark = pytest.mark.browser
+
+ROOT = Path(__file__).resolve().parents[1]
+# LECTURE12_NOTEBOOK_DIR points the test at another folder of chapter notebooks (while developing)
+NOTEBOOK_DIR = Path(os.environ.get("LECTURE12_NOTEBOOK_DIR", ROOT / "notebooks"))
+NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("[0-9][0-9]_*.ipynb"))
+ERROR_STATUS = ".widget-html span[style*='b00020']"  # how Interactive.refresh shows an exception
+ARTIFACTS = ROOT / "test-artifacts"
+
+
+def demo_cells(path: Path) -> list[int]:
+    """Indices of the cells tagged ``demo``."""
+    cells = json.loads(path.read_text())["cells"]
+    return [i for i, cell in enumerate(cells) if "demo" in cell.get("metadata", {}).get("tags", [])]
+
+
+@pytest.fixture(scope="session")
+def lab():
+    if not browser.chromium_available():
+        message = f"{browser.CHROMIUM} is missing (apt-get install chromium)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+    playwright_api = pytest.importorskip("playwright.sync_api")
+    with browser.LabServer(NOTEBOOK_DIR) as server, playwright_api.sync_playwright() as p:
+        chromium = browser.launch_chromium(p)
+        try:
+            yield server, chromium
+        finally:
+            chromium.close()
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_runs_and_its_demo_answers_the_keyboard(lab, path):
+    server, chromium = lab
+    ARTIFACTS.mkdir(exist_ok=True)
+    page = chromium.new_page(viewport={"width": 1280, "height": 1000})
+    try:
+        check_notebook(page, server, path)
+    finally:
+        page.screenshot(path=str(ARTIFACTS / f"{path.stem}-page.png"), full_page=True)
+        page.close()
+        server.shutdown_kernels()
+
+
+def check_notebook(page, server, path: Path) -> None:
+    browser.open_notebook(page, server, path.name)
+    browser.run_all_cells(page)
+    errors = browser.errors_on_page(page)
+    assert not errors, f"{path.name} shows errors:\n" + "\n---\n".join(errors)
+    demos = demo_cells(path)
+    assert demos, f"{path.name} has no cell tagged 'demo'"
+    for index in demos:
+        cell = browser.cell_locator(page, index)
+        images = cell.locator("img.widget-image")
+        inline = cell.locator(".jp-RenderedImage img")
+        assert images.count() == 1, f"{path.name} cell {index}: {images.count()} widget figures, expected one"
+        assert inline.count() == 0, f"{path.name} cell {index}: the figure is also shown as a static image"
+        failed = cell.locator(ERROR_STATUS)
+        assert failed.count() == 0, f"{path.name} cell {index}: {failed.first.inner_text()}"
+
+    # the first demo with a slider: move it with the keyboard, the figure must change
+    for index in demos:
+        cell = browser.cell_locator(page, index)
+        handles = cell.locator(".noUi-handle")
+        if handles.count():
+            break
+    else:
+        pytest.fail(f"{path.name}: no demo has a slider")
+    cell.scroll_into_view_if_needed()
+    image = cell.locator("img.widget-image").first
+    handle = handles.first
+    before_src = image.get_attribute("src")
+    before_png = image.screenshot(path=str(ARTIFACTS / f"{path.stem}-demo-before.png"))
+    state = browser.slider_state(handle)
+    key = "ArrowRight" if state["now"] < state["max"] else "ArrowLeft"
+    handle.focus()
+    for _ in range(3):
+        page.keyboard.press(key)
+    page.wait_for_function(
+        "([img, src]) => img.getAttribute('src') !== src", arg=[image.element_handle(), before_src]
+    )
+    browser.wait_idle(page, settle=0.5)
+    after_png = image.screenshot(path=str(ARTIFACTS / f"{path.stem}-demo-after.png"))
+    assert browser.slider_state(handle)["now"] != state["now"], "the slider did not move"
+    assert after_png != before_png, f"{path.name}: the figure's pixels did not change"
+    assert not browser.errors_on_page(page)
+    assert cell.locator("img.widget-image").count() == 1
+    assert cell.locator(ERROR_STATUS).count() == 0
