@@ -50,9 +50,13 @@ def from_browser(control, value):
     control.set_state({"value": value})
 
 
-async def settle(turns: int = 200):
-    for _ in range(turns):
-        await asyncio.sleep(0)
+async def settle(widget, timeout: float = 30.0):
+    """Let the event loop run until the widget has nothing scheduled (its frames rendered ahead)."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    while widget._scheduled or widget._wakeup is not None or widget._ahead_handle is not None:
+        assert loop.time() < deadline, "the widget kept rendering"
+        await asyncio.sleep(0.005)
 
 
 def test_a_python_change_refreshes_synchronously():
@@ -75,7 +79,7 @@ def test_a_browser_burst_renders_once_with_the_final_value():
         for value in values:
             from_browser(widget.controls["k"], value)
         assert count.images == 0  # nothing rendered inside the message handlers
-        await settle()
+        await settle(widget)
 
     asyncio.run(burst())
     assert len(values) == 50
@@ -97,7 +101,7 @@ def test_a_drag_spread_over_loop_turns_never_falls_behind():
             from_browser(widget.controls["k"], round(0.2 + 0.09 * i, 10))
             if i % 10 == 9:
                 await asyncio.sleep(0)  # the kernel gets a turn every tenth message
-        await settle()
+        await settle(widget)
 
     asyncio.run(drag())
     assert count.images <= 5
@@ -123,13 +127,13 @@ def test_the_next_slider_step_is_rendered_ahead():
 
     async def steps():
         from_browser(widget.controls["k"], 1.0)
-        await settle()
+        await settle(widget)
         before = count.updates
         from_browser(widget.controls["k"], float(np.nextafter(1.1, 2.0)))  # a browser's float arithmetic
         widget.flush()
         assert count.updates == before  # shown from the frames rendered ahead
         assert "k = 1.10" in widget.status_text
-        await settle()
+        await settle(widget)
 
     asyncio.run(steps())
     # after the hand stops, the artists again match the controls
@@ -143,7 +147,7 @@ def test_rendering_ahead_can_be_turned_off():
 
     async def step():
         from_browser(widget.controls["k"], 1.0)
-        await settle()
+        await settle(widget)
 
     asyncio.run(step())
     assert count.updates == 1
@@ -168,7 +172,7 @@ def test_a_frame_rendered_ahead_equals_the_frame_rendered_live(name):
 
     async def move():
         from_browser(control, target)  # a slider step from the browser: its neighbours are rendered ahead
-        await settle(400)
+        await settle(widget)
 
     asyncio.run(move())
     cached = {key: base64.b64decode(url.split(b",", 1)[1]) for key, (url, _) in widget._cache.items()}

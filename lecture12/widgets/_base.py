@@ -62,6 +62,8 @@ class Interactive:
     #: slider steps on each side of the value a browser slider moved to that are rendered ahead while the
     #: kernel is idle (0 turns rendering ahead off)
     precompute: ClassVar[int] = 6
+    #: seconds the hand must rest before frames are rendered ahead (during a drag, live frames come first)
+    precompute_delay: ClassVar[float] = 0.03
     #: how many rendered frames (PNG + status) a widget keeps
     cache_size: ClassVar[int] = 128
 
@@ -73,7 +75,8 @@ class Interactive:
         self._dynamic: list = []
         self._background = None
         self._cache: OrderedDict = OrderedDict()
-        self._scheduled = False  # a refresh is waiting on the event loop
+        self._scheduled = False  # a browser change is not shown yet
+        self._wakeup = None  # the event-loop callback that will show it
         self._ahead: list[dict] = []  # parameter sets to render ahead, nearest first
         self._ahead_handle = None
         self._figure_values = None  # the values the figure's artists were last updated for
@@ -197,16 +200,20 @@ class Interactive:
         if not from_browser or loop is None:
             self.refresh()
             return
-        if not self._scheduled:
-            self._scheduled = True
-            loop.call_soon(self._refresh_scheduled, loop)
+        self._scheduled = True
+        if self._wakeup is None:
+            self._wakeup = loop.call_soon(self._refresh_scheduled, loop)
+        if self._ahead_handle is not None:  # the hand moved again: postpone rendering ahead
+            self._ahead_handle.cancel()
+            self._ahead_handle = None
         self._plan_ahead(owner)
 
     def _refresh_scheduled(self, loop) -> None:
+        self._wakeup = None
         if self._scheduled:
             self._refresh(use_cache=True)
         if self._ahead_handle is None and (self._ahead or self._figure_values != self.values):
-            self._ahead_handle = loop.call_soon(self._render_ahead, loop)
+            self._ahead_handle = loop.call_later(self.precompute_delay, self._render_ahead, loop)
 
     # --- rendering ahead ----------------------------------------------------------------------------
 
