@@ -56,21 +56,43 @@ def available_factories() -> list[str]:
     ]
 
 
-def slider_control(widget) -> tuple[str, int]:
-    """The control the benchmark moves: the main parameter if it is a slider, else the first slider.
+SLIDERS = ("FloatSlider", "IntSlider", "FloatLogSlider")
 
-    Returns its name and its index among the widget's sliders (their order on the page)."""
+
+def benchmark_control(widget) -> tuple[str, str, int]:
+    """The control the benchmark moves: the main parameter if it is a slider, else the first slider, else
+    toggle buttons or a checkbox. Returns its name, its kind ('slider', 'toggle', 'checkbox') and its index
+    among the widget's controls of that kind (their order on the page)."""
     import ipywidgets
 
-    sliders = [
-        name
-        for name, control in widget.controls.items()
-        if isinstance(control, ipywidgets.FloatSlider | ipywidgets.IntSlider | ipywidgets.FloatLogSlider)
-    ]
-    if not sliders:
-        raise LookupError(f"{type(widget).__name__} has no slider")
-    name = widget.main_parameter if widget.main_parameter in sliders else sliders[0]
-    return name, sliders.index(name)
+    def kind_of(control):
+        if isinstance(control, ipywidgets.FloatSlider | ipywidgets.IntSlider | ipywidgets.FloatLogSlider):
+            return "slider"
+        if isinstance(control, ipywidgets.ToggleButtons):
+            return "toggle"
+        if isinstance(control, ipywidgets.Checkbox):
+            return "checkbox"
+        return None
+
+    kinds = {name: kind_of(control) for name, control in widget.controls.items()}
+    for wanted in ("slider", "toggle", "checkbox"):
+        names = [name for name, kind in kinds.items() if kind == wanted]
+        if names:
+            name = widget.main_parameter if widget.main_parameter in names else names[0]
+            return name, wanted, names.index(name)
+    raise LookupError(f"{type(widget).__name__} has no slider, toggle or checkbox")
+
+
+def control_values(control, samples: int) -> list:
+    """Values across a control's range: a grid for a slider, every option for the others."""
+    if hasattr(control, "options"):
+        return [option[1] if isinstance(option, tuple) else option for option in control.options]
+    if not hasattr(control, "min"):
+        return [not control.value, control.value]
+    grid = np.linspace(control.min, control.max, samples)
+    if hasattr(control, "base"):  # FloatLogSlider: min/max are exponents
+        grid = control.base**grid
+    return [type(control.value)(v) for v in grid]
 
 
 def percentile(values, q) -> float:
@@ -94,42 +116,40 @@ def machine() -> str:
 # --- 2. kernel side --------------------------------------------------------------------------------------
 
 
-def kernel_side(names, samples: int = 25) -> dict:
+def kernel_side(names, samples: int = 25, rounds: int = 3) -> dict:
+    """``update`` and ``render`` times over each widget's control, interleaved over ``rounds`` rounds."""
     import lecture12.widgets as widgets
 
+    built = {name: getattr(widgets, name)() for name in names}
+    times = {name: {"update": [], "render": [], "refresh": []} for name in names}
+    for _ in range(rounds):
+        for name, widget in built.items():
+            control_name, _, _ = benchmark_control(widget)
+            control = widget.controls[control_name]
+            base = widget.values
+            grid = control_values(control, samples)
+            for value in grid:
+                start = time.perf_counter()
+                widget.update(**{**base, control_name: value})
+                middle = time.perf_counter()
+                widget.render()
+                end = time.perf_counter()
+                times[name]["update"].append((middle - start) * 1e3)
+                times[name]["render"].append((end - middle) * 1e3)
+            for value in grid[::-1]:
+                start = time.perf_counter()
+                control.value = value  # the whole path of a change made in Python: update, render, send
+                times[name]["refresh"].append((time.perf_counter() - start) * 1e3)
     out = {}
-    for name in names:
-        widget = getattr(widgets, name)()
-        control_name, _ = slider_control(widget)
-        control = widget.controls[control_name]
-        grid = np.linspace(control.min, control.max, samples)
-        if hasattr(control, "base"):  # FloatLogSlider: min/max are exponents
-            grid = control.base**grid
-        base = widget.values
-        update_ms, render_ms, refresh_ms = [], [], []
-        for value in grid:
-            value = type(control.value)(value)
-            params = {**base, control_name: value}
-            start = time.perf_counter()
-            widget.update(**params)
-            middle = time.perf_counter()
-            widget.render()
-            end = time.perf_counter()
-            update_ms.append((middle - start) * 1e3)
-            render_ms.append((end - middle) * 1e3)
-        for value in grid[::-1]:
-            start = time.perf_counter()
-            control.value = type(control.value)(value)  # the whole path a slider event takes
-            if hasattr(widget, "flush"):
-                widget.flush()
-            refresh_ms.append((time.perf_counter() - start) * 1e3)
+    for name, t in times.items():
+        total = [u + r for u, r in zip(t["update"], t["render"], strict=True)]
         out[name] = {
-            "update_ms": statistics.median(update_ms),
-            "render_ms": statistics.median(render_ms),
-            "total_ms": statistics.median(u + r for u, r in zip(update_ms, render_ms, strict=True)),
-            "refresh_ms": statistics.median(refresh_ms),
-            "total_p95_ms": percentile([u + r for u, r in zip(update_ms, render_ms, strict=True)], 95),
-            "png_kb": len(widget.png) / 1024,
+            "update_ms": statistics.median(t["update"]),
+            "render_ms": statistics.median(t["render"]),
+            "total_ms": statistics.median(total),
+            "total_p95_ms": percentile(total, 95),
+            "refresh_ms": statistics.median(t["refresh"]),
+            "png_kb": len(built[name].png) / 1024,
         }
     return out
 
@@ -203,7 +223,7 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
 
     import lecture12.widgets as widgets
 
-    sliders = {name: slider_control(getattr(widgets, name)()) for name in names}
+    chosen = {name: benchmark_control(getattr(widgets, name)()) for name in names}
     results: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         layout = benchmark_notebook(Path(tmp) / "bench.ipynb", names)
@@ -221,24 +241,48 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                     cell = browser.cell_locator(page, index)
                     cell.scroll_into_view_if_needed()
                     widget_name = label.split("/")[0]
-                    slider_index = sliders[widget_name][1] if widget_name in sliders else 0
-                    handle = cell.locator(".noUi-handle").nth(slider_index)
                     # the floor's probe watches only its label: the slider's own readout changes at once
                     watched = ".widget-html" if kind == "text" else ".jp-Cell-outputArea"
                     output = cell.locator(watched).first.element_handle()
                     browser.install_probe(page, output, kind)
-                    record = results.setdefault(label, {"latencies": [], "extra_paints": 0})
-                    measured = browser.step_latencies(page, handle, steps)
+                    control_kind, control_index = (
+                        chosen[widget_name][1:] if widget_name in chosen else ("slider", 0)
+                    )
+                    if control_kind == "slider":
+                        handle = cell.locator(".noUi-handle").nth(control_index)
+                        act = browser.slider_keys(page, handle)
+                    elif control_kind == "toggle":
+                        group = cell.locator(".widget-toggle-buttons").nth(control_index)
+                        act = browser.toggle_keys(page, group.locator("button"))
+                    else:
+                        box = cell.locator(".widget-checkbox input[type=checkbox]").nth(control_index)
+                        act = browser.checkbox_keys(page, box)
+                    record = results.setdefault(
+                        label, {"latencies": [], "extra_paints": 0, "control": control_kind}
+                    )
+                    browser.wait_idle(page, settle=0.3)
+                    try:
+                        measured = browser.step_latencies(page, act, steps)
+                    except TimeoutError as error:
+                        cell.screenshot(
+                            path=str(artifacts / f"latency-{label.replace('/', '-')}-timeout.png")
+                        )
+                        raise TimeoutError(f"{label} ({control_kind}): {error}") from None
+                    print(f"{label}: p50 {statistics.median(measured['latencies']):.1f} ms", file=sys.stderr)
                     record["latencies"] += measured["latencies"]
                     record["extra_paints"] += measured["extra_paints"]
                     if round_index == rounds - 1:
                         shot = label.replace("/", "-")
                         cell.screenshot(path=str(artifacts / f"latency-{shot}.png"))
-                        drag = browser.fast_drag(page, handle, presses=25)
+                        if control_kind != "slider":
+                            continue
+                        control = getattr(widgets, widget_name)().controls[chosen[widget_name][0]]
+                        drag = browser.fast_drag(page, handle, presses=drag_presses(handle, control))
+                        browser.wait_idle(page)
                         record["drag"] = drag
                         if kind == "img":
                             record["drag"]["final_figure_ok"] = final_figure_matches(
-                                cell, widget_name, sliders[widget_name][0], drag["final_value"]
+                                cell, widget_name, chosen[widget_name][0], drag["final_value"]
                             )
                         cell.screenshot(path=str(artifacts / f"latency-{shot}-after-drag.png"))
             chromium.close()
@@ -249,15 +293,27 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
         record["p95"] = percentile(record["latencies"], 95)
         record["p50_ratio"] = record["p50"] / floor_p50
         record["p95_ratio"] = record["p95"] / floor_p95
+        record["p95_to_p50_ratio"] = record["p95"] / floor_p50
     return results
+
+
+def drag_presses(handle, control, wanted: int = 25) -> int:
+    """As many presses as fit between the slider's position and the far end of its range (at most 25)."""
+    state = browser.slider_state(handle)
+    room = max(state["max"] - state["now"], state["now"] - state["min"])
+    return max(2, min(wanted, int(round(room / control.step))))
 
 
 def final_figure_matches(cell, name: str, control_name: str, final_value: float) -> bool:
     """Does the image on the page equal a headless render of the widget at the slider's final value?"""
+    import ipywidgets
+
     import lecture12.widgets as widgets
 
     widget = getattr(widgets, name)()
     control = widget.controls[control_name]
+    if isinstance(control, ipywidgets.FloatLogSlider):  # the page's slider moves the exponent
+        final_value = float(f"{control.base**final_value:.12g}")
     value = type(control.value)(final_value)
     shown = image_bytes(cell.locator("img.widget-image").first)
     # the slider's arithmetic in the browser can leave the last digit different; try the neighbours
@@ -265,8 +321,6 @@ def final_figure_matches(cell, name: str, control_name: str, final_value: float)
         if isinstance(control.value, int):
             candidate = int(round(candidate))
         control.value = candidate
-        if hasattr(widget, "flush"):
-            widget.flush()
         if same_pixels(shown, widget.png):
             return True
     return False
@@ -288,10 +342,10 @@ def execute(path: Path, cwd: Path) -> float:
     return time.perf_counter() - start
 
 
-def headless_course(repeats: int) -> dict:
+def headless_course(repeats: int, notebook_dir: Path) -> dict:
     import nbformat
 
-    notebooks = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+    notebooks = sorted(notebook_dir.glob("[0-9][0-9]_*.ipynb"))
     os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
     with tempfile.TemporaryDirectory() as tmp:
         floor_path = Path(tmp) / "floor.ipynb"
@@ -301,7 +355,7 @@ def headless_course(repeats: int) -> dict:
         for _ in range(repeats):
             floors.append(execute(floor_path, Path(tmp)))
             for path in notebooks:
-                times.setdefault(path.name, []).append(execute(path, ROOT / "notebooks"))
+                times.setdefault(path.name, []).append(execute(path, notebook_dir))
         floors.append(execute(floor_path, Path(tmp)))
     floor = statistics.median(floors)
     per_notebook = {name: statistics.median(values) for name, values in times.items()}
@@ -334,20 +388,27 @@ def report(results: dict) -> str:
         b = results["browser"]
         lines += [
             "Slider latency, keydown -> updated figure painted (goal: p50 <= 2x floor, p95 <= 4x floor)",
-            "| widget | steps | p50 ms | p95 ms | p50 / floor | p95 / floor p95 "
-            "| fast drag: presses, figures, "
-            "last figure after last key (ms), final figure right |",
-            "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
+            "| widget | control | steps | p50 ms | p95 ms | p50 / floor p50 | p95 / floor p95 "
+            "| p95 / floor p50 "
+            "| fast drag: presses, figures, last figure after last key (ms), final figure right |",
+            "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
         ]
         for name, r in b.items():
             drag = r.get("drag", {})
             ok = drag.get("final_figure_ok", "-")
-            lines.append(
-                f"| {name} | {len(r['latencies'])} | {r['p50']:.1f} | {r['p95']:.1f} "
-                f"| {r['p50_ratio']:.2f}x | "
-                f"{r['p95_ratio']:.2f}x | {drag.get('presses', '-')}, {drag.get('paints', '-')}, "
-                f"{drag.get('settle_ms', float('nan')):.0f}, {ok} |"
-            )
+            cells = [
+                name,
+                r.get("control", "slider"),
+                str(len(r["latencies"])),
+                f"{r['p50']:.1f}",
+                f"{r['p95']:.1f}",
+                f"{r['p50_ratio']:.2f}x",
+                f"{r['p95_ratio']:.2f}x",
+                f"{r['p95_to_p50_ratio']:.2f}x",
+                f"{drag.get('presses', '-')}, {drag.get('paints', '-')}, "
+                f"{drag.get('settle_ms', float('nan')):.0f}, {ok}",
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     if "headless" in results:
         h = results["headless"]
@@ -368,12 +429,13 @@ def main(argv=None) -> int:
     parser.add_argument("--browser", action="store_true", help="slider latency in Chromium")
     parser.add_argument("--kernel", action="store_true", help="kernel-side update + render time")
     parser.add_argument("--headless", action="store_true", help="execute the course with nbclient")
-    parser.add_argument("--steps", type=int, default=12, help="slider steps per widget per round")
+    parser.add_argument("--steps", type=int, default=15, help="slider steps per widget per round")
     parser.add_argument("--rounds", type=int, default=2, help="rounds over all widgets (interleaved)")
     parser.add_argument("--repeats", type=int, default=1, help="headless executions per notebook")
     parser.add_argument(
         "--widgets", default="", help="comma-separated factory names (default: all that exist)"
     )
+    parser.add_argument("--notebooks", type=Path, default=ROOT / "notebooks", help="the chapter notebooks")
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--artifacts", type=Path, default=ROOT / "test-artifacts")
     args = parser.parse_args(argv)
@@ -390,7 +452,7 @@ def main(argv=None) -> int:
         else:
             results["browser"] = browser_latency(names, args.steps, args.rounds, args.artifacts)
     if args.headless:
-        results["headless"] = headless_course(args.repeats)
+        results["headless"] = headless_course(args.repeats, args.notebooks)
     text = report(results)
     print(text)
     if args.json:

@@ -306,41 +306,89 @@ def slider_state(handle) -> dict:
     )
 
 
-def step_latencies(page, handle, steps: int, *, timeout: float = 5.0, gap: float = 0.12) -> dict:
-    """Press an arrow key ``steps`` times, one at a time, each after the previous figure was painted.
+def slider_keys(page, handle):
+    """A keyboard actuator for a slider: each call presses one arrow key on its focused handle; the
+    direction flips at the ends of the range."""
+    direction = ["ArrowRight"]
 
-    Returns ``{'latencies': [ms, ...], 'extra_paints': n}``; a step that paints nothing in ``timeout`` raises.
-    The direction flips at the end of the slider's range.
-    """
-    handle.focus()
-    direction = "ArrowRight"
-    latencies = []
-    for _ in range(steps):
+    def act() -> None:
         state = slider_state(handle)
         if state["now"] >= state["max"] - 1e-12:
-            direction = "ArrowLeft"
+            direction[0] = "ArrowLeft"
         elif state["now"] <= state["min"] + 1e-12:
-            direction = "ArrowRight"
+            direction[0] = "ArrowRight"
+        handle.focus()
+        page.keyboard.press(direction[0])
+
+    return act
+
+
+def toggle_keys(page, buttons):
+    """A keyboard actuator for ``ipywidgets.ToggleButtons``: focus the next option's button, press Space."""
+
+    def act() -> None:
+        active = buttons.evaluate_all("bs => bs.findIndex(b => b.classList.contains('mod-active'))")
+        buttons.nth((active + 1) % buttons.count()).focus()
+        page.keyboard.press("Space")
+
+    return act
+
+
+def checkbox_keys(page, checkbox):
+    """A keyboard actuator for a checkbox: focus it, press Space."""
+
+    def act() -> None:
+        checkbox.focus()
+        page.keyboard.press("Space")
+
+    return act
+
+
+def keyboard_actuator(page, output):
+    """The first slider, else toggle buttons, else checkbox in ``output`` (a locator), as an actuator.
+
+    Returns ``(kind, act)`` with kind 'slider', 'toggle' or 'checkbox', or ``(None, None)``."""
+    handles = output.locator(".noUi-handle")
+    if handles.count():
+        return "slider", slider_keys(page, handles.first)
+    toggles = output.locator(".widget-toggle-buttons button")
+    if toggles.count() > 1:
+        return "toggle", toggle_keys(page, toggles)
+    checkboxes = output.locator(".widget-checkbox input[type=checkbox]")
+    if checkboxes.count():
+        return "checkbox", checkbox_keys(page, checkboxes.first)
+    return None, None
+
+
+def step_latencies(page, act, steps: int, *, timeout: float = 5.0, gap: float = 0.12) -> dict:
+    """Call the actuator ``act`` (one key press) ``steps`` times, each after the previous figure painted.
+
+    Returns ``{'latencies': [ms, ...], 'extra_paints': n}``; a step that paints nothing in ``timeout`` raises.
+    """
+    latencies = []
+    start = probe_state(page)
+    for _ in range(steps):
         before = probe_state(page)
-        page.keyboard.press(direction)
+        act()
         deadline = time.monotonic() + timeout
         while True:
             now = probe_state(page)
             if len(now["paints"]) > len(before["paints"]) and len(now["keys"]) > len(before["keys"]):
                 break
             if time.monotonic() > deadline:
-                raise TimeoutError(f"no figure update within {timeout} s of {direction}")
+                raise TimeoutError(f"no figure update within {timeout} s of a key press")
             page.wait_for_timeout(2)
-        latencies.append(now["paints"][len(before["paints"])] - now["keys"][len(before["keys"])])
+        latencies.append(now["paints"][len(before["paints"])] - now["keys"][-1])
         page.wait_for_timeout(gap * 1000)
     final = probe_state(page)
-    return {"latencies": latencies, "extra_paints": len(final["paints"]) - len(final["keys"])}
+    paints = len(final["paints"]) - len(start["paints"])
+    return {"latencies": latencies, "extra_paints": paints - steps}
 
 
 def fast_drag(page, handle, presses: int, *, interval: float = 0.016, quiet: float = 1.5) -> dict:
-    """Press an arrow key ``presses`` times ``interval`` s apart (a fast drag), then wait until nothing
-    has painted for ``quiet`` s. Returns how many figures were painted and when the last one was, after
-    the last key press (ms), and the slider's final value."""
+    """Press an arrow key ``presses`` times ``interval`` s apart on a slider handle (a fast drag), then wait
+    until nothing has painted for ``quiet`` s. Returns how many figures were painted, when the last one was
+    after the last key press (ms), and the slider's final value."""
     handle.focus()
     state = slider_state(handle)
     direction = "ArrowRight" if state["now"] <= (state["min"] + state["max"]) / 2 else "ArrowLeft"
