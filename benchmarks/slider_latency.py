@@ -276,8 +276,12 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                         cell.screenshot(path=str(artifacts / f"latency-{shot}.png"))
                         if control_kind != "slider":
                             continue
-                        control = getattr(widgets, widget_name)().controls[chosen[widget_name][0]]
-                        drag = browser.fast_drag(page, handle, presses=drag_presses(handle, control))
+                        if widget_name in chosen:
+                            control = getattr(widgets, widget_name)().controls[chosen[widget_name][0]]
+                            presses = drag_presses(handle, control.step)
+                        else:  # the floor and interact sliders: step 0.1 over [0.1, 5]
+                            presses = drag_presses(handle, 0.1)
+                        drag = browser.fast_drag(page, handle, presses=presses)
                         browser.wait_idle(page)
                         record["drag"] = drag
                         if kind == "img":
@@ -297,11 +301,11 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
     return results
 
 
-def drag_presses(handle, control, wanted: int = 25) -> int:
+def drag_presses(handle, step: float, wanted: int = 25) -> int:
     """As many presses as fit between the slider's position and the far end of its range (at most 25)."""
     state = browser.slider_state(handle)
     room = max(state["max"] - state["now"], state["now"] - state["min"])
-    return max(2, min(wanted, int(round(room / control.step))))
+    return max(2, min(wanted, int(round(room / step))))
 
 
 def final_figure_matches(cell, name: str, control_name: str, final_value: float) -> bool:

@@ -320,6 +320,10 @@ def slider_keys(page, handle):
         handle.focus()
         page.keyboard.press(direction[0])
 
+    def flip() -> None:
+        direction[0] = "ArrowLeft" if direction[0] == "ArrowRight" else "ArrowRight"
+
+    act.flip = flip  # for a step that changed nothing (a value past where the figure saturates)
     return act
 
 
@@ -360,14 +364,16 @@ def keyboard_actuator(page, output):
     return None, None
 
 
-def step_latencies(page, act, steps: int, *, timeout: float = 5.0, gap: float = 0.12) -> dict:
+def step_latencies(page, act, steps: int, *, timeout: float = 1.0, gap: float = 0.12) -> dict:
     """Call the actuator ``act`` (one key press) ``steps`` times, each after the previous figure painted.
 
-    Returns ``{'latencies': [ms, ...], 'extra_paints': n}``; a step that paints nothing in ``timeout`` raises.
+    Returns ``{'latencies': [ms, ...], 'extra_paints': n}``. A key press that paints nothing in ``timeout``
+    turns a slider round once; after 40 such presses in a row it raises.
     """
     latencies = []
     start = probe_state(page)
-    for _ in range(steps):
+    misses = 0
+    while len(latencies) < steps:
         before = probe_state(page)
         act()
         deadline = time.monotonic() + timeout
@@ -376,8 +382,17 @@ def step_latencies(page, act, steps: int, *, timeout: float = 5.0, gap: float = 
             if len(now["paints"]) > len(before["paints"]) and len(now["keys"]) > len(before["keys"]):
                 break
             if time.monotonic() > deadline:
-                raise TimeoutError(f"no figure update within {timeout} s of a key press")
+                break
             page.wait_for_timeout(2)
+        if len(now["paints"]) == len(before["paints"]):
+            # nothing changed: past this value the figure may not change any more; turn round, once
+            misses += 1
+            if misses > 40 or not hasattr(act, "flip"):
+                raise TimeoutError(f"no figure update within {timeout} s of a key press")
+            if misses == 1:
+                act.flip()
+            continue
+        misses = 0
         latencies.append(now["paints"][len(before["paints"])] - now["keys"][-1])
         page.wait_for_timeout(gap * 1000)
     final = probe_state(page)
