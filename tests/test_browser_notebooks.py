@@ -75,30 +75,35 @@ def check_notebook(page, server, path: Path) -> None:
         failed = cell.locator(ERROR_STATUS)
         assert failed.count() == 0, f"{path.name} cell {index}: {failed.first.inner_text()}"
 
-    # the first demo with a slider: move it with the keyboard, the figure must change
+    # the first demo with a slider (else toggle buttons, else a checkbox): operate it with the keyboard
     for index in demos:
         cell = browser.cell_locator(page, index)
-        handles = cell.locator(".noUi-handle")
-        if handles.count():
+        kind, act = browser.keyboard_actuator(page, cell)
+        if kind == "slider":
             break
     else:
-        pytest.fail(f"{path.name}: no demo has a slider")
+        for index in demos:
+            cell = browser.cell_locator(page, index)
+            kind, act = browser.keyboard_actuator(page, cell)
+            if kind:
+                break
+        else:
+            pytest.fail(f"{path.name}: no demo has a slider, toggle buttons or a checkbox")
     cell.scroll_into_view_if_needed()
     image = cell.locator("img.widget-image").first
-    handle = handles.first
     before_src = image.get_attribute("src")
     before_png = image.screenshot(path=str(ARTIFACTS / f"{path.stem}-demo-before.png"))
-    state = browser.slider_state(handle)
-    key = "ArrowRight" if state["now"] < state["max"] else "ArrowLeft"
-    handle.focus()
-    for _ in range(3):
-        page.keyboard.press(key)
+    handle = cell.locator(".noUi-handle").first if kind == "slider" else None
+    state = browser.slider_state(handle) if handle else None
+    for _ in range(3 if kind == "slider" else 1):
+        act()
     page.wait_for_function(
         "([img, src]) => img.getAttribute('src') !== src", arg=[image.element_handle(), before_src]
     )
     browser.wait_idle(page, settle=0.5)
     after_png = image.screenshot(path=str(ARTIFACTS / f"{path.stem}-demo-after.png"))
-    assert browser.slider_state(handle)["now"] != state["now"], "the slider did not move"
+    if handle:
+        assert browser.slider_state(handle)["now"] != state["now"], "the slider did not move"
     assert after_png != before_png, f"{path.name}: the figure's pixels did not change"
     assert not browser.errors_on_page(page)
     assert cell.locator("img.widget-image").count() == 1

@@ -46,7 +46,7 @@ def test_builds_with_a_status_and_a_png(widget):
     assert widget.controls, "an interactive needs at least one control"
     assert widget.main_parameter in widget.controls
     assert widget.status_text and not widget.status_text.startswith("error")
-    assert bytes(widget.image.value).startswith(PNG_MAGIC)
+    assert widget.png.startswith(PNG_MAGIC)
     assert "application/vnd.jupyter.widget-view+json" in widget._repr_mimebundle_()
 
 
@@ -67,8 +67,8 @@ def test_every_control_over_its_whole_range(widget):
                 control.value = value
             assert widget.status_text, f"{name}={value!r}: empty status"
             assert not widget.status_text.startswith("error"), f"{name}={value!r}: {widget.status_text}"
-            assert bytes(widget.image.value).startswith(PNG_MAGIC)
-            images.add(bytes(widget.image.value))
+            assert widget.png.startswith(PNG_MAGIC)
+            images.add(widget.png)
         assert len(images) > 1, f"moving {name!r} across its range never changed the figure"
         control.value = defaults[name]
     # updated in place: same figure, same artists
