@@ -1,0 +1,468 @@
+"""How fast do the course's sliders feel, and how fast does the course run headless?
+
+Three measurements, each against a reference measured in the same run (the machines are shared and noisy,
+so only medians and ratios to a same-run reference mean anything):
+
+1. Slider latency in real Chromium + JupyterLab (``--browser``): for every chapter widget in
+   ``lecture12.widgets.FACTORIES`` that exists, the time from the ``keydown`` on its main slider to the frame
+   that paints the updated figure (method: ``tests/browser.py``, "latency probe"). References on the same
+   page: the FLOOR (a slider wired to an HTML label: the bare round trip) and the USUAL PATTERN
+   (``ipywidgets.interact`` redrawing a same-size figure through the inline backend). Also a fast drag:
+   many key presses 16 ms apart; it reports how many figures were painted, when the last one was and
+   whether it shows the final value.
+2. Kernel side (``--kernel``): ``update(**params)`` and ``render()`` time of every widget over its slider.
+3. Headless course (``--headless``): every ``notebooks/NN_*.ipynb`` executed with nbclient, against the
+   floor of executing a notebook that only imports ``lecture12``.
+
+Run from the repository root::
+
+    PYTHONPATH=$PWD python benchmarks/slider_latency.py            # all three
+    PYTHONPATH=$PWD python benchmarks/slider_latency.py --browser --steps 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import importlib.util
+import io
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+import browser  # noqa: E402  (tests/browser.py, the shared harness)
+
+FIGSIZE = (7.2, 3.0)
+
+
+def available_factories() -> list[str]:
+    from lecture12.widgets import FACTORIES
+
+    return [
+        name
+        for name, (module, _) in FACTORIES.items()
+        if importlib.util.find_spec(f"lecture12.widgets.{module}")
+    ]
+
+
+SLIDERS = ("FloatSlider", "IntSlider", "FloatLogSlider")
+
+
+def benchmark_control(widget) -> tuple[str, str, int]:
+    """The control the benchmark moves: the main parameter if it is a slider, else the first slider, else
+    toggle buttons or a checkbox. Returns its name, its kind ('slider', 'toggle', 'checkbox') and its index
+    among the widget's controls of that kind (their order on the page)."""
+    import ipywidgets
+
+    def kind_of(control):
+        if isinstance(control, ipywidgets.FloatSlider | ipywidgets.IntSlider | ipywidgets.FloatLogSlider):
+            return "slider"
+        if isinstance(control, ipywidgets.ToggleButtons):
+            return "toggle"
+        if isinstance(control, ipywidgets.Checkbox):
+            return "checkbox"
+        return None
+
+    kinds = {name: kind_of(control) for name, control in widget.controls.items()}
+    for wanted in ("slider", "toggle", "checkbox"):
+        names = [name for name, kind in kinds.items() if kind == wanted]
+        if names:
+            name = widget.main_parameter if widget.main_parameter in names else names[0]
+            return name, wanted, names.index(name)
+    raise LookupError(f"{type(widget).__name__} has no slider, toggle or checkbox")
+
+
+def control_values(control, samples: int) -> list:
+    """Values across a control's range: a grid for a slider, every option for the others."""
+    if hasattr(control, "options"):
+        return [option[1] if isinstance(option, tuple) else option for option in control.options]
+    if not hasattr(control, "min"):
+        return [not control.value, control.value]
+    grid = np.linspace(control.min, control.max, samples)
+    if hasattr(control, "base"):  # FloatLogSlider: min/max are exponents
+        grid = control.base**grid
+    return [type(control.value)(v) for v in grid]
+
+
+def percentile(values, q) -> float:
+    return float(np.percentile(np.asarray(values, dtype=float), q))
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
+    system = f"{platform.system()} {platform.release()}"
+    return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, {system}, load average {load}"
+
+
+# --- 2. kernel side --------------------------------------------------------------------------------------
+
+
+def kernel_side(names, samples: int = 25, rounds: int = 3) -> dict:
+    """``update`` and ``render`` times over each widget's control, interleaved over ``rounds`` rounds."""
+    import lecture12.widgets as widgets
+
+    built = {name: getattr(widgets, name)() for name in names}
+    times = {name: {"update": [], "render": [], "refresh": []} for name in names}
+    for _ in range(rounds):
+        for name, widget in built.items():
+            control_name, _, _ = benchmark_control(widget)
+            control = widget.controls[control_name]
+            base = widget.values
+            grid = control_values(control, samples)
+            for value in grid:
+                start = time.perf_counter()
+                widget.update(**{**base, control_name: value})
+                middle = time.perf_counter()
+                widget.render()
+                end = time.perf_counter()
+                times[name]["update"].append((middle - start) * 1e3)
+                times[name]["render"].append((end - middle) * 1e3)
+            for value in grid[::-1]:
+                start = time.perf_counter()
+                control.value = value  # the whole path of a change made in Python: update, render, send
+                times[name]["refresh"].append((time.perf_counter() - start) * 1e3)
+    out = {}
+    for name, t in times.items():
+        total = [u + r for u, r in zip(t["update"], t["render"], strict=True)]
+        out[name] = {
+            "update_ms": statistics.median(t["update"]),
+            "render_ms": statistics.median(t["render"]),
+            "total_ms": statistics.median(total),
+            "total_p95_ms": percentile(total, 95),
+            "refresh_ms": statistics.median(t["refresh"]),
+            "png_kb": len(built[name].png) / 1024,
+        }
+    return out
+
+
+# --- 1. slider latency in the browser -------------------------------------------------------------------
+
+FLOOR_CELL = """\
+floor_slider = W.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1, description="floor k")
+floor_label = W.HTML("k = 0.80")
+floor_slider.observe(lambda change: setattr(floor_label, "value", f"k = {change['new']:.2f}"), names="value")
+W.VBox([floor_slider, floor_label])"""
+
+INTERACT_CELL = f"""\
+t = np.linspace(0, 5, 251)
+def show(k=0.8):
+    fig, ax = plt.subplots(figsize={FIGSIZE}, dpi=100, layout="constrained")
+    ax.axhline(0, color="0.3", ls="--", lw=1, label="target")
+    ax.plot(t, np.exp(-k * t), lw=2, label="x(t)")
+    ax.set_xlim(0, 5); ax.set_ylim(-0.05, 1.05); ax.set_xlabel("t [s]"); ax.set_ylabel("x(t)")
+    ax.legend(loc="upper right")
+    plt.show()
+W.interact(show, k=W.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1));"""
+
+
+def benchmark_notebook(path: Path, names) -> list[tuple[str, str]]:
+    """Write the benchmark notebook; returns ``(label, probe kind)`` per cell after the import cell."""
+    import nbformat
+
+    cells = [
+        nbformat.v4.new_code_cell(
+            "%matplotlib inline\nimport ipywidgets as W\nimport matplotlib.pyplot as plt\n"
+            "import numpy as np\nfrom lecture12 import widgets"
+        ),
+        nbformat.v4.new_code_cell(FLOOR_CELL),
+        nbformat.v4.new_code_cell(INTERACT_CELL),
+    ]
+    layout = [("floor", "text"), ("interact", "newimg")]
+    for name in names:
+        cells.append(nbformat.v4.new_code_cell(f"widgets.{name}()"))
+        layout.append((name, "img"))
+        # the same widget without frames rendered ahead: every step renders live
+        cells.append(nbformat.v4.new_code_cell(f"cold = widgets.{name}()\ncold.precompute = 0\ncold"))
+        layout.append((f"{name}/live", "img"))
+    notebook = nbformat.v4.new_notebook(cells=cells)
+    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(notebook, path)
+    return layout
+
+
+def image_bytes(img) -> bytes:
+    data = img.evaluate(
+        """async img => { const r = await fetch(img.src); const b = new Uint8Array(await r.arrayBuffer());
+        let s = '';
+        for (let i = 0; i < b.length; i += 8192) s += String.fromCharCode(...b.subarray(i, i + 8192));
+        return btoa(s); }"""
+    )
+    return base64.b64decode(data)
+
+
+def same_pixels(a: bytes, b: bytes) -> bool:
+    from PIL import Image
+
+    first = np.asarray(Image.open(io.BytesIO(a)).convert("RGB"), dtype=int)
+    second = np.asarray(Image.open(io.BytesIO(b)).convert("RGB"), dtype=int)
+    # a lossy encoding may differ by a few levels; a different figure differs by far more
+    return first.shape == second.shape and float(np.abs(first - second).mean()) < 0.5
+
+
+def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
+    from playwright.sync_api import sync_playwright
+
+    import lecture12.widgets as widgets
+
+    chosen = {name: benchmark_control(getattr(widgets, name)()) for name in names}
+    results: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        layout = benchmark_notebook(Path(tmp) / "bench.ipynb", names)
+        with browser.LabServer(tmp) as server, sync_playwright() as p:
+            chromium = browser.launch_chromium(p)
+            page = chromium.new_page(viewport={"width": 1280, "height": 1000})
+            browser.open_notebook(page, server, "bench.ipynb")
+            browser.run_all_cells(page)
+            page.wait_for_timeout(1500)
+            errors = browser.errors_on_page(page)
+            if errors:
+                raise RuntimeError("the benchmark notebook failed:\n" + "\n".join(errors))
+            for round_index in range(rounds):
+                for index, (label, kind) in enumerate(layout, start=1):
+                    cell = browser.cell_locator(page, index)
+                    cell.scroll_into_view_if_needed()
+                    widget_name = label.split("/")[0]
+                    # the floor's probe watches only its label: the slider's own readout changes at once
+                    watched = ".widget-html" if kind == "text" else ".jp-Cell-outputArea"
+                    output = cell.locator(watched).first.element_handle()
+                    browser.install_probe(page, output, kind)
+                    control_kind, control_index = (
+                        chosen[widget_name][1:] if widget_name in chosen else ("slider", 0)
+                    )
+                    if control_kind == "slider":
+                        handle = cell.locator(".noUi-handle").nth(control_index)
+                        act = browser.slider_keys(page, handle)
+                    elif control_kind == "toggle":
+                        group = cell.locator(".widget-toggle-buttons").nth(control_index)
+                        act = browser.toggle_keys(page, group.locator("button"))
+                    else:
+                        box = cell.locator(".widget-checkbox input[type=checkbox]").nth(control_index)
+                        act = browser.checkbox_keys(page, box)
+                    record = results.setdefault(
+                        label, {"latencies": [], "extra_paints": 0, "control": control_kind}
+                    )
+                    browser.wait_idle(page, settle=0.3)
+                    try:
+                        measured = browser.step_latencies(page, act, steps)
+                    except TimeoutError as error:
+                        cell.screenshot(
+                            path=str(artifacts / f"latency-{label.replace('/', '-')}-timeout.png")
+                        )
+                        raise TimeoutError(f"{label} ({control_kind}): {error}") from None
+                    print(f"{label}: p50 {statistics.median(measured['latencies']):.1f} ms", file=sys.stderr)
+                    record["latencies"] += measured["latencies"]
+                    record["extra_paints"] += measured["extra_paints"]
+                    if round_index == rounds - 1:
+                        shot = label.replace("/", "-")
+                        cell.screenshot(path=str(artifacts / f"latency-{shot}.png"))
+                        if control_kind != "slider":
+                            continue
+                        if widget_name in chosen:
+                            control = getattr(widgets, widget_name)().controls[chosen[widget_name][0]]
+                            presses = drag_presses(handle, control.step)
+                        else:  # the floor and interact sliders: step 0.1 over [0.1, 5]
+                            presses = drag_presses(handle, 0.1)
+                        drag = browser.fast_drag(page, handle, presses=presses)
+                        browser.wait_idle(page)
+                        record["drag"] = drag
+                        if kind == "img":
+                            record["drag"]["final_figure_ok"] = final_figure_matches(
+                                cell, widget_name, chosen[widget_name][0], drag["final_value"]
+                            )
+                        cell.screenshot(path=str(artifacts / f"latency-{shot}-after-drag.png"))
+            chromium.close()
+    floor = results["floor"]["latencies"]
+    floor_p50, floor_p95 = statistics.median(floor), percentile(floor, 95)
+    for record in results.values():
+        record["p50"] = statistics.median(record["latencies"])
+        record["p95"] = percentile(record["latencies"], 95)
+        record["p50_ratio"] = record["p50"] / floor_p50
+        record["p95_ratio"] = record["p95"] / floor_p95
+        record["p95_to_p50_ratio"] = record["p95"] / floor_p50
+    return results
+
+
+def drag_presses(handle, step: float, wanted: int = 25) -> int:
+    """As many presses as fit between the slider's position and the far end of its range (at most 25)."""
+    state = browser.slider_state(handle)
+    room = max(state["max"] - state["now"], state["now"] - state["min"])
+    return max(2, min(wanted, int(round(room / step))))
+
+
+def final_figure_matches(cell, name: str, control_name: str, final_value: float) -> bool:
+    """Does the image on the page equal a headless render of the widget at the slider's final value?"""
+    import ipywidgets
+
+    import lecture12.widgets as widgets
+
+    widget = getattr(widgets, name)()
+    control = widget.controls[control_name]
+    if isinstance(control, ipywidgets.FloatLogSlider):  # the page's slider moves the exponent
+        final_value = float(f"{control.base**final_value:.12g}")
+    value = type(control.value)(final_value)
+    shown = image_bytes(cell.locator("img.widget-image").first)
+    # the slider's arithmetic in the browser can leave the last digit different; try the neighbours
+    for candidate in (value, float(np.nextafter(value, np.inf)), float(np.nextafter(value, -np.inf))):
+        if isinstance(control.value, int):
+            candidate = int(round(candidate))
+        control.value = candidate
+        if same_pixels(shown, widget.png):
+            return True
+    return False
+
+
+# --- 3. headless course ---------------------------------------------------------------------------------
+
+
+def execute(path: Path, cwd: Path) -> float:
+    import nbclient
+    import nbformat
+
+    notebook = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(
+        notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": cwd}}
+    )
+    start = time.perf_counter()
+    client.execute()
+    return time.perf_counter() - start
+
+
+def headless_course(repeats: int, notebook_dir: Path) -> dict:
+    import nbformat
+
+    notebooks = sorted(notebook_dir.glob("[0-9][0-9]_*.ipynb"))
+    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    with tempfile.TemporaryDirectory() as tmp:
+        floor_path = Path(tmp) / "floor.ipynb"
+        floor_nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("import lecture12")])
+        nbformat.write(floor_nb, floor_path)
+        floors, times = [], {}
+        for _ in range(repeats):
+            floors.append(execute(floor_path, Path(tmp)))
+            for path in notebooks:
+                times.setdefault(path.name, []).append(execute(path, notebook_dir))
+        floors.append(execute(floor_path, Path(tmp)))
+    floor = statistics.median(floors)
+    per_notebook = {name: statistics.median(values) for name, values in times.items()}
+    return {
+        "floor_s": floor,
+        "notebooks": {name: {"s": s, "ratio": s / floor} for name, s in per_notebook.items()},
+        "total_s": sum(per_notebook.values()),
+    }
+
+
+# --- report ---------------------------------------------------------------------------------------------
+
+
+def report(results: dict) -> str:
+    lines = [f"machine: {results['machine']}", f"command: {results['command']}", ""]
+    if "kernel" in results:
+        lines += [
+            "Kernel-side update (median over the slider's range; goal update + render <= 15 ms)",
+            "| widget | update ms | render ms | total ms | total p95 ms | slider event -> image ms "
+            "| image kB |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        ]
+        for name, r in results["kernel"].items():
+            lines.append(
+                f"| {name} | {r['update_ms']:.2f} | {r['render_ms']:.2f} | {r['total_ms']:.2f} | "
+                f"{r['total_p95_ms']:.2f} | {r['refresh_ms']:.2f} | {r['png_kb']:.1f} |"
+            )
+        lines.append("")
+    if "browser" in results:
+        b = results["browser"]
+        lines += [
+            "Slider latency, keydown -> updated figure painted (goal: p50 <= 2x floor, p95 <= 4x floor)",
+            "| widget | control | steps | p50 ms | p95 ms | p50 / floor p50 | p95 / floor p95 "
+            "| p95 / floor p50 "
+            "| fast drag: presses, figures, last figure after last key (ms), final figure right |",
+            "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        ]
+        for name, r in b.items():
+            drag = r.get("drag", {})
+            ok = drag.get("final_figure_ok", "-")
+            cells = [
+                name,
+                r.get("control", "slider"),
+                str(len(r["latencies"])),
+                f"{r['p50']:.1f}",
+                f"{r['p95']:.1f}",
+                f"{r['p50_ratio']:.2f}x",
+                f"{r['p95_ratio']:.2f}x",
+                f"{r['p95_to_p50_ratio']:.2f}x",
+                f"{drag.get('presses', '-')}, {drag.get('paints', '-')}, "
+                f"{drag.get('settle_ms', float('nan')):.0f}, {ok}",
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    if "headless" in results:
+        h = results["headless"]
+        lines += [
+            f"Headless course (nbclient; floor = a kernel that imports lecture12: {h['floor_s']:.2f} s; "
+            "goal <= 1.5x per notebook)",
+            "| notebook | s | / floor |",
+            "| --- | ---: | ---: |",
+        ]
+        for name, r in h["notebooks"].items():
+            lines.append(f"| {name} | {r['s']:.2f} | {r['ratio']:.2f}x |")
+        lines.append(f"| total | {h['total_s']:.2f} | |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--browser", action="store_true", help="slider latency in Chromium")
+    parser.add_argument("--kernel", action="store_true", help="kernel-side update + render time")
+    parser.add_argument("--headless", action="store_true", help="execute the course with nbclient")
+    parser.add_argument("--steps", type=int, default=15, help="slider steps per widget per round")
+    parser.add_argument("--rounds", type=int, default=2, help="rounds over all widgets (interleaved)")
+    parser.add_argument("--repeats", type=int, default=1, help="headless executions per notebook")
+    parser.add_argument(
+        "--widgets", default="", help="comma-separated factory names (default: all that exist)"
+    )
+    parser.add_argument("--notebooks", type=Path, default=ROOT / "notebooks", help="the chapter notebooks")
+    parser.add_argument("--json", type=Path, help="also write the raw results here")
+    parser.add_argument("--artifacts", type=Path, default=ROOT / "test-artifacts")
+    args = parser.parse_args(argv)
+    if not (args.browser or args.kernel or args.headless):
+        args.browser = args.kernel = args.headless = True
+    names = [n for n in args.widgets.split(",") if n] or available_factories()
+    args.artifacts.mkdir(parents=True, exist_ok=True)
+    results: dict = {"machine": machine(), "command": " ".join(["python", *sys.argv])}
+    if args.kernel:
+        results["kernel"] = kernel_side(names)
+    if args.browser:
+        if not browser.chromium_available():
+            print(f"{browser.CHROMIUM} is missing; skipping the browser measurement", file=sys.stderr)
+        else:
+            results["browser"] = browser_latency(names, args.steps, args.rounds, args.artifacts)
+    if args.headless:
+        results["headless"] = headless_course(args.repeats, args.notebooks)
+    text = report(results)
+    print(text)
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
