@@ -12,6 +12,7 @@ Run: ``python benchmarks/simulate_speed.py [--repeats 15] [--write benchmarks/RE
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
 import time
@@ -122,7 +123,7 @@ def main() -> None:
         "",
         f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
         f"numpy {np.__version__}, scipy {scipy.__version__}, control {control.__version__}.",
-        "Command: `python benchmarks/simulate_speed.py "
+        f"Command: `{_blas_prefix()}python benchmarks/simulate_speed.py "
         f"--repeats {args.repeats} --write benchmarks/RESULTS.md`",
         "",
         "| method | median time [ms] | time / forced_response | max error |",
@@ -135,6 +136,11 @@ def main() -> None:
     print(text)
     if args.write:
         _replace_section(args.write, "## simulate() vs python-control and scipy", text)
+
+
+def _blas_prefix() -> str:
+    threads = os.environ.get("OPENBLAS_NUM_THREADS")
+    return f"OPENBLAS_NUM_THREADS={threads} " if threads else ""
 
 
 def _replace_section(path: str, heading: str, text: str) -> None:
