@@ -30,7 +30,7 @@ def demo_cells(path: Path) -> list[int]:
     return [i for i, cell in enumerate(cells) if "demo" in cell.get("metadata", {}).get("tags", [])]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def lab():
     if not browser.chromium_available():
         message = f"{browser.CHROMIUM} is missing (apt-get install chromium)"
