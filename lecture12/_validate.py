@@ -96,20 +96,22 @@ def integer(value, name: str, *, minimum: int | None = None) -> int:
 
 
 def symmetric_psd(value, name: str, *, size: int) -> np.ndarray:
-    array = square(value, name, size=size)
-    _symmetric(array, name)
-    smallest = float(np.linalg.eigvalsh(array).min())
-    if smallest < -DEFINITENESS_TOL * max(1.0, np.abs(array).max()):
-        raise ValueError(f"{name} must be positive semidefinite, but it has an eigenvalue {smallest:.3g} < 0")
-    return array
+    return _definite(value, name, size=size, strict=False)
 
 
 def symmetric_pd(value, name: str, *, size: int) -> np.ndarray:
+    return _definite(value, name, size=size, strict=True)
+
+
+def _definite(value, name: str, *, size: int, strict: bool) -> np.ndarray:
     array = square(value, name, size=size)
     _symmetric(array, name)
     smallest = float(np.linalg.eigvalsh(array).min())
-    if smallest <= DEFINITENESS_TOL * max(1.0, np.abs(array).max()):
+    margin = DEFINITENESS_TOL * max(1.0, float(np.abs(array).max()))
+    if strict and smallest <= margin:
         raise ValueError(f"{name} must be positive definite, but its smallest eigenvalue is {smallest:.3g}")
+    if not strict and smallest < -margin:
+        raise ValueError(f"{name} must be positive semidefinite, but it has an eigenvalue {smallest:.3g} < 0")
     return array
 
 
