@@ -37,9 +37,11 @@ def _lab(args: argparse.Namespace) -> int:
         command += ["--no-browser", f"--ip={args.ip}"]
     if args.port:
         command.append(f"--port={args.port}")
-    start = folder / "00_index.ipynb"
-    if start.exists():
-        command.append(str(start))
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        command.append("--allow-root")  # containers and CI boxes run as root; Jupyter refuses otherwise
+    first_chapter = sorted(folder.glob("00_*.ipynb"))
+    if first_chapter:  # open the course on chapter 0; the file browser lists the rest
+        command.append(str(first_chapter[0].resolve()))
     return subprocess.call(command, env=kernel_environment())
 
 

@@ -30,6 +30,16 @@ def test_lab_starts_jupyterlab_on_the_notebooks(monkeypatch):
     assert command[:4] == [sys.executable, "-m", "jupyter", "lab"]
     assert f"--ServerApp.root_dir={cli.NOTEBOOKS}" in command
     assert "--no-browser" in command and "--port=8899" in command and "--ip=127.0.0.1" in command
+    assert command[-1] == str(cli.NOTEBOOKS / "00_you_know_the_physics.ipynb")
+
+
+@pytest.mark.parametrize(("uid", "allowed"), [(0, True), (1000, False)])
+def test_lab_runs_as_root_only_with_allow_root(monkeypatch, uid, allowed):
+    calls = []
+    monkeypatch.setattr(subprocess, "call", lambda command, env=None: calls.append(command) or 0)
+    monkeypatch.setattr(cli.os, "geteuid", lambda: uid)
+    cli.main(["lab", "--no-browser"])
+    assert ("--allow-root" in calls[0]) is allowed
 
 
 def test_lab_kernels_get_one_blas_thread_unless_chosen(monkeypatch):
