@@ -14,14 +14,19 @@ SYMMETRY_TOL = 1e-9
 DEFINITENESS_TOL = 1e-10
 
 
+def _float_array(value, name: str, kind: str, numeric_kind: str) -> np.ndarray:
+    """``np.array(value, dtype=float)``, with a TypeError naming the argument for None or non-numbers."""
+    if value is None:
+        raise TypeError(f"{name} must be {kind}, got None")
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise TypeError(f"{name} must be {numeric_kind}, got {type(value).__name__}: {error}") from None
+
+
 def matrix(value, name: str, *, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
     """Return ``value`` as a finite 2-D float array, promoting scalars to 1x1 and vectors to a row."""
-    if value is None:
-        raise TypeError(f"{name} must be a matrix (a number, list or numpy array), got None")
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise TypeError(f"{name} must be a matrix of numbers, got {type(value).__name__}: {error}") from None
+    array = _float_array(value, name, "a matrix (a number, list or numpy array)", "a matrix of numbers")
     if array.ndim == 0:
         array = array.reshape(1, 1)
     elif array.ndim == 1:
@@ -51,12 +56,7 @@ def square(value, name: str, *, size: int | None = None) -> np.ndarray:
 
 def vector(value, name: str, *, size: int | None = None) -> np.ndarray:
     """Return ``value`` as a finite 1-D float array (a scalar becomes length 1)."""
-    if value is None:
-        raise TypeError(f"{name} must be a vector of numbers, got None")
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise TypeError(f"{name} must be a vector of numbers, got {type(value).__name__}: {error}") from None
+    array = _float_array(value, name, "a vector of numbers", "a vector of numbers")
     if array.ndim == 0:
         array = array.reshape(1)
     elif array.ndim == 2 and 1 in array.shape:

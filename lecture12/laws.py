@@ -7,7 +7,7 @@ integral, is part of the simulated state (see :func:`lecture12.simulate.simulate
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import control
 import numpy as np
@@ -71,12 +71,18 @@ def tracking_law(x, xdot, x_d, xdot_d, xddot_d, kp, kd) -> float:
     >>> tracking_law(1.0, 0.0, x_d=1.0, xdot_d=0.0, xddot_d=-0.5, kp=4.0, kd=2.0)
     -0.5
     """
-    values = [_validate.scalar(v, name) for v, name in ((x, "x"), (xdot, "xdot"), (x_d, "x_d"))]
-    xdot_d = _validate.scalar(xdot_d, "xdot_d")
-    xddot_d = _validate.scalar(xddot_d, "xddot_d")
-    kp = _validate.scalar(kp, "kp")
-    kd = _validate.scalar(kd, "kd")
-    x, xdot, x_d = values
+    x, xdot, x_d, xdot_d, xddot_d, kp, kd = (
+        _validate.scalar(value, name)
+        for value, name in (
+            (x, "x"),
+            (xdot, "xdot"),
+            (x_d, "x_d"),
+            (xdot_d, "xdot_d"),
+            (xddot_d, "xddot_d"),
+            (kp, "kp"),
+            (kd, "kd"),
+        )
+    )
     return -kp * (x - x_d) - kd * (xdot - xdot_d) + xddot_d
 
 
@@ -278,8 +284,6 @@ class StateFeedback:
         object.__setattr__(self, "x_e", x_e)
         object.__setattr__(self, "u_e", u_e)
 
-    n_states = 0
-
     def __call__(self, t, x) -> np.ndarray:
         return self.u_e - self.K @ (np.asarray(x, dtype=float) - self.x_e)
 
@@ -322,8 +326,6 @@ class TimeVaryingFeedback:
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "dt", _validate.scalar(self.dt, "dt", positive=True))
 
-    n_states = 0
-
     def __call__(self, t, x) -> np.ndarray:
         step = min(int(np.floor(t / self.dt + 1e-9)), self.K.shape[0] - 1)
         return -self.K[step] @ np.asarray(x, dtype=float)
@@ -355,7 +357,6 @@ class PID:
     ki: float = 0.0
     feedforward: bool = False
     integral0: float = 0.0
-    n_states: int = field(default=1, init=False, repr=False)
 
     def __post_init__(self):
         for name in ("kp", "kd", "ki", "integral0"):
