@@ -5,7 +5,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 OUT    ?= dist
 
-.PHONY: lab test lint unit install chromium student slides clean
+.PHONY: lab test lint unit install node chromium student slides clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -13,7 +13,21 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -e '.[test]'
 	touch $(STAMP)
 
-install: $(STAMP)
+# Node tools pinned in package-lock.json (configurable-http-proxy for the hub, axe-core for the accessibility
+# tests), installed into ./node_modules. Needs node and npm; as root they come from Debian when missing.
+NODE_STAMP = node_modules/.installed
+$(NODE_STAMP): package.json package-lock.json
+	@if ! command -v npm >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nodejs npm >/dev/null; \
+	  else echo "error: npm is missing (install Node.js 20 or newer)"; exit 1; fi; \
+	fi
+	npm ci --no-audit --no-fund --loglevel=error
+	touch $(NODE_STAMP)
+
+node: $(NODE_STAMP)
+
+install: $(STAMP) $(NODE_STAMP)
 
 lab: $(STAMP)
 	$(BIN)/lecture12 lab $(if $(NO_BROWSER),--no-browser)
@@ -31,7 +45,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/ruff format --check
 
-test: $(STAMP) chromium lint
+test: $(STAMP) $(NODE_STAMP) chromium lint
 	$(BIN)/python -m pytest
 
 student: $(STAMP)
