@@ -15,18 +15,28 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-__all__ = ["new_figure", "png_bytes", "complex_plane", "COLORS"]
+__all__ = ["new_figure", "png_bytes", "complex_plane", "COLORS", "SMALL_FONT"]
 
+#: The course's colours. The series colours (state, second, input, unstable, marginal, reference) are at
+#: least 12 apart in CIEDE2000 from each other under normal vision and simulated deuteranopia, protanopia
+#: and tritanopia (Okabe and Ito's blue, vermillion and bluish green, plus a dark red, a dark purple and a
+#: grey), and at least 3:1 against white (WCAG 1.4.11). The target is always drawn dashed.
+#: ``tests/test_colour_vision.py`` checks this and every figure's actual artists.
 COLORS = {
-    "state": "#1f77b4",
-    "second": "#ff7f0e",
-    "target": "#444444",
-    "input": "#2ca02c",
-    "stable": "#d8f0d8",
-    "unstable": "#d62728",
-    "marginal": "#9467bd",
-    "prediction": "#8c564b",
+    "state": "#0072B2",
+    "second": "#D55E00",
+    "input": "#009E73",
+    "unstable": "#A50026",
+    "marginal": "#5C1A6B",
+    "reference": "#666666",  # a comparison trace ("same gains, Ki = 0"): 5.7:1 on white
+    "prediction": "#D55E00",  # the linear model's prediction, always dashed beside the state
+    "target": "#333333",
+    "stable": "#E5F5E5",  # the stable region's fill: every series colour is 3:1 on it too
 }
+
+#: The smallest font size in a figure, in points at the figures' 100 dpi: about 10 pt as JupyterLab shows
+#: the PNG (one image pixel per CSS pixel), legible at 200% zoom.
+SMALL_FONT = 10
 
 
 def new_figure(width: float = 7.2, height: float = 3.0, dpi: int = 100) -> Figure:
@@ -104,7 +114,7 @@ def trace_axes(ax, *, t_final: float, ylim: tuple[float, float], ylabel: str, ta
 
 def legend_above(ax, **kwargs):
     """A one-row legend above the axes, outside the data area, so blitted traces never cover it."""
-    options = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4, fontsize=8, frameon=False)
+    options = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4, fontsize=SMALL_FONT, frameon=False)
     return ax.legend(**{**options, **kwargs})
 
 

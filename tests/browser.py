@@ -427,3 +427,47 @@ def fast_drag(page, handle, presses: int, *, interval: float = 0.016, quiet: flo
         "settle_ms": (paints[-1] - keys[-1]) if paints and keys else float("nan"),
         "final_value": slider_state(handle)["now"],
     }
+
+
+# --- accessibility (axe-core) -----------------------------------------------------------------------
+#
+# axe-core comes from ./node_modules (pinned in package-lock.json, installed by ``make install`` with
+# ``npm ci``); it is injected into the page as an inline script, so nothing is fetched at run time.
+
+AXE = ROOT / "node_modules" / "axe-core" / "axe.min.js"
+#: WCAG 2.0 and 2.1, levels A and AA
+WCAG_TAGS = ("wcag2a", "wcag2aa", "wcag21a", "wcag21aa")
+
+
+def axe_available() -> bool:
+    return AXE.is_file()
+
+
+def inject_axe(page) -> None:
+    """Put axe-core into the page (once): ``window.axe``."""
+    if not page.evaluate("() => typeof window.axe === 'object'"):
+        page.add_script_tag(content=AXE.read_text())
+        page.wait_for_function("() => typeof window.axe === 'object'")
+
+
+def run_axe(page, context=None, *, tags=WCAG_TAGS) -> list[dict]:
+    """Run axe-core with the WCAG rule ``tags`` over ``context`` (an axe context: a selector, a list of
+    selectors, ``{'include': [...], 'exclude': [...]}``; None for the whole document).
+
+    Returns the violations, one entry per rule and element:
+    ``{'rule', 'impact', 'help', 'target', 'html', 'summary'}``.
+    """
+    inject_axe(page)
+    return page.evaluate(
+        """async ([context, tags]) => {
+      const options = {runOnly: {type: 'tag', values: tags}, resultTypes: ['violations']};
+      const results = await window.axe.run(context === null ? document : context, options);
+      const out = [];
+      for (const v of results.violations)
+        for (const node of v.nodes)
+          out.push({rule: v.id, impact: v.impact, help: v.help, target: node.target.join(' '),
+                    html: node.html.slice(0, 300), summary: (node.failureSummary || '').slice(0, 400)});
+      return out;
+    }""",
+        [context, list(tags)],
+    )

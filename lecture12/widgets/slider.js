@@ -1,0 +1,94 @@
+// lecture12's labelled slider (lecture12/widgets/controls.py): a native <input type="range"> with a
+// visible <label>, so a screen reader says "Kd (damping), slider, 0.50" and the keyboard works as on any
+// range input (arrows, PageUp/PageDown, Home/End). A log slider moves the exponent; everything the person
+// hears or reads (the readout, aria-valuetext) is the value itself.
+
+let counter = 0;
+
+// Python format specs the controls use: ".2f", ".3g", ".1e", "d" (with an optional "+").
+function format(value, spec) {
+  const match = /^(\+)?(?:\.(\d+))?([dfeg%])?$/.exec(spec || "");
+  if (!match || !Number.isFinite(value)) return String(value);
+  const [, plus, digits, kind] = match;
+  const n = digits === undefined ? 6 : Number(digits);
+  let text;
+  if (kind === "d") text = String(Math.round(value));
+  else if (kind === "f") text = value.toFixed(n);
+  else if (kind === "e") text = value.toExponential(n).replace(/e([+-])(\d)$/, "e$10$2");
+  else if (kind === "%") text = `${(value * 100).toFixed(n)}%`;
+  else {
+    // "g": significant digits, trailing zeros dropped, as Python does
+    text = String(Number(value.toPrecision(Math.max(1, n))));
+  }
+  return plus && value >= 0 ? `+${text}` : text;
+}
+
+function render({ model, el }) {
+  const id = `lecture12-slider-${model.model_id || "m"}-${counter++}`;
+  el.classList.add("lecture12-slider");
+  const label = document.createElement("label");
+  label.htmlFor = id;
+  label.className = "lecture12-slider-label";
+  const input = document.createElement("input");
+  input.type = "range";
+  input.id = id;
+  const readout = document.createElement("span");
+  readout.className = "lecture12-slider-readout";
+  readout.setAttribute("aria-hidden", "true"); // the slider's aria-valuetext says it
+  el.append(label, input, readout);
+
+  const logarithmic = () => model.get("base") > 0;
+  const toPosition = (value) => (logarithmic() ? Math.log(value) / Math.log(model.get("base")) : value);
+  const fromPosition = (position) => {
+    if (!logarithmic()) return position;
+    // the same rounding as the Python side, so a value that went round trips is the same float
+    return Number(Math.pow(model.get("base"), position).toPrecision(12));
+  };
+  const valueText = (value) => {
+    const text = format(value, model.get("readout_format"));
+    const units = model.get("units");
+    return units ? `${text} ${units}` : text;
+  };
+
+  function show() {
+    const value = model.get("value");
+    label.textContent = model.get("description");
+    input.min = String(model.get("min"));
+    input.max = String(model.get("max"));
+    input.step = String(model.get("step") || "any");
+    input.disabled = model.get("disabled");
+    const position = String(toPosition(value));
+    if (input.value !== position) input.value = position;
+    input.setAttribute("aria-valuetext", valueText(value));
+    readout.textContent = valueText(value);
+    readout.style.display = model.get("readout") ? "" : "none";
+  }
+
+  function send() {
+    const value = fromPosition(Number(input.value));
+    if (value === model.get("value")) return;
+    model.set("value", value);
+    model.save_changes();
+    input.setAttribute("aria-valuetext", valueText(value));
+    readout.textContent = valueText(value);
+  }
+
+  input.addEventListener("input", () => {
+    if (model.get("continuous_update")) send();
+  });
+  input.addEventListener("change", send);
+  // The keys that move a range input must not also move JupyterLab's cell selection or reveal.js's slide.
+  const own = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown", "Home", "End"]);
+  input.addEventListener("keydown", (event) => {
+    if (own.has(event.key)) event.stopPropagation();
+  });
+
+  const traits = ["value", "min", "max", "step", "description", "disabled", "readout", "readout_format", "units", "base"];
+  for (const name of traits) model.on(`change:${name}`, show);
+  show();
+  return () => {
+    for (const name of traits) model.off(`change:${name}`, show);
+  };
+}
+
+export default { render };
