@@ -298,11 +298,18 @@ def probe_state(page) -> dict:
     return page.evaluate("() => ({keys: window.__probe.keys.slice(), paints: window.__probe.paints.slice()})")
 
 
+#: a slider's focusable part: ipywidgets 8's noUiSlider handle, or the course's labelled ``<input type=range>``
+#: (``lecture12.widgets.controls``)
+SLIDER_HANDLES = ".noUi-handle, .lecture12-slider input[type=range]"
+
+
 def slider_state(handle) -> dict:
-    """``{'now', 'min', 'max'}`` of a noUiSlider handle (ipywidgets 8 sliders)."""
+    """``{'now', 'min', 'max'}`` of a slider handle: a noUiSlider handle (ipywidgets 8 sliders) or a native
+    range input (the course's labelled sliders; a log slider's position is the exponent)."""
     return handle.evaluate(
-        "h => ({now: +h.getAttribute('aria-valuenow'), min: +h.getAttribute('aria-valuemin'),"
-        " max: +h.getAttribute('aria-valuemax')})"
+        "h => h.tagName === 'INPUT' ? {now: +h.value, min: +h.min, max: +h.max}"
+        " : {now: +h.getAttribute('aria-valuenow'), min: +h.getAttribute('aria-valuemin'),"
+        " max: +h.getAttribute('aria-valuemax')}"
     )
 
 
@@ -352,7 +359,7 @@ def keyboard_actuator(page, output):
     """The first slider, else toggle buttons, else checkbox in ``output`` (a locator), as an actuator.
 
     Returns ``(kind, act)`` with kind 'slider', 'toggle' or 'checkbox', or ``(None, None)``."""
-    handles = output.locator(".noUi-handle")
+    handles = output.locator(SLIDER_HANDLES)
     if handles.count():
         return "slider", slider_keys(page, handles.first)
     toggles = output.locator(".widget-toggle-buttons button")

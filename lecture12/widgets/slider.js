@@ -3,7 +3,11 @@
 // range input (arrows, PageUp/PageDown, Home/End). A log slider moves the exponent; everything the person
 // hears or reads (the readout, aria-valuetext) is the value itself.
 
-let counter = 0;
+// One counter per page, not per module: anywidget may load this module once per widget.
+function nextId() {
+  globalThis.__lecture12Sliders = (globalThis.__lecture12Sliders || 0) + 1;
+  return `lecture12-slider-${globalThis.__lecture12Sliders}`;
+}
 
 // Python format specs the controls use: ".2f", ".3g", ".1e", "d" (with an optional "+").
 function format(value, spec) {
@@ -24,7 +28,7 @@ function format(value, spec) {
 }
 
 function render({ model, el }) {
-  const id = `lecture12-slider-${model.model_id || "m"}-${counter++}`;
+  const id = nextId();
   el.classList.add("lecture12-slider");
   const label = document.createElement("label");
   label.htmlFor = id;
