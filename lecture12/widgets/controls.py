@@ -23,14 +23,14 @@ import traitlets
 
 __all__ = ["Slider", "IntSlider", "LogSlider"]
 
-_HERE = Path(__file__).resolve().parent
+_WEB = Path(__file__).resolve().parent / "web"
 
 
 class _Range(anywidget.AnyWidget):
     """What every slider shares: the label, the readout, the front end."""
 
-    _esm = _HERE / "slider.js"
-    _css = _HERE / "slider.css"
+    _esm = _WEB / "slider.js"
+    _css = _WEB / "slider.css"
 
     description = traitlets.Unicode("", help="the visible label, which is also the accessible name").tag(
         sync=True
