@@ -113,9 +113,24 @@ def trace_axes(ax, *, t_final: float, ylim: tuple[float, float], ylabel: str, ta
 
 
 def legend_above(ax, **kwargs):
-    """A one-row legend above the axes, outside the data area, so blitted traces never cover it."""
+    """A legend above the axes, outside the data area, so blitted traces never cover it.
+
+    One row of up to four entries; with ``SMALL_FONT`` text that row may not fit the figure, and then it
+    wraps into as many columns as fit (unless ``ncol`` is given).
+    """
     options = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4, fontsize=SMALL_FONT, frameon=False)
-    return ax.legend(**{**options, **kwargs})
+    options.update(kwargs)
+    legend = ax.legend(**options)
+    if "ncol" in kwargs:
+        return legend
+    figure = ax.get_figure()
+    renderer = figure.canvas.get_renderer()
+    room = figure.bbox.width - ax.get_window_extent(renderer).x0
+    ncol = options["ncol"]
+    while ncol > 1 and legend.get_window_extent(renderer).width > room:
+        ncol -= 1
+        legend = ax.legend(**{**options, "ncol": ncol})
+    return legend
 
 
 def cart_track(ax, *, xlim: tuple[float, float], target: float):

@@ -56,6 +56,11 @@ def figure_of(widget):
     return widget.figure
 
 
+def name_of(widget) -> str:
+    """The scene's class name (the live view wraps a scene), else the widget's."""
+    return type(getattr(widget, "scene", widget)).__name__
+
+
 # --- the measures themselves ------------------------------------------------------------------------
 
 
@@ -128,7 +133,7 @@ def test_series_are_told_apart_under_every_colour_vision(widget):
         distance = difference(a.rgb, b.rgb, worst)
         if distance < MIN_DIFFERENCE:
             problems.append(f"{a.label!r} and {b.label!r}: CIEDE2000 {distance:.1f} ({worst}), same style")
-    assert not problems, f"{type(widget).__name__}:\n" + "\n".join(problems)
+    assert not problems, f"{name_of(widget)}:\n" + "\n".join(problems)
 
 
 def test_series_stand_out_from_the_axes(widget):
@@ -136,7 +141,7 @@ def test_series_stand_out_from_the_axes(widget):
     for item in series(figure):
         background = to_rgb(figure.axes[item.axes_index].get_facecolor())
         ratio = contrast_ratio(item.rgb, background)
-        assert ratio >= 3.0, f"{type(widget).__name__}: {item.label!r} is {ratio:.2f}:1 on its axes"
+        assert ratio >= 3.0, f"{name_of(widget)}: {item.label!r} is {ratio:.2f}:1 on its axes"
 
 
 def visible_texts(figure):
@@ -152,7 +157,19 @@ def test_figure_text_is_legible_at_200_percent(widget):
         shown_pt = text.get_fontsize() * figure.dpi / CSS_DPI
         if shown_pt < MIN_TEXT_PT - 1e-9:
             small.append(f"{text.get_text()!r}: {shown_pt:.1f} pt")
-    assert not small, f"{type(widget).__name__}: text under {MIN_TEXT_PT:g} pt: {small}"
+    assert not small, f"{name_of(widget)}: text under {MIN_TEXT_PT:g} pt: {small}"
+
+
+def test_figure_text_is_not_cut_off(widget):
+    figure = figure_of(widget)
+    figure.canvas.draw()
+    width, height = figure.bbox.width, figure.bbox.height
+    cut = []
+    for text in visible_texts(figure):
+        box = text.get_window_extent()
+        if box.x0 < -1 or box.y0 < -1 or box.x1 > width + 1 or box.y1 > height + 1:
+            cut.append(text.get_text())
+    assert not cut, f"{name_of(widget)}: text outside the figure: {cut}"
 
 
 def test_figure_text_has_aa_contrast_on_what_is_behind_it(widget):
@@ -175,14 +192,14 @@ def test_figure_text_has_aa_contrast_on_what_is_behind_it(widget):
         ratio = contrast_ratio(colour, behind)
         if ratio < (3.0 if large else 4.5):
             weak.append(f"{text.get_text()!r}: {ratio:.2f}:1")
-    assert not weak, f"{type(widget).__name__}: text under AA contrast: {weak}"
+    assert not weak, f"{name_of(widget)}: text under AA contrast: {weak}"
 
 
 def test_scrubbing_never_flashes(widget):
     frames = [np.asarray(Image.open(io.BytesIO(png)).convert("RGB")) for _, png, _ in widget.frames()]
     assert len(frames) >= 2
     worst = max(flash_area(a, b) for a, b in itertools.pairwise(frames))
-    assert worst < FLASH_PIXELS, f"{type(widget).__name__}: {worst} px change like a flash between frames"
+    assert worst < FLASH_PIXELS, f"{name_of(widget)}: {worst} px change like a flash between frames"
 
 
 def test_flash_area_counts_a_real_flash():
