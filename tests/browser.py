@@ -298,8 +298,8 @@ def probe_state(page) -> dict:
     return page.evaluate("() => ({keys: window.__probe.keys.slice(), paints: window.__probe.paints.slice()})")
 
 
-#: a slider's focusable part: ipywidgets 8's noUiSlider handle, or the course's labelled ``<input type=range>``
-#: (``lecture12.widgets.controls``)
+#: a slider's focusable part: ipywidgets 8's noUiSlider handle, or the course's labelled
+#: ``<input type=range>`` (``lecture12.widgets.controls``)
 SLIDER_HANDLES = ".noUi-handle, .lecture12-slider input[type=range]"
 
 

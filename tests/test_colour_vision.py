@@ -145,8 +145,19 @@ def test_series_stand_out_from_the_axes(widget):
 
 
 def visible_texts(figure):
+    """The texts the figure draws: tick labels only for ticks inside the axes' view."""
+    hidden = set()
+    for ax in figure.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            low, high = sorted(axis.get_view_interval())
+            span = (high - low) or 1.0
+            for tick in [*axis.get_major_ticks(), *axis.get_minor_ticks()]:
+                if not low - 1e-9 * span <= tick.get_loc() <= high + 1e-9 * span:
+                    hidden.update({id(tick.label1), id(tick.label2)})
     for text in figure.findobj(Text):
-        if text.get_visible() and text.get_text().strip() and text.get_alpha() != 0:
+        if id(text) in hidden or not text.get_visible() or not text.get_text().strip():
+            continue
+        if text.get_alpha() != 0:
             yield text
 
 
