@@ -149,15 +149,16 @@ def test_every_image_of_the_deck_has_a_description(chromium, decks, name):
 def test_the_scrubber_image_says_what_each_frame_shows(chromium, decks):
     page = open_deck(chromium, decks["03_pid"])
     try:
-        page.evaluate(
-            "(() => { const s = document.querySelector('.lecture12-scrubber').closest('section');"
-            " const i = Reveal.getIndices(s); Reveal.slide(i.h, i.v); })()"
+        index = page.evaluate(
+            "Array.from(Reveal.getSlides()).indexOf(document.querySelector('.lecture12-scrubber').closest('section'))"
         )
+        assert page.evaluate(_GO_TO_SLIDE, index)  # with its fragments shown: the scrubber may be one
         scrubber = page.locator(".lecture12-scrubber").first
         image, slider = scrubber.locator("img"), scrubber.locator("input[type=range]")
         caption = scrubber.locator(".caption")
         seen = []
         slider.focus()
+        assert page.evaluate("document.activeElement.type") == "range"
         for _ in range(3):
             seen.append((image.get_attribute("alt"), caption.inner_text(), slider.input_value()))
             page.keyboard.press("ArrowRight")
@@ -338,8 +339,8 @@ def test_chapter_3_by_keyboard_only(chromium, lab):
         assert focus["role"] == "slider" or focus["type"] == "range", f"the first stop in the demo: {focus}"
         assert focus["name"].strip(), "the demo's first control has no accessible name"
         demo_cell = browser.cell_locator(page, demo)
-        image = demo_cell.locator("img").first
-        status = demo_cell.locator("[aria-live]").first
+        image = demo_cell.locator(".jp-OutputArea img").first
+        status = demo_cell.locator(".jp-OutputArea [aria-live]").first  # (CodeMirror has one of its own)
         before = {
             "src": image.get_attribute("src"),
             "alt": image.get_attribute("alt"),
