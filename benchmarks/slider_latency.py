@@ -56,43 +56,39 @@ def available_factories() -> list[str]:
     ]
 
 
-SLIDERS = ("FloatSlider", "IntSlider", "FloatLogSlider")
+SLIDER_KINDS = ("float", "int", "log")
 
 
-def benchmark_control(widget) -> tuple[str, str, int]:
-    """The control the benchmark moves: the main parameter if it is a slider, else the first slider, else
-    toggle buttons or a checkbox. Returns its name, its kind ('slider', 'toggle', 'checkbox') and its index
-    among the widget's controls of that kind (their order on the page)."""
-    import ipywidgets
-
-    def kind_of(control):
-        if isinstance(control, ipywidgets.FloatSlider | ipywidgets.IntSlider | ipywidgets.FloatLogSlider):
-            return "slider"
-        if isinstance(control, ipywidgets.ToggleButtons):
-            return "toggle"
-        if isinstance(control, ipywidgets.Checkbox):
-            return "checkbox"
-        return None
-
-    kinds = {name: kind_of(control) for name, control in widget.controls.items()}
+def benchmark_controls(widget) -> list[tuple[str, str, int]]:
+    """The controls the benchmark moves: the main parameter if it is a slider, else the first slider, else
+    toggle buttons or a checkbox; and also the first slider when that is another one (chapter 8's horizon
+    N, whose every step once redrew the background). Each as its name, its kind ('slider', 'toggle',
+    'checkbox') and its index among the widget's controls of that kind (their order on the page)."""
+    kinds = {
+        name: "slider" if param.kind in SLIDER_KINDS else "toggle" if param.kind == "choice" else "checkbox"
+        for name, param in widget.scene.params.items()
+    }
     for wanted in ("slider", "toggle", "checkbox"):
         names = [name for name, kind in kinds.items() if kind == wanted]
         if names:
             name = widget.main_parameter if widget.main_parameter in names else names[0]
-            return name, wanted, names.index(name)
-    raise LookupError(f"{type(widget).__name__} has no slider, toggle or checkbox")
+            chosen = [(name, wanted, names.index(name))]
+            if wanted == "slider" and names[0] != name:
+                chosen.append((names[0], wanted, 0))
+            return chosen
+    raise LookupError(f"{type(widget.scene).__name__} has no slider, toggle or checkbox")
 
 
-def control_values(control, samples: int) -> list:
-    """Values across a control's range: a grid for a slider, every option for the others."""
-    if hasattr(control, "options"):
-        return [option[1] if isinstance(option, tuple) else option for option in control.options]
-    if not hasattr(control, "min"):
-        return [not control.value, control.value]
-    grid = np.linspace(control.min, control.max, samples)
-    if hasattr(control, "base"):  # FloatLogSlider: min/max are exponents
-        grid = control.base**grid
-    return [type(control.value)(v) for v in grid]
+def benchmark_control(widget) -> tuple[str, str, int]:
+    """The widget's first benchmark control (see :func:`benchmark_controls`)."""
+    return benchmark_controls(widget)[0]
+
+
+def control_values(widget, name: str, samples: int) -> list:
+    """Values across a control's range, on its step grid: the package's own grid."""
+    from lecture12.widgets import value_grid
+
+    return value_grid(widget.scene.params[name], samples)
 
 
 def percentile(values, q) -> float:
@@ -117,39 +113,44 @@ def machine() -> str:
 
 
 def kernel_side(names, samples: int = 25, rounds: int = 3) -> dict:
-    """``update`` and ``render`` times over each widget's control, interleaved over ``rounds`` rounds."""
+    """``update`` and ``render`` times over each widget's benchmark controls, interleaved over ``rounds``
+    rounds. Rows are labelled like the browser's (``riccati_stepper[N]`` for a second control)."""
     import lecture12.widgets as widgets
 
     built = {name: getattr(widgets, name)() for name in names}
-    times = {name: {"update": [], "render": [], "refresh": []} for name in names}
+    rows = {}
+    for name, widget in built.items():
+        for position, (control_name, _, _) in enumerate(benchmark_controls(widget)):
+            rows[f"{name}[{control_name}]" if position else name] = (widget, control_name)
+    times = {label: {"update": [], "render": [], "refresh": []} for label in rows}
     for _ in range(rounds):
-        for name, widget in built.items():
-            control_name, _, _ = benchmark_control(widget)
+        for label, (widget, control_name) in rows.items():
             control = widget.controls[control_name]
             base = widget.values
-            grid = control_values(control, samples)
+            grid = control_values(widget, control_name, samples)
             for value in grid:
                 start = time.perf_counter()
                 widget.update(**{**base, control_name: value})
                 middle = time.perf_counter()
                 widget.render()
                 end = time.perf_counter()
-                times[name]["update"].append((middle - start) * 1e3)
-                times[name]["render"].append((end - middle) * 1e3)
+                times[label]["update"].append((middle - start) * 1e3)
+                times[label]["render"].append((end - middle) * 1e3)
             for value in grid[::-1]:
                 start = time.perf_counter()
                 control.value = value  # the whole path of a change made in Python: update, render, send
-                times[name]["refresh"].append((time.perf_counter() - start) * 1e3)
+                times[label]["refresh"].append((time.perf_counter() - start) * 1e3)
+            control.value = base[control_name]
     out = {}
-    for name, t in times.items():
+    for label, t in times.items():
         total = [u + r for u, r in zip(t["update"], t["render"], strict=True)]
-        out[name] = {
+        out[label] = {
             "update_ms": statistics.median(t["update"]),
             "render_ms": statistics.median(t["render"]),
             "total_ms": statistics.median(total),
             "total_p95_ms": percentile(total, 95),
             "refresh_ms": statistics.median(t["refresh"]),
-            "png_kb": len(built[name].png) / 1024,
+            "png_kb": len(rows[label][0].png) / 1024,
         }
     return out
 
@@ -174,9 +175,12 @@ def show(k=0.8):
 W.interact(show, k=W.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1));"""
 
 
-def benchmark_notebook(path: Path, names) -> list[tuple[str, str]]:
-    """Write the benchmark notebook; returns ``(label, probe kind)`` per cell after the import cell."""
+def benchmark_notebook(path: Path, names) -> list[dict]:
+    """Write the benchmark notebook; returns one row per measurement: its label, probe kind, cell index
+    (after the import cell), and for a chapter widget its factory and control (name, kind, index)."""
     import nbformat
+
+    import lecture12.widgets as widgets
 
     cells = [
         nbformat.v4.new_code_cell(
@@ -186,13 +190,23 @@ def benchmark_notebook(path: Path, names) -> list[tuple[str, str]]:
         nbformat.v4.new_code_cell(FLOOR_CELL),
         nbformat.v4.new_code_cell(INTERACT_CELL),
     ]
-    layout = [("floor", "text"), ("interact", "newimg")]
+    layout = [
+        {"label": "floor", "probe": "text", "cell": 1, "widget": None, "control": ("k", "slider", 0)},
+        {"label": "interact", "probe": "newimg", "cell": 2, "widget": None, "control": ("k", "slider", 0)},
+    ]
     for name in names:
+        controls = benchmark_controls(getattr(widgets, name)())
         cells.append(nbformat.v4.new_code_cell(f"widgets.{name}()"))
-        layout.append((name, "img"))
+        shipped = len(cells) - 1
         # the same widget without frames rendered ahead: every step renders live
         cells.append(nbformat.v4.new_code_cell(f"cold = widgets.{name}()\ncold.precompute = 0\ncold"))
-        layout.append((f"{name}/live", "img"))
+        for suffix, cell in (("", shipped), ("/live", shipped + 1)):
+            for position, control in enumerate(controls):
+                extra = f"[{control[0]}]" if position else ""
+                label = f"{name}{extra}{suffix}"
+                layout.append(
+                    {"label": label, "probe": "img", "cell": cell, "widget": name, "control": control}
+                )
     notebook = nbformat.v4.new_notebook(cells=cells)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nbformat.write(notebook, path)
@@ -223,7 +237,6 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
 
     import lecture12.widgets as widgets
 
-    chosen = {name: benchmark_control(getattr(widgets, name)()) for name in names}
     results: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         layout = benchmark_notebook(Path(tmp) / "bench.ipynb", names)
@@ -237,17 +250,15 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
             if errors:
                 raise RuntimeError("the benchmark notebook failed:\n" + "\n".join(errors))
             for round_index in range(rounds):
-                for index, (label, kind) in enumerate(layout, start=1):
-                    cell = browser.cell_locator(page, index)
+                for row in layout:
+                    label, kind, widget_name = row["label"], row["probe"], row["widget"]
+                    control_name, control_kind, control_index = row["control"]
+                    cell = browser.cell_locator(page, row["cell"])
                     cell.scroll_into_view_if_needed()
-                    widget_name = label.split("/")[0]
                     # the floor's probe watches only its label: the slider's own readout changes at once
                     watched = ".widget-html" if kind == "text" else ".jp-Cell-outputArea"
                     output = cell.locator(watched).first.element_handle()
                     browser.install_probe(page, output, kind)
-                    control_kind, control_index = (
-                        chosen[widget_name][1:] if widget_name in chosen else ("slider", 0)
-                    )
                     if control_kind == "slider":
                         handle = cell.locator(".noUi-handle").nth(control_index)
                         act = browser.slider_keys(page, handle)
@@ -264,21 +275,19 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                     try:
                         measured = browser.step_latencies(page, act, steps)
                     except TimeoutError as error:
-                        cell.screenshot(
-                            path=str(artifacts / f"latency-{label.replace('/', '-')}-timeout.png")
-                        )
+                        cell.screenshot(path=str(artifacts / f"latency-{_file_name(label)}-timeout.png"))
                         raise TimeoutError(f"{label} ({control_kind}): {error}") from None
                     print(f"{label}: p50 {statistics.median(measured['latencies']):.1f} ms", file=sys.stderr)
                     record["latencies"] += measured["latencies"]
                     record["extra_paints"] += measured["extra_paints"]
                     if round_index == rounds - 1:
-                        shot = label.replace("/", "-")
+                        shot = _file_name(label)
                         cell.screenshot(path=str(artifacts / f"latency-{shot}.png"))
                         if control_kind != "slider":
                             continue
-                        if widget_name in chosen:
-                            control = getattr(widgets, widget_name)().controls[chosen[widget_name][0]]
-                            presses = drag_presses(handle, control.step)
+                        if widget_name:
+                            param = getattr(widgets, widget_name)().scene.params[control_name]
+                            presses = drag_presses(handle, param.step)
                         else:  # the floor and interact sliders: step 0.1 over [0.1, 5]
                             presses = drag_presses(handle, 0.1)
                         drag = browser.fast_drag(page, handle, presses=presses)
@@ -286,7 +295,7 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                         record["drag"] = drag
                         if kind == "img":
                             record["drag"]["final_figure_ok"] = final_figure_matches(
-                                cell, widget_name, chosen[widget_name][0], drag["final_value"]
+                                cell, widget_name, control_name
                             )
                         cell.screenshot(path=str(artifacts / f"latency-{shot}-after-drag.png"))
             chromium.close()
@@ -308,23 +317,34 @@ def drag_presses(handle, step: float, wanted: int = 25) -> int:
     return max(2, min(wanted, int(round(room / step))))
 
 
-def final_figure_matches(cell, name: str, control_name: str, final_value: float) -> bool:
-    """Does the image on the page equal a headless render of the widget at the slider's final value?"""
-    import ipywidgets
+def _file_name(label: str) -> str:
+    return label.replace("/", "-").replace("[", "-").replace("]", "")
 
+
+def final_figure_matches(cell, name: str, moved: str) -> bool:
+    """Does the image on the page equal a headless render of the widget at the sliders' values on the
+    page (read from every slider of the cell, so an earlier row's moves count too)?"""
     import lecture12.widgets as widgets
 
     widget = getattr(widgets, name)()
-    control = widget.controls[control_name]
-    if isinstance(control, ipywidgets.FloatLogSlider):  # the page's slider moves the exponent
-        final_value = float(f"{control.base**final_value:.12g}")
-    value = type(control.value)(final_value)
+    sliders = [n for n, param in widget.scene.params.items() if param.kind in SLIDER_KINDS]
+    handles = cell.locator(".noUi-handle")
+    page_values = {}
+    for index, slider_name in enumerate(sliders):
+        param = widget.scene.params[slider_name]
+        now = browser.slider_state(handles.nth(index))["now"]
+        if param.kind == "log":  # the page's slider moves the exponent
+            now = float(f"{param.base**now:.12g}")
+        page_values[slider_name] = int(round(now)) if param.kind == "int" else float(now)
+    for slider_name, value in page_values.items():
+        widget.controls[slider_name].value = value
     shown = image_bytes(cell.locator("img.widget-image").first)
+    value = page_values[moved]
     # the slider's arithmetic in the browser can leave the last digit different; try the neighbours
     for candidate in (value, float(np.nextafter(value, np.inf)), float(np.nextafter(value, -np.inf))):
-        if isinstance(control.value, int):
+        if isinstance(value, int):
             candidate = int(round(candidate))
-        control.value = candidate
+        widget.controls[moved].value = candidate
         if same_pixels(shown, widget.png):
             return True
     return False

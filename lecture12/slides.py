@@ -11,7 +11,7 @@ How a notebook becomes a deck:
 - Slides come from each cell's ``metadata.slideshow.slide_type`` (``slide``, ``subslide``, ``fragment``,
   ``skip``, ``notes``); ``notes`` cells become speaker notes (press ``S`` in the deck).
 - A cell tagged ``demo`` builds a live widget, which a static page cannot run. After it executes, the
-  builder asks the kernel for ``Interactive.latest.scrubber_html()``: a range input over frames of the
+  builder asks the demo cell's widget for ``scrubber_html()``: a range input over frames of the
   widget's main parameter, precomputed by the widget's own ``update``. That replaces the widget.
 - A cell tagged ``quiz`` is rendered statically (question and choices); its answer and explanation,
   from :func:`lecture12.quiz.answer_notes`, go into the speaker notes. Any other widget output is
@@ -343,10 +343,11 @@ def _kernel_env() -> dict[str, str]:
 
 
 _SETUP_CODE = "%config InlineBackend.figure_formats = ['retina']"
-_RESET_CODE = (
-    "import lecture12.widgets._base as _l12_base\n_l12_base.Interactive.latest = None\ndel _l12_base"
+# the demo cell's value: IPython keeps the last cell's result until the next cell finishes
+_SCRUBBER_CODE = (
+    "import lecture12.slides as _l12_slides\n"
+    f"_l12_slides._kernel_scrubber(get_ipython().last_execution_result.result, {SCRUBBER_DPI})"
 )
-_SCRUBBER_CODE = f"import lecture12.slides as _l12_slides\n_l12_slides._kernel_scrubber({SCRUBBER_DPI})"
 
 
 def _execute(notebook, folder: Path, timeout: int):
@@ -402,8 +403,6 @@ def _run_cells(client, hidden, *, stderr):
             if cell.cell_type != "code":
                 continue
             demo = "demo" in _tags(cell)
-            if demo:
-                hidden(_RESET_CODE, index)
             client.execute_cell(cell, index, execution_count=client.code_cells_executed + 1)
             if demo:
                 result = hidden(_SCRUBBER_CODE, index)
@@ -414,60 +413,21 @@ def _run_cells(client, hidden, *, stderr):
     return scrubbers, client.widget_state, client.widget_buffers
 
 
-def _kernel_scrubber(dpi: int | None = None):
-    """Run inside the chapter's kernel: the scrubber of the widget the ``demo`` cell just built.
+def _kernel_scrubber(widget, dpi: int | None = None):
+    """Run inside the chapter's kernel: the scrubber of ``widget``, the value of the ``demo`` cell just run.
 
-    The frames are drawn at ``dpi`` (a projector wants more pixels than a laptop screen); the widget is
-    put back at its own resolution afterwards.
+    The frames are drawn at ``dpi`` (a projector wants more pixels than a laptop screen).
     """
     from IPython.display import HTML
 
-    from lecture12.widgets._base import Interactive
+    from lecture12.widgets import Interactive
 
-    widget = Interactive.latest
-    if widget is None:
+    if not isinstance(widget, Interactive):
         raise RuntimeError(
             "the cell tagged 'demo' built no lecture12 interactive "
             "(it should be one factory call such as widgets.p_gain())"
         )
-    if not widget.main_parameter:
-        raise RuntimeError(f"{type(widget).__name__} has no main_parameter for the deck's scrubber to sweep")
-    own_dpi = widget.figure.get_dpi()
-    try:
-        if dpi and dpi != own_dpi:
-            widget.figure.set_dpi(dpi)
-            widget.invalidate()
-        return HTML(widget.scrubber_html(values=_sweep(widget)))
-    finally:
-        if widget.figure.get_dpi() != own_dpi:
-            widget.figure.set_dpi(own_dpi)
-            widget.invalidate()
-
-
-def _sweep(widget) -> list:
-    """The values the scrubber shows: the widget's sweep snapped to its slider's step, plus its start value.
-
-    A live slider with ``step=0.1`` can never show ``k = 0.835``, so the deck does not either; and the
-    scrubber opens on exactly the frame the live widget opens on.
-    """
-    import math
-
-    import ipywidgets
-
-    control = widget.controls[widget.main_parameter]
-    values = widget.sweep_values()
-    step = getattr(control, "step", None)
-    if not step or not isinstance(control, ipywidgets.FloatSlider | ipywidgets.FloatLogSlider):
-        return values
-    logarithmic = isinstance(control, ipywidgets.FloatLogSlider)
-
-    def snap(value: float) -> float:
-        position = math.log(value, control.base) if logarithmic else value
-        position = control.min + round((position - control.min) / step) * step
-        position = min(max(position, control.min), control.max)
-        return float(round(control.base**position if logarithmic else position, 12))
-
-    return sorted({snap(value) for value in values} | {float(control.value)})
+    return HTML(widget.scrubber_html(dpi=dpi))
 
 
 def _prepare(notebook, chapter: int, scrubbers, widget_state, widget_buffers, show_solutions: bool) -> None:

@@ -1,49 +1,51 @@
 """One factory per interactive of the lecture: ``lecture12.widgets.pid_cart()`` and so on.
 
-Each factory returns an :class:`~lecture12.widgets._base.Interactive`; display it by leaving it last in a
-cell. Its ``update(**params)`` is pure and can be called without a browser.
+Each factory returns an :class:`~lecture12.widgets.live.Interactive` (display it by leaving it last in a
+cell) around its chapter's :class:`~lecture12.widgets.scene.Scene`, whose ``update(**values)`` is pure and
+runs without a browser.
 
-Each module is named like its factory. The factories are imported here, after their modules, so the package
-attribute is the factory and stays the factory however the submodule is imported later.
+The registry is read off the modules: a module of this package that sets ``CHAPTER`` and defines a
+factory of its own name is a chapter's interactive. Adding one is adding its module. The factories are
+bound here after their modules are imported, so the package attribute is the factory and stays the
+factory however the submodule is imported later.
+
+The scenes import no ipywidgets; the live view (``Interactive``, ``control_for``) is imported when a
+factory is first called or one of those names is first asked for.
 """
 
-from lecture12.widgets._base import Interactive
-from lecture12.widgets.eigenvalue_placement import eigenvalue_placement
-from lecture12.widgets.feedback_cart import feedback_cart
-from lecture12.widgets.integrator_pulse import integrator_pulse
-from lecture12.widgets.lqr_tradeoff import lqr_tradeoff
-from lecture12.widgets.p_gain import p_gain
-from lecture12.widgets.pid_cart import pid_cart
-from lecture12.widgets.quadrotor_hover import quadrotor_hover
-from lecture12.widgets.riccati_stepper import riccati_stepper
-from lecture12.widgets.stability_flavours import stability_flavours
-from lecture12.widgets.tracking_wind import tracking_wind
+import importlib
+import pkgutil
 
-#: factory name -> (module, chapter)
-FACTORIES = {
-    "feedback_cart": ("feedback_cart", 0),
-    "integrator_pulse": ("integrator_pulse", 1),
-    "p_gain": ("p_gain", 2),
-    "pid_cart": ("pid_cart", 3),
-    "stability_flavours": ("stability_flavours", 4),
-    "eigenvalue_placement": ("eigenvalue_placement", 5),
-    "tracking_wind": ("tracking_wind", 6),
-    "lqr_tradeoff": ("lqr_tradeoff", 7),
-    "riccati_stepper": ("riccati_stepper", 8),
-    "quadrotor_hover": ("quadrotor_hover", 9),
-}
+from lecture12.widgets.params import Param, value_grid
+from lecture12.widgets.scene import Scene
 
-__all__ = [
-    "FACTORIES",
-    "Interactive",
-    "eigenvalue_placement",
-    "feedback_cart",
-    "integrator_pulse",
-    "lqr_tradeoff",
-    "p_gain",
-    "pid_cart",
-    "quadrotor_hover",
-    "riccati_stepper",
-    "stability_flavours",
-    "tracking_wind",
-]
+#: the modules every interactive shares (the only ones that are not a chapter's); the live view and the
+#: controls are not imported until a widget is shown
+_MACHINERY = frozenset({"controls", "export", "live", "params", "scene"})
+
+
+def _discover() -> dict[str, tuple[str, int]]:
+    found = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda info: info.name):
+        if info.ispkg or info.name.startswith("_") or info.name in _MACHINERY:
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        factory = getattr(module, info.name, None)
+        if hasattr(module, "CHAPTER") and callable(factory):
+            globals()[info.name] = factory
+            found[info.name] = (info.name, module.CHAPTER)
+    return dict(sorted(found.items(), key=lambda item: item[1][1]))
+
+
+#: factory name -> (module, chapter), in chapter order
+FACTORIES = _discover()
+
+__all__ = ["FACTORIES", "Interactive", "Param", "Scene", "control_for", "value_grid", *FACTORIES]
+
+
+def __getattr__(name: str):
+    if name in ("Interactive", "control_for"):
+        from lecture12.widgets import live
+
+        return getattr(live, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,23 +8,36 @@ zero-order-hold model ``x[t+1] = (Ad - Bd K) x[t]``); there the stable region is
 
 from __future__ import annotations
 
-import ipywidgets
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from lecture12 import plots
 from lecture12.models import discretize, double_integrator
 from lecture12.stability import EXPONENTIALLY_STABLE, MARGINALLY_STABLE, classify, closed_loop
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 5
 
 #: the visible part of each plane (the continuous one is wider than tall: poles run far left)
 CONTINUOUS_VIEW = ((-6.5, 2.0), (-3.2, 3.2))
 DISCRETE_VIEW = ((-1.8, 1.8), (-1.8, 1.8))
 
 
-class EigenvaluePlacement(Interactive):
+class EigenvaluePlacement(Scene):
     """Kp, Kd and a sample period: the poles of the continuous and the sampled PD loop."""
 
     main_parameter = "Kd"
+    title = "Eigenvalues of the continuous PD loop A - BK and of the sampled loop Ad - Bd K"
+    params = {
+        "Kp": slider("Kp", 1.0, -1.0, 8.0, 0.1),
+        "Kd": slider("Kd", 2.0, -1.0, 6.0, 0.1),
+        "T": slider("sample T [s]", 0.1, 0.02, 0.6, 0.02, readout=".2f"),
+    }
     figsize = (7.2, 3.3)
 
     def build(self, figure) -> None:
@@ -56,15 +69,6 @@ class EigenvaluePlacement(Interactive):
         continuous.legend(loc="lower left", fontsize=8)
         discrete.legend(loc="lower left", fontsize=8)
         self.axes = (continuous, discrete)
-
-    def make_controls(self):
-        return {
-            "Kp": ipywidgets.FloatSlider(value=1.0, min=-1.0, max=8.0, step=0.1, description="Kp"),
-            "Kd": ipywidgets.FloatSlider(value=2.0, min=-1.0, max=6.0, step=0.1, description="Kd"),
-            "T": ipywidgets.FloatSlider(
-                value=0.1, min=0.02, max=0.6, step=0.02, description="sample T [s]", readout_format=".2f"
-            ),
-        }
 
     def _sampled_plant(self, T: float):
         # python-control's sample_system takes ~10 ms; a slider has few distinct T values, so keep them
@@ -136,6 +140,8 @@ def _outside(values: np.ndarray, view) -> bool:
     return bool(np.any((real < x_min) | (real > x_max) | (imag < y_min) | (imag > y_max)))
 
 
-def eigenvalue_placement() -> EigenvaluePlacement:
+def eigenvalue_placement() -> Interactive:
     """The Chapter 5 interactive: ``lecture12.widgets.eigenvalue_placement()``."""
-    return EigenvaluePlacement()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(EigenvaluePlacement())

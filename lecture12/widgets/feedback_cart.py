@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import ipywidgets
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from lecture12 import plots
@@ -10,7 +11,13 @@ from lecture12.laws import StateFeedback
 from lecture12.models import double_integrator
 from lecture12.simulate import constant, simulate
 from lecture12.stability import iss_offset
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import checkbox, slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 0
 
 TARGET = 1.0
 X0 = (0.0, 0.0)
@@ -22,10 +29,15 @@ KD = 6.0
 VIEW = (-0.5, 2.5)
 
 
-class FeedbackCart(Interactive):
+class FeedbackCart(Scene):
     """A double-integrator cart pushed by a constant disturbance, with and without PD feedback."""
 
     main_parameter = "disturbance"
+    title = f"Cart position over {T_FINAL:g} s under a steady push, the target at {TARGET:g}"
+    params = {
+        "disturbance": slider("Disturbance", 0.40, 0.0, 1.5, 0.05, readout=".2f"),
+        "feedback": checkbox("feedback on", True),
+    }
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
@@ -38,14 +50,6 @@ class FeedbackCart(Interactive):
         self.off_track = track.text(0.99, 0.5, "", transform=track.transAxes, ha="right", va="center")
         self.dynamic(self.other, self.line, self.cart, self.off_track)
         self.trace = trace
-
-    def make_controls(self):
-        return {
-            "disturbance": ipywidgets.FloatSlider(
-                value=0.40, min=0.0, max=1.5, step=0.05, description="Disturbance", readout_format=".2f"
-            ),
-            "feedback": ipywidgets.Checkbox(value=True, description="feedback on"),
-        }
 
     @staticmethod
     def trajectory(disturbance: float, feedback: bool):
@@ -83,6 +87,8 @@ class FeedbackCart(Interactive):
         return f"Feedback off: no push, so it stays {error:.2f} from the target, but nothing pulls it home."
 
 
-def feedback_cart() -> FeedbackCart:
+def feedback_cart() -> Interactive:
     """The Chapter 0 interactive: ``lecture12.widgets.feedback_cart()``."""
-    return FeedbackCart()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(FeedbackCart())

@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import functools
-
-import ipywidgets
+from typing import TYPE_CHECKING
 
 from lecture12 import plots
 from lecture12.models import double_integrator, single_integrator
 from lecture12.simulate import Trajectory, pulse, simulate
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import choice
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 1
 
 #: u = 1 for 1 s <= t < 2 s, 0 otherwise
 PULSE = pulse(1.0, 1.0, 2.0)
@@ -32,10 +37,18 @@ def response(system: str) -> Trajectory:
     return simulate(plant, [0.0] * plant.nstates, T_FINAL, policy=_apply_pulse, dt=DT)
 
 
-class IntegratorPulse(Interactive):
+class IntegratorPulse(Scene):
     """Toggle which integrator the pulse drives; the state's response is traced under the input."""
 
     main_parameter = "system"
+    title = f"Input pulse u(t) and the integrator's state over {T_FINAL:g} s"
+    params = {
+        "system": choice(
+            "Model",
+            [("single integrator  ẋ = u", "single"), ("double integrator  ẍ = u", "double")],
+            "single",
+        ),
+    }
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
@@ -54,16 +67,6 @@ class IntegratorPulse(Interactive):
         (self.position,) = bottom.plot([], [], color=plots.COLORS["state"], lw=2.2, label="position x(t)")
         plots.legend_above(bottom, bbox_to_anchor=(0.0, 0.98), fontsize=8)
         self.dynamic(self.input_line, self.other, self.velocity, self.position)
-
-    def make_controls(self):
-        return {
-            "system": ipywidgets.ToggleButtons(
-                options=[("single integrator  ẋ = u", "single"), ("double integrator  ẍ = u", "double")],
-                value="single",
-                description="Model",
-                style={"button_width": "190px", "description_width": "initial"},
-            ),
-        }
 
     def update(self, *, system: str) -> str:
         run = response(system)
@@ -87,6 +90,8 @@ class IntegratorPulse(Interactive):
         )
 
 
-def integrator_pulse() -> IntegratorPulse:
+def integrator_pulse() -> Interactive:
     """The Chapter 1 interactive: ``lecture12.widgets.integrator_pulse()``."""
-    return IntegratorPulse()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(IntegratorPulse())

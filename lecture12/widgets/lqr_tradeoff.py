@@ -7,14 +7,21 @@ makes effort expensive (slow, gentle input). The closed-loop poles of ``A - B K`
 
 from __future__ import annotations
 
-import ipywidgets
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from lecture12 import plots
 from lecture12.laws import StateFeedback, lqr
 from lecture12.models import double_integrator
 from lecture12.simulate import simulate
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import log_slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 7
 
 X0 = (1.0, 0.0)
 T_FINAL = 12.0
@@ -35,10 +42,12 @@ def weights(ratio: float) -> tuple[np.ndarray, np.ndarray]:
     return np.diag([ratio, 0.0]), np.eye(1)
 
 
-class LQRTradeoff(Interactive):
+class LQRTradeoff(Scene):
     """Slide Q/R on a log scale: position, control effort and closed-loop poles together."""
 
     main_parameter = "ratio"
+    title = f"LQR cart from x = 1: position and effort over {T_FINAL:g} s, and the closed-loop poles"
+    params = {"ratio": log_slider("Q/R ratio", 2.0, LOG_RANGE[0], LOG_RANGE[1], 0.05)}
     figsize = (7.2, 3.6)
 
     def build(self, figure) -> None:
@@ -74,13 +83,6 @@ class LQRTradeoff(Interactive):
         poles.set_title("poles of A − BK*\n(grey: over the whole range)", fontsize=9)
         self.dynamic(self.position_line, self.effort_line, self.pole_dots)
 
-    def make_controls(self):
-        return {
-            "ratio": ipywidgets.FloatLogSlider(
-                value=2.0, base=10, min=LOG_RANGE[0], max=LOG_RANGE[1], step=0.05, description="Q/R ratio"
-            ),
-        }
-
     def update(self, *, ratio: float) -> str:
         Q, R = weights(ratio)
         K, _, eigenvalues = lqr(self.plant.A, self.plant.B, Q, R)
@@ -104,6 +106,8 @@ class LQRTradeoff(Interactive):
         return text
 
 
-def lqr_tradeoff() -> LQRTradeoff:
+def lqr_tradeoff() -> Interactive:
     """The Chapter 7 interactive: ``lecture12.widgets.lqr_tradeoff()``."""
-    return LQRTradeoff()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(LQRTradeoff())

@@ -2,23 +2,32 @@
 
 from __future__ import annotations
 
-import ipywidgets
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from lecture12 import plots
 from lecture12.models import single_integrator
 from lecture12.simulate import simulate
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 2
 
 X0 = 1.0
 T_FINAL = 5.0
 DT = 0.02
 
 
-class PGain(Interactive):
+class PGain(Scene):
     """Slide k: the error curve of ``xdot = -k x`` gets steeper as k grows."""
 
     main_parameter = "k"
+    title = f"Error x(t) of xdot = -k x from x(0) = 1 over {T_FINAL:g} s"
+    params = {"k": slider("Gain k", 0.8, 0.1, 5.0, 0.1)}
 
     def build(self, figure) -> None:
         ax = figure.add_subplot()
@@ -39,11 +48,6 @@ class PGain(Interactive):
         self.dynamic(self.line, self.time_constant)
         self.ax = ax
 
-    def make_controls(self):
-        return {
-            "k": ipywidgets.FloatSlider(value=0.8, min=0.1, max=5.0, step=0.1, description="Gain k"),
-        }
-
     @staticmethod
     def trajectory(k: float):
         """The run shown for gain k (the tests recompute it the same way)."""
@@ -63,6 +67,8 @@ class PGain(Interactive):
         return f"k = {k:.2f}: {where}. Larger k = faster decay toward the target."
 
 
-def p_gain() -> PGain:
+def p_gain() -> Interactive:
     """The Chapter 2 interactive: ``lecture12.widgets.p_gain()``."""
-    return PGain()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(PGain())

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import ipywidgets
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from lecture12 import plots
@@ -10,7 +11,13 @@ from lecture12.laws import PID
 from lecture12.models import double_integrator
 from lecture12.simulate import constant, simulate
 from lecture12.stability import EXPONENTIALLY_STABLE, MARGINALLY_STABLE, classify, closed_loop, iss_offset
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 3
 
 X0 = (-1.0, 0.0)
 TARGET = 0.0
@@ -50,10 +57,17 @@ def run(kp: float, kd: float, ki: float, wind: float):
     )
 
 
-class PIDCart(Interactive):
+class PIDCart(Scene):
     """A double-integrator cart from x = -1 toward the target 0, a constant wind pushing it right."""
 
     main_parameter = "kd"
+    title = f"Cart position over {T_FINAL:g} s from x = -1 toward the target 0 under PID, against a wind"
+    params = {
+        "kp": slider("Kp (stiffness)", 2.0, 0.5, 6.0, 0.1),
+        "kd": slider("Kd (damping)", 0.5, 0.0, 4.0, 0.1),
+        "ki": slider("Ki (integral)", 0.0, 0.0, 2.0, 0.05),
+        "wind": slider("Wind", 0.40, -1.0, 1.0, 0.05),
+    }
 
     def build(self, figure) -> None:
         ax = figure.add_subplot()
@@ -66,23 +80,6 @@ class PIDCart(Interactive):
         (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2, label="cart position")
         plots.legend_above(ax)
         self.dynamic(self.offset_line, self.without_integral, self.line)
-
-    def make_controls(self):
-        style = {"description_width": "initial"}
-        return {
-            "kp": ipywidgets.FloatSlider(
-                value=2.0, min=0.5, max=6.0, step=0.1, description="Kp (stiffness)", style=style
-            ),
-            "kd": ipywidgets.FloatSlider(
-                value=0.5, min=0.0, max=4.0, step=0.1, description="Kd (damping)", style=style
-            ),
-            "ki": ipywidgets.FloatSlider(
-                value=0.0, min=0.0, max=2.0, step=0.05, description="Ki (integral)", style=style
-            ),
-            "wind": ipywidgets.FloatSlider(
-                value=0.40, min=-1.0, max=1.0, step=0.05, description="Wind", style=style
-            ),
-        }
 
     def update(self, *, kp: float, kd: float, ki: float, wind: float) -> str:
         trajectory = run(kp, kd, ki, wind)
@@ -135,6 +132,8 @@ class PIDCart(Interactive):
         return status
 
 
-def pid_cart() -> PIDCart:
+def pid_cart() -> Interactive:
     """The Chapter 3 interactive: ``lecture12.widgets.pid_cart()``."""
-    return PIDCart()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(PIDCart())

@@ -8,8 +8,9 @@ altitude), and far from hover the real drone sinks into the ground.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import control
-import ipywidgets
 import numpy as np
 from matplotlib.collections import LineCollection
 
@@ -18,7 +19,13 @@ from lecture12.laws import StateFeedback, lqr
 from lecture12.linearize import linearize
 from lecture12.models import PlanarQuadrotor
 from lecture12.simulate import Trajectory, simulate
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 9
 
 T_FINAL = 4.0
 DT = 0.05
@@ -35,10 +42,15 @@ THETA_LIMITS = (-62.0, 160.0)
 PATH_VIEW = ((-3.0, 0.6), (-1.25, 0.55))
 
 
-class QuadrotorHover(Interactive):
+class QuadrotorHover(Scene):
     """The initial tilt: nonlinear flight against the linear prediction, same LQR gain."""
 
     main_parameter = "tilt"
+    title = (
+        f"Planar quadrotor under LQR from an initial tilt: tilt over {T_FINAL:g} s and flight path, "
+        "nonlinear against linear"
+    )
+    params = {"tilt": slider("tilt [deg]", 20.0, 0.0, 150.0, 5.0)}
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
@@ -92,13 +104,6 @@ class QuadrotorHover(Interactive):
             self.bodies,
             self.crash_marker,
         )
-
-    def make_controls(self):
-        return {
-            "tilt": ipywidgets.FloatSlider(
-                value=20.0, min=0.0, max=150.0, step=5.0, description="tilt [deg]"
-            ),
-        }
 
     def initial_state(self, tilt: float) -> np.ndarray:
         x0 = self.x_e.copy()
@@ -165,6 +170,8 @@ def _leaves(x: np.ndarray, view) -> bool:
     return bool(np.any((x[:, 0] < x_min) | (x[:, 0] > x_max) | (x[:, 1] < z_min) | (x[:, 1] > z_max)))
 
 
-def quadrotor_hover() -> QuadrotorHover:
+def quadrotor_hover() -> Interactive:
     """The Chapter 9 interactive: ``lecture12.widgets.quadrotor_hover()``."""
-    return QuadrotorHover()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(QuadrotorHover())

@@ -9,26 +9,41 @@ values (dashed). On the right, the state driven by the time-varying gains ``u_t 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import control
-import ipywidgets
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from lecture12 import plots
 from lecture12.laws import TimeVaryingFeedback, dlqr, riccati_recursion
 from lecture12.simulate import simulate
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import int_slider, slider, value_grid
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 8
 
 B = 1.0
 X0 = 1.0
 MAX_HORIZON = 30
 
 
-class RiccatiStepper(Interactive):
+class RiccatiStepper(Scene):
     """Horizon, weights and a "steps back" counter for the scalar backward Riccati recursion."""
 
     main_parameter = "steps"
+    title = "Backward Riccati recursion: P_t and K_t by time step t, and x_t under those gains"
+    params = {
+        "N": int_slider("horizon N", 10, 1, MAX_HORIZON),
+        "Q": slider("Q", 1.0, 0.1, 3.0, 0.1),
+        "R": slider("R", 1.0, 0.1, 3.0, 0.1),
+        "Qf": slider("Qf", 1.0, 0.0, 5.0, 0.1),
+        "A": slider("A", 1.0, 0.5, 1.5, 0.1),
+        "steps": int_slider("steps back", 2, 0, MAX_HORIZON),
+    }
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
@@ -57,24 +72,11 @@ class RiccatiStepper(Interactive):
         self.axes = (gains, state)
         self._limits = None
 
-    def make_controls(self):
-        def weight(value, low, high, label):
-            return ipywidgets.FloatSlider(value=value, min=low, max=high, step=0.1, description=label)
-
-        return {
-            "N": ipywidgets.IntSlider(value=10, min=1, max=MAX_HORIZON, description="horizon N"),
-            "Q": weight(1.0, 0.1, 3.0, "Q"),
-            "R": weight(1.0, 0.1, 3.0, "R"),
-            "Qf": weight(1.0, 0.0, 5.0, "Qf"),
-            "A": weight(1.0, 0.5, 1.5, "A"),
-            "steps": ipywidgets.IntSlider(value=2, min=0, max=MAX_HORIZON, description="steps back"),
-        }
-
-    def sweep_values(self, parameter: str | None = None) -> list:
+    def sweep_values(self, parameter: str, values: dict) -> list:
         """A scrubber over "steps back" stops at the horizon: further steps would repeat t = 0."""
-        if (parameter or self.main_parameter) == "steps":
-            return list(range(0, int(self.controls["N"].value) + 1))
-        return super().sweep_values(parameter)
+        if parameter == "steps":
+            return [steps for steps in value_grid(self.params["steps"]) if steps <= int(values["N"])]
+        return super().sweep_values(parameter, values)
 
     def update(self, *, N: int, Q: float, R: float, Qf: float, A: float, steps: int) -> str:
         K, P = riccati_recursion(A, B, Q, R, Qf, N)
@@ -141,6 +143,8 @@ def _nice_ceiling(value: float) -> float:
     return 10.0 * power
 
 
-def riccati_stepper() -> RiccatiStepper:
+def riccati_stepper() -> Interactive:
     """The Chapter 8 interactive: ``lecture12.widgets.riccati_stepper()``."""
-    return RiccatiStepper()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(RiccatiStepper())

@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
-import ipywidgets
+from typing import TYPE_CHECKING
 
 from lecture12 import plots
 from lecture12.laws import StateFeedback
 from lecture12.models import double_integrator
 from lecture12.simulate import simulate
 from lecture12.stability import EXPONENTIALLY_STABLE, MARGINALLY_STABLE, classify, closed_loop
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 4
 
 #: the nudge: displaced by 1, at rest
 X0 = (1.0, 0.0)
@@ -41,10 +47,12 @@ def release(damping: float):
     return simulate(double_integrator(), X0, T_FINAL, policy=damped_loop(damping), dt=DT, bound=BOUND)
 
 
-class StabilityFlavours(Interactive):
+class StabilityFlavours(Scene):
     """Slide the damping c through negative (runs away), zero (oscillates) and positive (comes home)."""
 
     main_parameter = "damping"
+    title = f"x(t) of xddot = -x - c xdot over {T_FINAL:g} s from a nudge, beside one run of each flavour"
+    params = {"damping": slider("Damping", 0.60, -0.5, 2.0, 0.05, readout=".2f")}
 
     def build(self, figure) -> None:
         ax = figure.add_subplot()
@@ -58,13 +66,6 @@ class StabilityFlavours(Interactive):
         (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2.2, label="your damping")
         plots.legend_above(ax, handles=[*handles, self.line])
         self.dynamic(self.line)
-
-    def make_controls(self):
-        return {
-            "damping": ipywidgets.FloatSlider(
-                value=0.60, min=-0.5, max=2.0, step=0.05, description="Damping", readout_format=".2f"
-            ),
-        }
 
     def update(self, *, damping: float) -> str:
         run = release(damping)
@@ -85,6 +86,8 @@ class StabilityFlavours(Interactive):
         return f"{head}: negative damping pumps energy in, it blows up{where}; {energy}{cut}."
 
 
-def stability_flavours() -> StabilityFlavours:
+def stability_flavours() -> Interactive:
     """The Chapter 4 interactive: ``lecture12.widgets.stability_flavours()``."""
-    return StabilityFlavours()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(StabilityFlavours())

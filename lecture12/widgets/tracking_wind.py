@@ -7,7 +7,8 @@ With the feedforward the error obeys ``e'' + Kd e' + Kp e = wind``: it settles t
 
 from __future__ import annotations
 
-import ipywidgets
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from lecture12 import plots
@@ -15,7 +16,13 @@ from lecture12.laws import PID
 from lecture12.models import double_integrator
 from lecture12.simulate import constant, simulate, sine
 from lecture12.stability import iss_offset
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import checkbox, slider
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 6
 
 KP = 4.0
 KD = 4.0
@@ -31,10 +38,15 @@ POSITION_LIMITS = (-1.7, 1.7)
 ERROR_LIMITS = (-0.45, 0.75)
 
 
-class TrackingWind(Interactive):
+class TrackingWind(Scene):
     """Wind and a feedforward toggle: the cart tracks ``x_d(t) = sin t``, or lags behind it."""
 
     main_parameter = "wind"
+    title = f"Cart tracking the target x_d(t) = sin t over {T_FINAL:g} s under wind, and its error"
+    params = {
+        "wind": slider("Wind", 0.4, 0.0, 1.5, 0.05),
+        "feedforward": checkbox("feedforward ẍ_d", True),
+    }
     figsize = (7.2, 3.6)
 
     def build(self, figure) -> None:
@@ -65,12 +77,6 @@ class TrackingWind(Interactive):
             handles=handles, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=5, fontsize=8, frameon=False
         )
         self.dynamic(self.cart_line, self.cart, self.offset_line, self.error_line)
-
-    def make_controls(self):
-        return {
-            "wind": ipywidgets.FloatSlider(value=0.4, min=0.0, max=1.5, step=0.05, description="Wind"),
-            "feedforward": ipywidgets.Checkbox(value=True, description="feedforward ẍ_d"),
-        }
 
     def run(self, wind: float, feedforward: bool):
         """The closed-loop run shown for these settings (the tests recompute it independently)."""
@@ -113,6 +119,8 @@ def _signed(value: float) -> str:
     return f"{round(value, 3) + 0.0:+.3f}"  # + 0.0 turns a rounded -0.0 into 0.0
 
 
-def tracking_wind() -> TrackingWind:
+def tracking_wind() -> Interactive:
     """The Chapter 6 interactive: ``lecture12.widgets.tracking_wind()``."""
-    return TrackingWind()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(TrackingWind())

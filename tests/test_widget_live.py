@@ -1,62 +1,20 @@
-"""The render path of ``widgets._base.Interactive``: synchronous from Python, coalesced from the browser,
-frames rendered ahead that equal the frames rendered live, and the PNG encoder."""
+"""The live view (``widgets.live``): synchronous from Python, coalesced from the browser, frames rendered
+ahead that equal the frames rendered live, the controls made from the declarations, and the PNG encoder."""
 
 from __future__ import annotations
 
 import asyncio
 import base64
-import importlib.util
-import io
 
 import ipywidgets
 import numpy as np
 import pytest
-from PIL import Image
+from widget_helpers import Counter, from_browser, make, pixels, settle, sliders
 
 from lecture12 import plots, widgets
 from lecture12.widgets import FACTORIES
-from lecture12.widgets._base import _slider_neighbours
-
-AVAILABLE = [
-    name for name, (module, _) in FACTORIES.items() if importlib.util.find_spec(f"lecture12.widgets.{module}")
-]
-
-
-def pixels(png: bytes) -> np.ndarray:
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
-
-
-class Counter:
-    """Counts a widget's ``update`` calls and the images it sends."""
-
-    def __init__(self, widget):
-        self.updates = 0
-        self.images = 0
-        original = widget.update
-
-        def update(**params):
-            self.updates += 1
-            return original(**params)
-
-        widget.update = update
-        widget.image.observe(self._on_image, names="value")
-
-    def _on_image(self, change):
-        self.images += 1
-
-
-def from_browser(control, value):
-    """Set a control the way a slider message from the browser does."""
-    control.set_state({"value": value})
-
-
-async def settle(widget, timeout: float = 30.0):
-    """Let the event loop run until the widget has nothing scheduled (its frames rendered ahead)."""
-    loop = asyncio.get_running_loop()
-    deadline = loop.time() + timeout
-    while widget._scheduled or widget._wakeup is not None or widget._ahead_handle is not None:
-        assert loop.time() < deadline, "the widget kept rendering"
-        await asyncio.sleep(0.005)
+from lecture12.widgets.live import control_for
+from lecture12.widgets.params import checkbox, choice, int_slider, log_slider, neighbours, slider
 
 
 def test_a_python_change_refreshes_synchronously():
@@ -137,7 +95,7 @@ def test_the_next_slider_step_is_rendered_ahead():
 
     asyncio.run(steps())
     # after the hand stops, the artists again match the controls
-    assert widget.line.get_ydata()[50] == pytest.approx(np.exp(-1.1 * 1.0), rel=1e-6)
+    assert widget.scene.line.get_ydata()[50] == pytest.approx(np.exp(-1.1 * 1.0), rel=1e-6)
 
 
 def test_rendering_ahead_can_be_turned_off():
@@ -153,29 +111,26 @@ def test_rendering_ahead_can_be_turned_off():
     assert count.updates == 1
 
 
-@pytest.mark.parametrize("name", AVAILABLE)
+@pytest.mark.parametrize("name", list(FACTORIES))
 def test_a_frame_rendered_ahead_equals_the_frame_rendered_live(name):
     """The contract the frame cache relies on: the figure is a function of the control values."""
-    widget = getattr(widgets, name)()
+    widget = make(name)
     if widget.precompute == 0:
         pytest.skip(f"{name} renders nothing ahead")
-    sliders = [
-        (n, c)
-        for n, c in widget.controls.items()
-        if isinstance(c, ipywidgets.FloatSlider | ipywidgets.IntSlider | ipywidgets.FloatLogSlider)
-    ]
-    if not sliders:
+    names = sliders(widget)
+    if not names:
         pytest.skip(f"{name} has no slider")
-    control_name, control = next(((n, c) for n, c in sliders if n == widget.main_parameter), sliders[0])
+    control_name = widget.main_parameter if widget.main_parameter in names else names[0]
+    control = widget.controls[control_name]
 
-    target = _slider_neighbours(control, 1)[0]
+    target = neighbours(widget.scene.params[control_name], control.value, 1)[0]
 
     async def move():
         from_browser(control, target)  # a slider step from the browser: its neighbours are rendered ahead
         await settle(widget)
 
     asyncio.run(move())
-    cached = {key: base64.b64decode(url.split(b",", 1)[1]) for key, (url, _) in widget._cache.items()}
+    cached = {key: base64.b64decode(url.split(",", 1)[1]) for key, (url, _, _) in widget._cache.items()}
     assert len(cached) > 2, "nothing was rendered ahead"
     for key, png in cached.items():
         fresh = getattr(widgets, name)()
@@ -191,3 +146,60 @@ def test_png_bytes_is_lossless():
     np.testing.assert_array_equal(pixels(plots.png_bytes(widget.figure, compress_level=0)), rgb)
     with pytest.raises(ValueError, match="compress_level"):
         plots.png_bytes(widget.figure, compress_level=12)
+
+
+def test_control_for_makes_each_kind_of_control_from_its_declaration():
+    made = control_for(slider("Gain k", 0.8, 0.1, 5.0, 0.1, readout=".2f"))
+    assert isinstance(made, ipywidgets.FloatSlider)
+    assert (made.value, made.min, made.max, made.step) == (0.8, 0.1, 5.0, 0.1)
+    assert made.description == "Gain k" and made.readout_format == ".2f"
+    made = control_for(int_slider("horizon N", 10, 1, 30))
+    assert isinstance(made, ipywidgets.IntSlider) and (made.value, made.min, made.max) == (10, 1, 30)
+    made = control_for(log_slider("Q/R ratio", 2.0, -2.0, 2.0, 0.05))
+    assert isinstance(made, ipywidgets.FloatLogSlider)
+    assert (made.base, made.min, made.max) == (10.0, -2.0, 2.0) and made.value == pytest.approx(2.0)
+    made = control_for(checkbox("feedback on", True))
+    assert isinstance(made, ipywidgets.Checkbox) and made.value is True and made.description == "feedback on"
+    made = control_for(choice("Model", [("single", "s"), ("double", "d")], "d"))
+    assert (
+        isinstance(made, ipywidgets.ToggleButtons)
+        and made.value == "d"
+        and made.options == (("single", "s"), ("double", "d"))
+    )
+
+
+def test_a_view_is_built_from_its_scenes_declarations():
+    widget = widgets.pid_cart()
+    for name, param in widget.scene.params.items():
+        control = widget.controls[name]
+        assert (control.description, control.value) == (param.label, param.default)
+        assert (control.min, control.max, control.step) == (param.min, param.max, param.step)
+
+
+def test_only_a_change_from_the_browser_is_scheduled():
+    """ipywidgets applies a browser message through ``set_state``; a value set in Python does not."""
+    widget = widgets.p_gain()
+    control = widget.controls["k"]
+
+    async def both():
+        control.value = 1.0  # from Python: shown at once
+        assert "k = 1.00" in widget.status_text and not widget._scheduled
+        from_browser(control, 2.0)  # from the browser: scheduled
+        assert widget._scheduled and "k = 1.00" in widget.status_text
+        assert not control.from_browser  # only while the message is applied
+        await settle(widget)
+        assert "k = 2.00" in widget.status_text
+
+    asyncio.run(both())
+
+
+def test_the_live_region_and_the_alt_text_are_sent_with_the_image():
+    widget = widgets.p_gain()
+    messages = []
+    widget.image.observe(lambda change: messages.append(change["name"]), names=["value", "alt", "status"])
+    widget.controls["k"].value = 2.0
+    assert sorted(messages) == ["alt", "status", "value"]
+    assert widget.image.status == widget.status_text and "k = 2.00" in widget.image.status
+    assert widget.image.alt == widget.scene.describe(widget.values, widget.status_text)
+    assert "Gain k = 2" in widget.image.alt
+    assert "lecture12-interactive" in widget.view._dom_classes
