@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from widget_helpers import assert_render_changes, drive, make, sweep
+from widget_helpers import assert_render_changes, drive, grid, make, sweep
 
 import lecture12 as l12
 
@@ -72,3 +72,17 @@ def test_stepper_render_changes(stepper):
     assert_render_changes(stepper, "steps", 5)
     assert_render_changes(stepper, "N", 20)
     assert_render_changes(stepper, "Qf", 4.0)
+
+
+def test_stepper_horizon_redraws_no_background(stepper):
+    """Issue 11: the horizon slider once redrew the whole figure on every step (its time axis followed N),
+    which made it the slowest slider in the browser. The time axis now covers every horizon."""
+    stepper.render()
+    background = stepper.scene._background
+    limits = [ax.get_xlim() for ax in stepper.figure.axes]
+    for N in grid(stepper, "N", None):
+        drive(stepper, N=N, steps=N)
+        stepper.render()
+        assert stepper.scene._background is background, f"N = {N} redrew the background"
+    assert [ax.get_xlim() for ax in stepper.figure.axes] == limits
+    assert limits[0][1] >= stepper.scene.params["N"].max  # every horizon fits

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import control
 import numpy as np
+from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from lecture12 import plots
@@ -66,10 +67,29 @@ class RiccatiStepper(Scene):
         state.set_ylabel(r"$x_t$ from $x_0 = 1$")
         # one legend above both plots: blitted lines would be drawn over a legend inside the axes
         figure.legend(loc="outside upper center", ncol=6, fontsize=8, frameon=False)
+        # past the horizon: shaded, so a short N reads as short on the fixed time axis
+        self.beyond = [
+            ax.add_patch(
+                Rectangle((0.0, 0.0), 0.0, 1.0, transform=ax.get_xaxis_transform(), color="0.6", alpha=0.15)
+            )
+            for ax in (gains, state)
+        ]
         self.dynamic(
-            self.P_line, self.K_line, self.P_limit, self.K_limit, self.current, self.x_line, self.x_steady
+            *self.beyond,
+            self.P_line,
+            self.K_line,
+            self.P_limit,
+            self.K_limit,
+            self.current,
+            self.x_line,
+            self.x_steady,
         )
         self.axes = (gains, state)
+        # one time axis for every horizon: moving N redraws no background (issue 11: that redraw was
+        # the slow step of this slider in the browser)
+        for ax in self.axes:
+            ax.set_xlim(-0.5, MAX_HORIZON + 0.5)
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         self._limits = None
 
     def sweep_values(self, parameter: str, values: dict) -> list:
@@ -86,6 +106,9 @@ class RiccatiStepper(Scene):
         done = min(int(steps), N)
         first = N - done  # the earliest time computed so far
         times = np.arange(N + 1)
+        for band in self.beyond:
+            band.set_x(N + 0.5)
+            band.set_width(MAX_HORIZON - N)
         self.P_line.set_data(times[first:], p_t[first:])
         self.K_line.set_data(times[first:N], k_t[first:N])
         self.P_limit.set_ydata([p_inf, p_inf])
@@ -97,7 +120,7 @@ class RiccatiStepper(Scene):
         with_steady = simulate(plant, [X0], N, policy=K_inf)
         self.x_line.set_data(with_gains.t, with_gains.position)
         self.x_steady.set_data(with_steady.t, with_steady.position)
-        self._set_limits(N, max(p_t.max(), k_t.max(), p_inf), max(with_gains.x.max(), with_steady.x.max()))
+        self._set_limits(max(p_t.max(), k_t.max(), p_inf), max(with_gains.x.max(), with_steady.x.max()))
 
         if done == 0:
             text = f"P_N = Qf = {Qf:.4g} at t = N = {N}. Step back to run the recursion."
@@ -114,17 +137,17 @@ class RiccatiStepper(Scene):
             text += f" (The horizon has only N = {N} step{'s' if N > 1 else ''}.)"
         return text
 
-    def _set_limits(self, N: int, gain_top: float, state_top: float) -> None:
+    def _set_limits(self, gain_top: float, state_top: float) -> None:
+        """The value axes, in coarse steps (1, 1.5, 2, 3, 5, 7.5 x 10^k): a redraw of the background only
+        when a curve outgrows them. The time axes are fixed for every horizon (set in ``build``), so moving
+        N only blits."""
         state_limit = 1.1 if state_top <= 1.05 else _nice_ceiling(1.05 * state_top)
-        limits = (N, _nice_ceiling(1.1 * gain_top), state_limit)
+        limits = (_nice_ceiling(1.1 * gain_top), state_limit)
         if limits == self._limits:
             return
         gains, state = self.axes
-        for ax in self.axes:
-            ax.set_xlim(-0.5, N + 0.5)
-            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        gains.set_ylim(0.0, limits[1])
-        state.set_ylim(-0.05 * limits[2], limits[2])
+        gains.set_ylim(0.0, limits[0])
+        state.set_ylim(-0.05 * limits[1], limits[1])
         self._limits = limits
         self.invalidate()
 
