@@ -1,52 +1,52 @@
 """The student edition: every notebook with its exercise solutions replaced by stubs.
 
-In a code cell, each solution region (from ``### BEGIN SOLUTION`` to ``### END SOLUTION``, the markers
-included) becomes ``raise NotImplementedError("<hint>")`` at the marker's indentation, with the hint of the
-exercise function that encloses it (``lecture12.checks.HINTS``). The student's check cell then fails with
-``CheckFailed: not implemented yet: <hint>`` until they write the function. In a markdown or raw cell the
-region becomes a short note. Outputs and execution counts are cleared, and cell and notebook metadata keep
-only what cannot hold solution text (slideshow and tags; kernelspec and language_info).
+Each notebook is read once into a :class:`lecture12.chapter.Chapter`, and the edition is made from its
+roles:
+
+- In a solution code cell, each solution region (markers included) becomes
+  ``raise NotImplementedError("<hint>")`` at the marker's indentation, with the hint of the exercise
+  function that encloses it (``lecture12.checks.HINTS``). In a solution markdown or raw cell the region
+  becomes a short note, and a whole-cell markdown solution (no region) becomes that note.
+- Speaker notes and instructor-only cells are dropped.
+- Check cells, and any cell that calls an exercise function, are tagged ``raises-exception``: until the
+  student writes the function they fail with ``CheckFailed: not implemented yet: <hint>``, and Run All
+  (JupyterLab, nbclient) carries on to the demos and the quiz after them.
+- Outputs and execution counts are cleared, and cell and notebook metadata keep only what cannot hold
+  solution text (slideshow, tags and nbgrader's cell metadata; kernelspec and language_info).
 """
 
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import nbformat
 
+from lecture12.chapter import (
+    BEGIN,
+    END,
+    ChapterError,
+    Role,
+    enclosing_function,
+    read_chapter,
+    replace_regions,
+    solution_regions,
+)
+
 __all__ = ["EditionError", "strip_solutions", "student_notebook", "write_student_edition"]
 
-BEGIN = "### BEGIN SOLUTION"
-END = "### END SOLUTION"
-_BEGIN = re.compile(r"^\s*#+\s*BEGIN SOLUTION\b")
-_END = re.compile(r"^\s*#+\s*END SOLUTION\b")
-_DEF = re.compile(r"^(?P<indent>\s*)(?:async\s+)?def\s+(?P<name>\w+)\s*\(")
-
-#: metadata kept on each cell and on the notebook; everything else (widget state, ...) is dropped
-CELL_METADATA = ("slideshow", "tags")
+#: metadata kept on each cell and on the notebook; everything else (widget state, ...) is dropped.
+#: nbgrader's cell metadata stays, so nbgrader's release and this edition agree on what is hidden.
+CELL_METADATA = ("slideshow", "tags", "nbgrader")
 NOTEBOOK_METADATA = ("kernelspec", "language_info")
 #: what replaces a solution region in a markdown or raw cell
 REMOVED_NOTE = "*(The solution is left for you to work out.)*"
+#: the tag that lets JupyterLab's and nbclient's Run All carry on past a cell that raises
+RAISES = "raises-exception"
 
 
-class EditionError(ValueError):
+class EditionError(ChapterError):
     """A notebook cannot be turned into its student edition (unbalanced markers, an unknown exercise)."""
-
-
-def _indent(line: str) -> str:
-    return line[: len(line) - len(line.lstrip())]
-
-
-def _enclosing_function(lines: list[str], marker: int) -> str | None:
-    """The name of the innermost ``def`` that contains line ``marker``."""
-    depth = len(_indent(lines[marker]).expandtabs())
-    for line in reversed(lines[:marker]):
-        match = _DEF.match(line)
-        if match and len(match["indent"].expandtabs()) < depth:
-            return match["name"]
-    return None
 
 
 def strip_solutions(
@@ -79,65 +79,91 @@ def strip_solutions(
         raise NotImplementedError("two matrices")
     <BLANKLINE>
     """
+    try:
+        regions = solution_regions(source)
+    except ChapterError as error:
+        raise EditionError(error.problem, notebook=where) from None
+    return _stubbed(source, regions, code=code, where=where, hints=hints)
+
+
+def _stubbed(source: str, regions, *, code: bool, where: str, hints: dict | None) -> str:
     if hints is None:
         from lecture12.checks import HINTS as hints
-    lines = source.splitlines(keepends=True)
-    out: list[str] = []
-    start: int | None = None
-    for number, line in enumerate(lines):
-        if _BEGIN.match(line):
-            if start is not None:
-                raise EditionError(
-                    f"{where}: '{BEGIN}' on line {number + 1} while the region opened on line {start + 1} is "
-                    f"still open (add '{END}' before it)"
-                )
-            start = number
-        elif _END.match(line):
-            if start is None:
-                raise EditionError(f"{where}: '{END}' on line {number + 1} has no '{BEGIN}' before it")
-            out.append(_stub(lines, start, code=code, where=where, hints=hints))
-            start = None
-        elif start is None:
-            out.append(line)
-    if start is not None:
-        raise EditionError(f"{where}: '{BEGIN}' on line {start + 1} has no '{END}' after it")
-    return "".join(out)
+    lines = source.splitlines()
 
+    def stub(region, indent: str) -> str:
+        if not code:
+            return REMOVED_NOTE + "\n"
+        name = enclosing_function(lines, region.start)
+        if name is None:
+            raise EditionError(
+                f"the solution region on line {region.start + 1} is not inside a function; an exercise is "
+                "a function whose body lies between the markers",
+                notebook=where,
+            )
+        if name not in hints:
+            raise EditionError(
+                f"the solution region on line {region.start + 1} is in {name}(), which has no hint; add "
+                f"HINTS[{name!r}] next to its checker in lecture12.checks "
+                f"(known: {', '.join(sorted(hints))})",
+                notebook=where,
+            )
+        return f"{indent}raise NotImplementedError({json.dumps(hints[name], ensure_ascii=False)})\n"
 
-def _stub(lines: list[str], start: int, *, code: bool, where: str, hints: dict) -> str:
-    if not code:
-        return REMOVED_NOTE + "\n"
-    name = _enclosing_function(lines, start)
-    if name is None:
-        raise EditionError(
-            f"{where}: the solution region on line {start + 1} is not inside a function; an exercise is a "
-            "function whose body lies between the markers"
-        )
-    if name not in hints:
-        raise EditionError(
-            f"{where}: the solution region on line {start + 1} is in {name}(), which has no hint; add "
-            f"HINTS[{name!r}] next to its checker in lecture12.checks (known: {', '.join(sorted(hints))})"
-        )
-    message = json.dumps(hints[name], ensure_ascii=False)
-    return f"{_indent(lines[start])}raise NotImplementedError({message})\n"
+    return replace_regions(source, regions, stub)
 
 
 def student_notebook(notebook: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:
-    """A copy of ``notebook`` with solutions stubbed, outputs cleared and metadata scrubbed."""
+    """A copy of ``notebook`` for students: solutions stubbed, notes dropped, outputs and metadata cleared.
+
+    Raises
+    ------
+    EditionError
+        If the notebook is malformed (see :func:`lecture12.chapter.read_chapter`) or a solution region
+        is not inside a known exercise function.
+    """
+    try:
+        chapter = read_chapter(notebook, name=name)
+    except EditionError:
+        raise
+    except ChapterError as error:
+        raise EditionError(error.problem, notebook=error.notebook, cell=error.cell) from None
+    exercise_functions = {f for cell in chapter.cells_with(Role.SOLUTION) for f in cell.functions}
     student = nbformat.from_dict(json.loads(json.dumps(notebook)))
     student.metadata = nbformat.from_dict(
         {k: v for k, v in student.metadata.items() if k in NOTEBOOK_METADATA}
     )
-    for index, cell in enumerate(student.cells):
-        where = f"{name}, cell {index}"
+    kept = []
+    for cell, model in zip(student.cells, chapter.cells, strict=True):
+        if model.instructor_only:
+            continue
         cell.metadata = nbformat.from_dict({k: v for k, v in cell.metadata.items() if k in CELL_METADATA})
-        source = cell.source if isinstance(cell.source, str) else "".join(cell.source)
-        cell.source = strip_solutions(source, code=cell.cell_type == "code", where=where)
+        if model.role is Role.SOLUTION:
+            cell.source = _solution_stub(model, where=f"{name}, cell {model.index}")
+        raises = model.role is Role.CHECK or (
+            model.kind == "code" and model.role is not Role.SOLUTION and exercise_functions & model.names_used
+        )
+        if raises and RAISES not in model.tags:
+            cell.metadata["tags"] = [*cell.metadata.get("tags", []), RAISES]
         if cell.cell_type == "code":
             cell.outputs = []
             cell.execution_count = None
+        kept.append(cell)
+    student.cells = kept
     nbformat.validate(student)
     return student
+
+
+def _solution_stub(cell, *, where: str) -> str:
+    if cell.regions:
+        return _stubbed(cell.source, cell.regions, code=cell.kind == "code", where=where, hints=None)
+    if cell.kind != "code":
+        return REMOVED_NOTE  # nbgrader, too, replaces a whole-cell written answer
+    raise EditionError(
+        f"a solution cell without a {BEGIN!r} ... {END!r} region would be shown in full; mark the "
+        "function body that students write",
+        notebook=where,
+    )
 
 
 def write_student_edition(notebook_dir, outdir) -> list[Path]:

@@ -15,18 +15,21 @@ from lecture12 import checks, cli, editions
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
+LECTURER_NOTE = "stress that the eigenvalues decide"
 SOLUTION = re.compile(r"^\s*#+\s*BEGIN SOLUTION.*?^\s*#+\s*END SOLUTION[^\n]*$", re.S | re.M)
 
 
 # --- a small synthetic course, built here so that the tests do not depend on the chapter notebooks ----
 
 
-def _cell(kind, source, *, slide="slide", tags=(), **extra):
+def _cell(kind, source, *, slide="slide", tags=(), nbgrader=None, **extra):
     make = {"code": nbformat.v4.new_code_cell, "markdown": nbformat.v4.new_markdown_cell}[kind]
     cell = make(source)
     cell.metadata["slideshow"] = {"slide_type": slide}
     if tags:
         cell.metadata["tags"] = list(tags)
+    if nbgrader is not None:
+        cell.metadata["nbgrader"] = nbgrader
     cell.metadata.update(extra)
     return cell
 
@@ -61,23 +64,31 @@ def synthetic_notebook() -> nbformat.NotebookNode:
     solution = _cell("code", SOLUTION_CELL, slide="subslide", tags=["solution"], collapsed=True)
     solution.outputs = [nbformat.v4.new_output("stream", name="stdout", text="closed = A - B @ K\n")]
     solution.execution_count = 7
-    notes = _cell(
+    written_answer = _cell(
         "markdown",
         "Why it works:\n### BEGIN SOLUTION\nThe eigenvalues of closed = A - B @ K decide everything.\n"
         "### END SOLUTION\n",
-        slide="notes",
+        slide="fragment",
+        tags=["solution"],
         jupyter={"source_hidden": True},
     )
+    graded = {"grade": True, "grade_id": "loop", "locked": True, "points": 2, "schema_version": 3}
     notebook.cells = [
         _cell("markdown", "# A tiny chapter\nLearning goals: build A - BK and test it."),
         _cell("code", "import numpy as np\nimport lecture12 as l12\nfrom lecture12 import checks"),
         _cell("markdown", "Write `closed_loop_matrix` and `is_exponentially_stable`.", tags=["exercise"]),
         solution,
-        notes,
+        written_answer,
         _cell(
-            "code", "checks.check_closed_loop_matrix(closed_loop_matrix)", slide="fragment", tags=["check"]
+            "code",
+            "checks.check_closed_loop_matrix(closed_loop_matrix)",
+            slide="fragment",
+            tags=["check"],
+            nbgrader=graded | {"solution": False},
         ),
         _cell("code", "checks.check_is_exponentially_stable(is_exponentially_stable)", tags=["check"]),
+        _cell("markdown", f"Lecturer: {LECTURER_NOTE}, the answer is A - B @ K.", slide="notes"),
+        _cell("markdown", f"For the instructor only: {LECTURER_NOTE}.", tags=["instructor"]),
         _cell("code", "print('after the checks')", slide="skip"),
     ]
     nbformat.validate(notebook)
@@ -108,12 +119,13 @@ def solution_lines(notebook: nbformat.NotebookNode) -> set[str]:
     return lines
 
 
-def execute(notebook: nbformat.NotebookNode, folder: Path) -> nbformat.NotebookNode:
+def execute(notebook: nbformat.NotebookNode, folder: Path, *, allow_errors=True) -> nbformat.NotebookNode:
+    """Run every cell; with ``allow_errors=False`` only cells tagged raises-exception may fail (Run All)."""
     client = NotebookClient(
         notebook,
         timeout=600,
         kernel_name="python3",
-        allow_errors=True,
+        allow_errors=allow_errors,
         resources={"metadata": {"path": str(folder)}},
     )
     client.execute()
@@ -176,17 +188,29 @@ def test_no_solution_text_anywhere(synthetic_course, tmp_path):
     student = nbformat.read(written[0], as_version=4)
     assert set(student.metadata) <= set(editions.NOTEBOOK_METADATA)
     for cell in student.cells:
-        assert set(cell.metadata) <= {"slideshow", "tags"}
+        assert set(cell.metadata) <= {"slideshow", "tags", "nbgrader"}
         assert "slideshow" in cell.metadata
         if cell.cell_type == "code":
             assert cell.outputs == [] and cell.execution_count is None
     assert student.cells[3].metadata["tags"] == ["solution"]
+    # nbgrader's cell metadata stays (its release and this edition agree); the check cells let Run All go on
+    assert student.cells[5].metadata["nbgrader"] == instructor.cells[5].metadata["nbgrader"]
+    assert [c.metadata["tags"] for c in check_cells(student)] == [["check", editions.RAISES]] * 2
+
+
+def test_notes_and_instructor_cells_are_dropped(synthetic_course, tmp_path):
+    [path] = editions.write_student_edition(synthetic_course, tmp_path / "student")
+    assert LECTURER_NOTE in (synthetic_course / "05_tiny.ipynb").read_text()
+    assert LECTURER_NOTE not in path.read_text()
+    student = nbformat.read(path, as_version=4)
+    assert len(student.cells) == len(synthetic_notebook().cells) - 2
+    assert not [c for c in student.cells if c.metadata["slideshow"]["slide_type"] == "notes"]
 
 
 def test_student_checks_fail_with_the_hint(synthetic_course, tmp_path):
     outdir = tmp_path / "student"
     [path] = editions.write_student_edition(synthetic_course, outdir)
-    notebook = execute(nbformat.read(path, as_version=4), outdir)
+    notebook = execute(nbformat.read(path, as_version=4), outdir, allow_errors=False)
     cells = check_cells(notebook)
     assert len(cells) == 2
     for cell in cells:
@@ -272,18 +296,29 @@ def test_real_edition_has_no_solution_text(student_edition):
         assert not leaked, f"{path.name}: solution text left in the student edition: {leaked}"
         assert "BEGIN SOLUTION" not in text and "END SOLUTION" not in text
         student = nbformat.read(student_edition / path.name, as_version=4)
-        assert len(student.cells) == len(instructor.cells)
+        notes = [c for c in instructor.cells if c.metadata["slideshow"]["slide_type"] == "notes"]
+        assert notes, f"{path.name}: no speaker notes to drop"
+        assert len(student.cells) == len(instructor.cells) - len(notes)
         for cell in student.cells:
-            assert set(cell.metadata) <= {"slideshow", "tags"}
+            assert set(cell.metadata) <= {"slideshow", "tags", "nbgrader"}
+            assert cell.metadata["slideshow"]["slide_type"] != "notes"
             if cell.cell_type == "code":
                 assert cell.outputs == [] and cell.execution_count is None
 
 
-@pytest.mark.parametrize("path", with_exercises(), ids=lambda p: p.stem)
-def test_real_student_checks_fail_with_the_hint(path, student_edition):
-    notebook = execute(nbformat.read(student_edition / path.name, as_version=4), student_edition)
+@pytest.mark.parametrize("path", chapter_notebooks(), ids=lambda p: p.stem)
+def test_real_student_run_all_reaches_every_cell(path, student_edition):
+    """Run All, as JupyterLab and nbclient do it: only the cells tagged raises-exception may fail."""
+    notebook = execute(
+        nbformat.read(student_edition / path.name, as_version=4), student_edition, allow_errors=False
+    )
+    code = [cell for cell in notebook.cells if cell.cell_type == "code"]
+    assert all(cell.execution_count for cell in code), f"{path.name}: Run All stopped early"
+    assert check_cells(notebook), f"{path.name} has no exercise"
     for cell in check_cells(notebook):
         assert_fails_with_hint(cell)
+    failed = [cell for cell in code if errors(cell)]
+    assert all(editions.RAISES in cell.metadata["tags"] for cell in failed)
 
 
 @pytest.mark.skipif(not with_exercises(), reason="no chapter notebook with exercises yet")

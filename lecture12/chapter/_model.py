@@ -9,7 +9,7 @@ from pathlib import Path
 
 import nbformat
 
-from lecture12.chapter._source import Region, enclosing_function, replace_regions
+from lecture12.chapter._source import Region, enclosing_function, replace_regions, used_names
 
 
 class Role(enum.Enum):
@@ -95,6 +95,11 @@ class Cell:
     def instructor_only(self) -> bool:
         """Whether the student edition drops this cell (speaker notes, instructor-only text)."""
         return self.role in INSTRUCTOR_ONLY
+
+    @property
+    def names_used(self) -> frozenset[str]:
+        """The names a code cell reads, e.g. the exercise function a check cell passes on."""
+        return used_names(self.source) if self.kind == "code" else frozenset()
 
     def enclosing_function(self, region: Region) -> str | None:
         """The innermost function whose body holds ``region``, or None."""

@@ -145,6 +145,14 @@ def imports_only(source: str) -> bool:
     return bool(tree and tree.body) and all(isinstance(n, ast.Import | ast.ImportFrom) for n in tree.body)
 
 
+def used_names(source: str) -> frozenset[str]:
+    """The names a cell's code reads (empty if it does not parse)."""
+    tree = _parse(source)
+    if tree is None:
+        return frozenset()
+    return frozenset(n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load))
+
+
 def defined_functions(source: str) -> tuple[str, ...]:
     tree = _parse(source)
     if tree is None:  # a student's half-written cell: fall back to the def lines at the margin
