@@ -4,20 +4,22 @@ import re
 import subprocess
 from pathlib import Path
 
-import nbformat
 import pytest
 
+from lecture12.chapter import Role, course_notebooks, read_chapter
 from lecture12.widgets import FACTORIES
 
 ROOT = Path(__file__).resolve().parent.parent
-NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+CHAPTERS = course_notebooks()
+NOTEBOOKS = list(CHAPTERS.values())
 FACTORY_OF_CHAPTER = {chapter: name for name, (_, chapter) in FACTORIES.items()}
 IMPORT_CELL = "import numpy as np\n\nimport lecture12 as l12\nfrom lecture12 import checks, quiz, widgets"
 SLIDE_TYPES = {"slide", "subslide", "fragment", "skip", "notes", "-"}
 
 
 def test_ten_chapters_in_order():
-    assert [int(path.name[:2]) for path in NOTEBOOKS] == list(range(10))
+    assert list(CHAPTERS) == list(range(10))
+    assert [path.name[:3] for path in NOTEBOOKS] == [f"{n:02d}_" for n in range(10)]
 
 
 def test_readme_links_every_chapter():
@@ -35,16 +37,17 @@ def test_no_checkpoints_or_copies_are_tracked():
 
 
 @pytest.fixture(params=NOTEBOOKS, ids=lambda path: path.name)
-def notebook(request):
-    return int(request.param.name[:2]), nbformat.read(request.param, as_version=4)
+def chapter(request):
+    return read_chapter(request.param)
+
+
+@pytest.fixture
+def notebook(chapter):
+    return chapter.number, chapter.notebook
 
 
 def code_cells(nb):
     return [cell for cell in nb.cells if cell.cell_type == "code"]
-
-
-def tagged(nb, tag):
-    return [cell for cell in nb.cells if tag in cell.metadata.get("tags", [])]
 
 
 def test_committed_without_outputs(notebook):
@@ -65,16 +68,15 @@ def test_title_goals_and_things_to_try(notebook):
     assert "things to try" in text
 
 
-def test_one_import_cell_first_then_short_calls(notebook):
-    _, nb = notebook
-    cells = code_cells(nb)
-    assert cells[0].source.strip() == IMPORT_CELL
-    for cell in cells[1:]:
+def test_one_import_cell_first_then_short_calls(chapter):
+    code = [cell for cell in chapter.cells if cell.kind == "code"]
+    assert chapter.setup is code[0] and code[0].source.strip() == IMPORT_CELL
+    for cell in code[1:]:
         assert not re.search(r"^\s*(import|from \S+ import)\b", cell.source, re.M), cell.source
         assert "plt." not in cell.source and "matplotlib" not in cell.source, (
             "plotting belongs in the package"
         )
-        if "solution" not in cell.metadata.get("tags", []):
+        if cell.role is not Role.SOLUTION:
             assert len(cell.source.strip().splitlines()) <= 4, cell.source
 
 
@@ -84,24 +86,25 @@ def test_every_cell_has_a_slide_type(notebook):
         assert cell.metadata.get("slideshow", {}).get("slide_type") in SLIDE_TYPES, cell.source[:60]
 
 
-def test_demo_quiz_and_exercise_cells(notebook):
-    chapter, nb = notebook
-    (demo,) = tagged(nb, "demo")
-    assert demo.source.strip() == f"widgets.{FACTORY_OF_CHAPTER[chapter]}()"
-    (quiz,) = tagged(nb, "quiz")
-    assert quiz.source.strip() == f"quiz.show({chapter})"
-    assert tagged(nb, "exercise")
-    solutions, checks = tagged(nb, "solution"), tagged(nb, "check")
+def test_demo_quiz_and_exercise_cells(chapter):
+    number = chapter.number
+    (demo,) = chapter.cells_with(Role.DEMO)
+    assert demo.source.strip() == f"widgets.{FACTORY_OF_CHAPTER[number]}()"
+    (quiz,) = chapter.cells_with(Role.QUIZ)
+    assert quiz.source.strip() == f"quiz.show({number})"
+    assert [cell for cell in chapter.cells if "exercise" in cell.tags]
+    solutions, checks = chapter.cells_with(Role.SOLUTION), chapter.cells_with(Role.CHECK)
     assert solutions and checks
     for cell in solutions:
-        assert cell.source.count("### BEGIN SOLUTION") == cell.source.count("### END SOLUTION") >= 1
-        assert re.match(r"def \w+\(", cell.source)
+        assert len(cell.regions) >= 1
+        assert re.match(r"def \w+\(", cell.source) and cell.functions
     for cell in checks:
         assert re.fullmatch(r"checks\.check_\w+\(\w+\)", cell.source.strip()), cell.source
+        assert len(cell.checker_args) == 1
+    assert {f for e in chapter.exercises for f in e.functions} == {f for c in solutions for f in c.functions}
 
 
-def test_no_function_defined_outside_the_exercises(notebook):
-    _, nb = notebook
-    for cell in code_cells(nb):
-        if "solution" not in cell.metadata.get("tags", []):
+def test_no_function_defined_outside_the_exercises(chapter):
+    for cell in chapter.cells:
+        if cell.kind == "code" and cell.role is not Role.SOLUTION:
             assert not re.search(r"^\s*(def|class) ", cell.source, re.M), cell.source
