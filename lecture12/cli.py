@@ -8,7 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+from lecture12.chapter import notebook_dir
+from lecture12.environment import kernel_environment
+
+__all__ = ["NOTEBOOKS", "build_parser", "kernel_environment", "main"]
+
+NOTEBOOKS = notebook_dir()
 
 
 def _notebook_dir(path: str | None) -> Path:
@@ -16,18 +21,6 @@ def _notebook_dir(path: str | None) -> Path:
     if not folder.is_dir():
         raise SystemExit(f"lecture12: notebook folder {str(folder)!r} does not exist (pass --notebooks DIR)")
     return folder
-
-
-def kernel_environment() -> dict[str, str]:
-    """The environment for Jupyter and its kernels: one BLAS thread unless the user chose otherwise.
-
-    The course multiplies tiny matrices; on a busy machine extra BLAS threads only contend, and a
-    widget update can get ten times slower.
-    """
-    env = os.environ.copy()
-    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.setdefault(name, "1")
-    return env
 
 
 def _lab(args: argparse.Namespace) -> int:

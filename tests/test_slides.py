@@ -20,7 +20,10 @@ import nbformat
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
-from lecture12 import slides
+from lecture12 import editions, slides
+from lecture12.chapter import course_notebooks, read_chapter
+from lecture12.slides._deck import prepare
+from lecture12.slides._kernel import Executed
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SECRET = "SECRET_GAIN_417"
@@ -66,7 +69,7 @@ def synthetic_notebook(path: Path, *, title: str = "Synthetic chapter", extra_su
             "    ### END SOLUTION",
             tags=["solution"],
         ),
-        _cell("code", "print('checked:', double_it(2.0))", tags=["check"]),
+        _cell("code", "print('checked:', double_it(2.0))"),
     ]
     if extra_subslide:
         things = "".join(f"\n- Set $k = {k}$ and watch the decay." for k in range(1, 19))
@@ -383,22 +386,55 @@ def test_bad_arguments_are_clear_errors(tmp_path):
         slides.build(empty, tmp_path / "out")
 
 
-def test_chapters_come_from_the_file_names(tmp_path):
-    for name in ("00_index.ipynb", "00_physics.ipynb", "03_pid.ipynb", "notes.ipynb", "3x_pid.ipynb"):
-        (tmp_path / name).write_text("{}")
-    assert slides.chapter_notebooks(tmp_path) == {
-        0: tmp_path / "00_physics.ipynb",
-        3: tmp_path / "03_pid.ipynb",
-    }
-    (tmp_path / "03_pid_again.ipynb").write_text("{}")
-    with pytest.raises(ValueError, match="chapter 3 has more than one notebook"):
-        slides.chapter_notebooks(tmp_path)
+def test_the_scrubber_is_the_demo_cells_own_value(tmp_path):
+    """Not the widget built last: the demo cell's value (here the first of two widgets it builds)."""
+    notebook = new_notebook(
+        cells=[
+            _cell("md", "# Two widgets", "slide"),
+            _cell("code", "from lecture12 import widgets", "skip"),
+            _cell("code", "(widgets.stability_flavours(), widgets.p_gain())[0]", tags=["demo"]),
+        ]
+    )
+    nbformat.write(notebook, tmp_path / "04_two.ipynb")
+    page, _, _ = slides.render_deck(tmp_path / "04_two.ipynb", chapter=4)
+    (frames,) = scrubbers(page)
+    assert len(frames["caption"]) >= 2
+    assert not [c for c in frames["caption"] if re.match("gain k", c, re.IGNORECASE)], frames["caption"][:2]
+
+
+def test_the_builder_reads_no_widget_internals():
+    """No global 'latest widget' and no private widget module: the kernel is asked about a cell's value."""
+    for path in Path(slides.__file__).parent.glob("*.py"):
+        text = path.read_text()
+        assert "widgets._" not in text and ".latest" not in text, path.name
+
+
+def test_a_two_hash_region_is_hidden_alike_in_the_edition_and_the_slides():
+    """One marker rule: ``## BEGIN SOLUTION`` is a region for the student edition and the slides alike."""
+    source = (
+        "def double_it(x):\n    '''Double.'''\n    ## BEGIN SOLUTION\n"
+        f"    {SECRET} = 2.0\n    return {SECRET} * x\n    ## END SOLUTION\n    # after\n"
+    )
+    notebook = new_notebook(
+        cells=[_cell("md", "# T", "slide"), _cell("code", source, tags=["solution"])],
+        metadata={"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}},
+    )
+    hints = {"double_it": "twice x"}
+    student = editions.strip_solutions(source, hints=hints)
+    deck = nbformat.reads(nbformat.writes(notebook), as_version=4)
+    prepare(deck, read_chapter(deck, name="02_t.ipynb"), Executed(), show_solutions=False)
+    shown = deck.cells[1].source
+    assert SECRET in source and SECRET not in student and SECRET not in shown
+    assert 'raise NotImplementedError("twice x")' in student and slides.HIDDEN_SOLUTION in shown
+    kept = ["def double_it(x):", "    '''Double.'''", "    # after"]
+    assert [line for line in student.splitlines() if "NotImplementedError" not in line] == kept
+    assert [line for line in shown.splitlines() if slides.HIDDEN_SOLUTION not in line] == kept
 
 
 def test_unknown_slide_type_is_named(tmp_path):
     notebook = new_notebook(cells=[_cell("md", "# T", "slide"), _cell("md", "x", "sldie")])
     nbformat.write(notebook, tmp_path / "01_typo.ipynb")
-    with pytest.raises(ValueError, match=r"01_typo.ipynb: cell 1 has slideshow.slide_type 'sldie'"):
+    with pytest.raises(ValueError, match=r"01_typo.ipynb, cell 1: slideshow.slide_type 'sldie'"):
         slides.render_deck(tmp_path / "01_typo.ipynb", chapter=1)
 
 
@@ -457,7 +493,8 @@ def test_a_quiz_widget_is_rendered_statically_and_its_answer_goes_to_the_notes()
             },
         )
     ]
-    slides._prepare(notebook, 2, {}, _state(widget), {}, show_solutions=False)
+    chapter = read_chapter(notebook, name="02_quiz.ipynb")
+    prepare(notebook, chapter, Executed({}, _state(widget), {}), show_solutions=False)
 
     (output,) = notebook.cells[1].outputs
     rendered = output["data"]["text/html"]
@@ -480,7 +517,7 @@ def test_a_quiz_widget_is_rendered_statically_and_its_answer_goes_to_the_notes()
 
 def _real_chapters() -> dict[int, Path]:
     try:
-        return slides.chapter_notebooks(NOTEBOOKS)
+        return course_notebooks(NOTEBOOKS)
     except ValueError:
         return {}
 
@@ -547,7 +584,7 @@ def test_the_vendored_assets_are_not_git_ignored():
     """A fresh clone must have every asset a deck loads (``dist/`` is ignored elsewhere in the repo)."""
     import subprocess
 
-    root = Path(slides.__file__).resolve().parent.parent
+    root = Path(slides.__file__).resolve().parents[2]
     if not (root / ".git").exists() or shutil.which("git") is None:
         pytest.skip("not a git checkout")
     assets = [str(p.relative_to(root)) for p in slides.ASSETS.rglob("*") if p.is_file()]
