@@ -1,0 +1,113 @@
+"""The package's imports point one way (the layers of ``tools/import_graph.py``) and never go round."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+_spec = importlib.util.spec_from_file_location("import_graph", ROOT / "tools" / "import_graph.py")
+graph = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(graph)
+
+
+def test_no_circle_no_upward_import_no_unlayered_module():
+    assert graph.problems() == []
+
+
+def test_the_layers_are_the_designed_ones():
+    order = [name for layer in graph.LAYERS for name in layer]
+    for upper, lower in [
+        ("cli", "slides"),
+        ("slides", "chapter"),
+        ("editions", "chapter"),
+        ("chapter", "widgets"),
+        ("widgets", "plots"),
+        ("plots", "simulate"),
+        ("simulate", "laws"),
+        ("laws", "models"),
+        ("models", "_validate"),
+    ]:
+        assert graph.layer_of(upper) < graph.layer_of(lower), (upper, lower)
+    assert len(order) == len(set(order))
+    assert {"grade", "hub"} <= set(order)  # layered before they exist
+
+
+def test_developers_md_shows_the_real_imports():
+    document = graph.DEVELOPERS.read_text(encoding="utf-8")
+    assert graph.current(document) == graph.block(graph.diagram()), (
+        "DEVELOPERS.md's import diagram is stale: run python tools/import_graph.py --write"
+    )
+    assert graph.main(["--check"]) == 0
+
+
+@pytest.fixture
+def package(tmp_path) -> Path:
+    """A copy of the package's Python files, to break on purpose."""
+    shutil.copytree(ROOT / "lecture12", tmp_path / "lecture12", ignore=shutil.ignore_patterns("__pycache__"))
+    return tmp_path
+
+
+def _append(package: Path, module: str, line: str) -> None:
+    path = package / "lecture12" / module
+    path.write_text(path.read_text(encoding="utf-8") + f"\n\ndef _broken():\n    {line}\n", encoding="utf-8")
+
+
+def test_the_copy_is_clean_and_a_missing_layer_member_is_fine(package):
+    (package / "lecture12" / "editions.py").unlink()  # like grade or hub before they land
+    assert graph.problems(package) == []
+
+
+@pytest.mark.parametrize(
+    ("module", "line", "complaints"),
+    [
+        (
+            "models.py",
+            "from lecture12 import cli",
+            ["lecture12.models imports lecture12.cli: cli is a layer above models", "import circle"],
+        ),
+        ("plots.py", "from lecture12.widgets import p_gain", ["plots imports lecture12.widgets.p_gain"]),
+        (
+            "chapter/_read.py",
+            "from . import _model, _source\nfrom .. import slides",
+            ["slides is a layer above"],
+        ),
+        (
+            "simulate.py",
+            "import matplotlib.pyplot as plt",
+            ["imports matplotlib, which __init__ and the layers"],
+        ),
+        ("plots.py", "import ipywidgets", ["lecture12.plots imports ipywidgets, which plots"]),
+        (
+            "laws.py",
+            "from .stability import classify",
+            [],
+        ),  # the same layer: allowed while it makes no circle
+        ("stability.py", "from lecture12.laws import lqr", ["import circle between modules"]),
+    ],
+)
+def test_a_bad_import_is_caught(package, module, line, complaints):
+    _append(package, module, line)
+    if module == "stability.py":
+        _append(package, "laws.py", "from lecture12 import stability")
+    found = "\n".join(graph.problems(package))
+    for complaint in complaints:
+        assert complaint in found, found
+    if not complaints:
+        assert found == ""
+
+
+def test_a_module_of_no_layer_is_named(package):
+    (package / "lecture12" / "gradebook.py").write_text("from lecture12 import chapter\n")
+    assert graph.problems(package) == ["gradebook is in no layer: add it to LAYERS in tools/import_graph.py"]
+
+
+def test_a_stale_diagram_fails_the_check(tmp_path):
+    stale = tmp_path / "DEVELOPERS.md"
+    stale.write_text(graph.DEVELOPERS.read_text().replace("-> editions, slides", "-> slides"))
+    assert graph.main(["--check", "--developers", str(stale)]) == 1
+    assert graph.main(["--write", "--developers", str(stale)]) == 0
+    assert graph.main(["--check", "--developers", str(stale)]) == 0
