@@ -3,10 +3,8 @@
 The public API, re-exported from the modules that define it.
 """
 
+from lecture12.controllers import PID, StateFeedback, TimeVaryingFeedback
 from lecture12.laws import (
-    PID,
-    StateFeedback,
-    TimeVaryingFeedback,
     dlqr,
     is_stabilizable,
     lqr,
@@ -22,7 +20,8 @@ from lecture12.models import (
     quadrotor_dynamics,
     single_integrator,
 )
-from lecture12.simulate import Trajectory, constant, pulse, setpoint, simulate, sine
+from lecture12.signals import constant, pulse, setpoint, sine
+from lecture12.simulate import Trajectory, simulate
 from lecture12.stability import (
     classify,
     closed_loop,

@@ -1,18 +1,17 @@
 """Control laws: the PID step, tracking with feedforward, LQR and the discrete Riccati recursion.
 
-Chapters 2, 3, 6, 7 and 8. The controller objects (:class:`PID`, :class:`StateFeedback`,
-:class:`TimeVaryingFeedback`) carry no mutable state: any state a controller integrates, such as the PID
-integral, is part of the simulated state (see :func:`lecture12.simulate.simulate`).
+Chapters 2, 3, 6, 7 and 8. The controller objects that ``simulate`` runs (:class:`PID`,
+:class:`StateFeedback`, :class:`TimeVaryingFeedback`) live in :mod:`lecture12.controllers` and are
+re-exported here, next to the laws that design their gains.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import control
 import numpy as np
 
 from lecture12 import _validate
+from lecture12.controllers import PID, StateFeedback, TimeVaryingFeedback
 
 __all__ = [
     "pid_step",
@@ -255,147 +254,3 @@ def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
         P_t = Q + A.T @ P_next @ A - A.T @ P_next @ B @ K[t]
         P[t] = (P_t + P_t.T) / 2  # symmetric in exact arithmetic; keep rounding from breaking it
     return K, P
-
-
-# --- controller objects used by simulate ------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StateFeedback:
-    """Linear state feedback about an operating point: ``u = u_e - K (x - x_e)``.
-
-    Examples
-    --------
-    >>> policy = StateFeedback([[1.0, 2.0]])
-    >>> policy(0.0, np.array([0.5, -0.3])).tolist()
-    [0.09999999999999998]
-    """
-
-    K: np.ndarray
-    x_e: np.ndarray | None = None
-    u_e: np.ndarray | None = None
-
-    def __post_init__(self):
-        K = _validate.matrix(self.K, "K")
-        m, n = K.shape
-        x_e = np.zeros(n) if self.x_e is None else _validate.vector(self.x_e, "x_e", size=n)
-        u_e = np.zeros(m) if self.u_e is None else _validate.vector(self.u_e, "u_e", size=m)
-        object.__setattr__(self, "K", K)
-        object.__setattr__(self, "x_e", x_e)
-        object.__setattr__(self, "u_e", u_e)
-
-    def __call__(self, t, x) -> np.ndarray:
-        return self.u_e - self.K @ (np.asarray(x, dtype=float) - self.x_e)
-
-    def linear_form(self, n: int, m: int) -> dict:
-        _check_gain_shape(self.K, n, m)
-        return dict(
-            Dx=-self.K,
-            Dz=np.zeros((m, 0)),
-            Dr=np.zeros((m, 3)),
-            u0=self.u_e + self.K @ self.x_e,
-            Cx=np.zeros((0, n)),
-            Cz=np.zeros((0, 0)),
-            Cr=np.zeros((0, 3)),
-        )
-
-
-@dataclass(frozen=True)
-class TimeVaryingFeedback:
-    """``u_t = -K[t] x_t`` for a sequence of gains, as :func:`riccati_recursion` returns them.
-
-    Step ``t`` covers the time ``[t dt, (t+1) dt)``; after the last gain the last one is held.
-
-    Examples
-    --------
-    >>> K, _ = riccati_recursion(1, 1, 1, 1, 1, N=2)
-    >>> policy = TimeVaryingFeedback(K, dt=1.0)
-    >>> policy(0.0, [1.0]).tolist(), policy(1.0, [1.0]).tolist(), policy(5.0, [1.0]).tolist()
-    ([-0.6], [-0.5], [-0.5])
-    """
-
-    K: np.ndarray
-    dt: float
-
-    def __post_init__(self):
-        K = np.asarray(self.K, dtype=float)
-        if K.ndim != 3 or K.shape[0] < 1:
-            raise ValueError(f"K must be a sequence of gains with shape (N, m, n), got shape {K.shape}")
-        if not np.all(np.isfinite(K)):
-            raise ValueError("K has NaN or infinite entries")
-        object.__setattr__(self, "K", K)
-        object.__setattr__(self, "dt", _validate.scalar(self.dt, "dt", positive=True))
-
-    def __call__(self, t, x) -> np.ndarray:
-        step = min(int(np.floor(t / self.dt + 1e-9)), self.K.shape[0] - 1)
-        return -self.K[step] @ np.asarray(x, dtype=float)
-
-
-@dataclass(frozen=True)
-class PID:
-    """PID on the position (state 0) of a 1-D plant, tracking a reference, with optional feedforward.
-
-    ``u = -kp (x - x_d) - kd (xdot - xdot_d) - ki I + [feedforward] xddot_d``, with ``dI/dt = x - x_d``.
-
-    The integral ``I`` is part of the simulated state, so rerunning a simulation starts it from
-    ``integral0`` every time. On a one-state plant (the single integrator) there is no velocity state,
-    so ``kd`` must be 0.
-
-    Notes
-    -----
-    Chapters 3 and 6. With ``ki = 0`` and ``feedforward=True`` this is the tracking controller of Chapter 6.
-    On a discrete-time plant the integral is updated exactly as in :func:`pid_step`.
-
-    Examples
-    --------
-    >>> PID(kp=1.0, kd=2.0, ki=0.1)
-    PID(kp=1.0, kd=2.0, ki=0.1, feedforward=False, integral0=0.0)
-    """
-
-    kp: float
-    kd: float = 0.0
-    ki: float = 0.0
-    feedforward: bool = False
-    integral0: float = 0.0
-
-    def __post_init__(self):
-        for name in ("kp", "kd", "ki", "integral0"):
-            object.__setattr__(self, name, _validate.scalar(getattr(self, name), name))
-        if not isinstance(self.feedforward, bool | np.bool_):
-            raise TypeError(f"feedforward must be True or False, got {self.feedforward!r}")
-
-    def linear_form(self, n: int, m: int) -> dict:
-        """The law as matrices: ``u = Dx x + Dz z + Dr r + u0`` and ``zdot = Cx x + Cz z + Cr r``.
-
-        Here z is the integral and ``r = (x_d, xdot_d, xddot_d)`` the reference.
-        """
-        if m != 1:
-            raise ValueError(f"PID drives a single input, but the plant has {m} inputs")
-        if n == 1 and self.kd != 0:
-            raise ValueError("kd must be 0 on a one-state plant: there is no velocity state to damp")
-        Dx = np.zeros((1, n))
-        Dx[0, 0] = -self.kp
-        if n > 1:
-            Dx[0, 1] = -self.kd
-        Dr = np.array([[self.kp, self.kd if n > 1 else 0.0, 1.0 if self.feedforward else 0.0]])
-        Cx = np.zeros((1, n))
-        Cx[0, 0] = 1.0
-        return dict(
-            Dx=Dx,
-            Dz=np.array([[-self.ki]]),
-            Dr=Dr,
-            u0=np.zeros(1),
-            Cx=Cx,
-            Cz=np.zeros((1, 1)),
-            Cr=np.array([[-1.0, 0.0, 0.0]]),
-        )
-
-    def initial_state(self) -> np.ndarray:
-        return np.array([self.integral0])
-
-
-def _check_gain_shape(K: np.ndarray, n: int, m: int) -> None:
-    if K.shape != (m, n):
-        raise ValueError(
-            f"K must have shape ({m}, {n}) for a plant with {n} states and {m} inputs, got {K.shape}"
-        )

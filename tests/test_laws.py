@@ -133,10 +133,10 @@ def test_dlqr_agrees_with_python_control():
     assert np.all(np.abs(eigenvalues) < 1)
 
 
-def test_pid_linear_form_is_the_lecture_law():
-    form = l12.PID(kp=1.0, kd=2.0, ki=0.1).linear_form(2, 1)
+def test_pid_matrices_are_the_lecture_law():
+    form = l12.PID(kp=1.0, kd=2.0, ki=0.1).matrices(2, 1)
     x, z, r = np.array([0.5, -0.3]), np.array([0.8]), np.zeros(3)
-    u = form["Dx"] @ x + form["Dz"] @ z + form["Dr"] @ r + form["u0"]
+    u = form.D_x @ x + form.D_z @ z + form.D_r @ r + form.u_0
     assert u[0] == pytest.approx(0.02)
 
 
