@@ -7,8 +7,11 @@ Every solution here is written out independently of the package (numpy only), as
 
 from __future__ import annotations
 
+import importlib
 import math
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -302,7 +305,7 @@ def stable_with_margin(A_cl, discrete=False):
 def stable_by_classify(A_cl, discrete=False):
     import lecture12 as l12
 
-    return l12.classify(A_cl, discrete) == "exponentially stable"
+    return l12.classify(A_cl, discrete=discrete) == "exponentially stable"
 
 
 STABLE = dict(
@@ -866,3 +869,76 @@ def test_the_discrete_case_names_the_eigenvalue():
         CheckFailed, match=r"use \|lambda\| < 1 .*\n.*0.5 and 0.9 .* you said not stable, but .* 0.9: the"
     ):
         checks.check_is_exponentially_stable(continuous_everywhere)
+
+
+# --- the registry: derived from @exercise, reload-safe, nothing solved at import ---------------------
+
+CHAPTER_ORDER = [
+    "hold_target",
+    "double_integrator_matrices",
+    "p_closed_loop",
+    "pid_loop",
+    "lyapunov_rate",
+    "closed_loop_matrix",
+    "is_exponentially_stable",
+    "tracking_control",
+    "effort_limited_lqr",
+    "riccati_recursion",
+    "linearize_drone",
+]
+
+
+def test_the_checker_table_is_the_registry_in_chapter_order():
+    assert list(checks.CHECKERS) == CHAPTER_ORDER
+    assert list(checks.HINTS) == CHAPTER_ORDER
+    from lecture12.checks import check_pid_loop
+
+    assert check_pid_loop is checks.CHECKERS["pid_loop"]
+    for name in CHAPTER_ORDER:
+        assert getattr(checks, f"check_{name}") is checks.CHECKERS[name]
+        assert f"check_{name}" in checks.__all__ and f"check_{name}" in dir(checks)
+    with pytest.raises(AttributeError, match="check_nothing"):
+        checks.check_nothing  # noqa: B018
+    with pytest.raises(TypeError):
+        checks.HINTS["pid_loop"] = "a hint kept by hand"
+
+
+def test_reloading_a_checker_module_registers_its_checkers_again():
+    from lecture12.checks import _pid
+
+    before = checks.CHECKERS["pid_loop"]
+    reloaded = importlib.reload(_pid)  # what %autoreload does after an edit
+    assert checks.CHECKERS["pid_loop"] is reloaded.check_pid_loop is not before
+    assert checks.check_pid_loop is reloaded.check_pid_loop
+    assert list(checks.CHECKERS) == CHAPTER_ORDER
+    checks.check_pid_loop(BANK["pid_loop"]["reference"])
+
+
+def test_a_second_checker_for_one_exercise_is_refused():
+    from lecture12.checks._core import exercise
+
+    with pytest.raises(ValueError, match="'pid_loop' is registered twice"):
+
+        @exercise("pid_loop", "another hint", chapter=3)
+        def check_pid_loop(pid_loop):
+            return None
+
+    assert checks.HINTS["pid_loop"] != "another hint"
+
+
+def test_importing_the_checks_solves_nothing():
+    spy = """
+import control, scipy.linalg
+calls = []
+for module, name in [(control, "lqr"), (control, "dlqr"), (scipy.linalg, "expm"),
+                     (scipy.linalg, "solve_continuous_are"), (scipy.linalg, "solve_discrete_are")]:
+    def spying(*args, _original=getattr(module, name), _name=name, **kwargs):
+        calls.append(_name)
+        return _original(*args, **kwargs)
+    setattr(module, name, spying)
+import lecture12, lecture12.checks
+assert len(lecture12.checks.CHECKERS) == 11
+print(calls)
+"""
+    result = subprocess.run([sys.executable, "-c", spy], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]", result.stdout

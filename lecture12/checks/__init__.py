@@ -7,11 +7,15 @@ is wrong ("A - BK has an eigenvalue at +0.31", "P is in the wrong time order"). 
 None, a wrong type or shape and NaN are all reported, never crash the checker. Checkers never read
 notebook globals.
 
-``HINTS[name]`` is the short hint of the exercise ``name``; the student edition's stub raises it.
+Each topic module (``_intro``, ``_pid``, ...) registers its checkers with the ``@exercise`` decorator as
+it loads, and this package loads every one of them: ``CHECKERS`` and ``HINTS`` are read-only views of that
+registry, in the order of the chapters, and ``check_<name>`` is looked up in it. ``CHECKERS[name]`` is the
+checker of the exercise function ``name``, ``HINTS[name]`` its short hint, which the student edition's stub
+raises. Reloading a topic module (``importlib.reload``, ``%autoreload``) replaces its checkers.
 
 Examples
 --------
->>> import numpy as np
+>>> from lecture12.checks import check_closed_loop_matrix
 >>> check_closed_loop_matrix(lambda A, B, K: A - B @ K)  # doctest: +ELLIPSIS
 check_closed_loop_matrix: passed
   - A_cl = A - BK on 4 systems: ...
@@ -21,31 +25,26 @@ Traceback (most recent call last):
 lecture12.checks.CheckFailed: sign error: you returned A + BK ...
 """
 
-from lecture12.checks._core import HINTS, CheckFailed, CheckResult
-from lecture12.checks._intro import check_double_integrator_matrices, check_hold_target, check_p_closed_loop
-from lecture12.checks._linearization import check_linearize_drone
-from lecture12.checks._lqr import check_effort_limited_lqr, check_riccati_recursion
-from lecture12.checks._pid import check_pid_loop
-from lecture12.checks._stability import (
-    check_closed_loop_matrix,
-    check_is_exponentially_stable,
-    check_lyapunov_rate,
-)
-from lecture12.checks._tracking import check_tracking_control
+import importlib
+import pkgutil
 
-#: exercise function name -> its checker, in the order of the chapters
-CHECKERS = {
-    "hold_target": check_hold_target,
-    "double_integrator_matrices": check_double_integrator_matrices,
-    "p_closed_loop": check_p_closed_loop,
-    "pid_loop": check_pid_loop,
-    "lyapunov_rate": check_lyapunov_rate,
-    "closed_loop_matrix": check_closed_loop_matrix,
-    "is_exponentially_stable": check_is_exponentially_stable,
-    "tracking_control": check_tracking_control,
-    "effort_limited_lqr": check_effort_limited_lqr,
-    "riccati_recursion": check_riccati_recursion,
-    "linearize_drone": check_linearize_drone,
-}
+from lecture12.checks._core import CHECKERS, HINTS, CheckFailed, CheckResult
 
-__all__ = ["CHECKERS", "CheckFailed", "CheckResult", "HINTS", *(f"check_{name}" for name in CHECKERS)]
+_PREFIX = "check_"
+
+for _topic in pkgutil.iter_modules(__path__):
+    importlib.import_module(f"{__name__}.{_topic.name}")  # registers the module's checkers
+
+
+def __getattr__(name: str):
+    """``check_<exercise>``: the checker registered for that exercise (the latest, after a reload)."""
+    if name.startswith(_PREFIX) and name[len(_PREFIX) :] in CHECKERS:
+        return CHECKERS[name[len(_PREFIX) :]]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
+
+
+__all__ = ["CHECKERS", "CheckFailed", "CheckResult", "HINTS", *(_PREFIX + name for name in CHECKERS)]

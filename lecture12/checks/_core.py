@@ -16,15 +16,23 @@ import linecache
 import numbers
 import traceback
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CheckFailed", "CheckResult", "HINTS", "exercise", "call", "as_array", "as_pair", "as_scalar"]
-
-#: exercise function name -> a short, specific hint; the student edition's stub raises it.
-HINTS: dict[str, str] = {}
+__all__ = [
+    "CHECKERS",
+    "CheckFailed",
+    "CheckResult",
+    "Exercise",
+    "HINTS",
+    "exercise",
+    "call",
+    "as_array",
+    "as_pair",
+    "as_scalar",
+]
 
 #: the message prefix of an exercise the student has not written yet
 NOT_IMPLEMENTED = "not implemented yet: "
@@ -87,15 +95,56 @@ class CheckResult:
         )
 
 
-def exercise(name: str, hint: str) -> Callable:
-    """Register a checker for the exercise function ``name`` and its hint.
+@dataclass(frozen=True)
+class Exercise:
+    """One registered exercise: the function the student writes, where it is taught, its hint and checker."""
+
+    name: str
+    chapter: int
+    hint: str
+    checker: Callable
+
+
+#: exercise function name -> its registration, filled by :func:`exercise` as the checker modules load
+_EXERCISES: dict[str, Exercise] = {}
+
+
+class _RegistryView(Mapping):
+    """A read-only, live view of the registered exercises, in the order of the chapters."""
+
+    def __init__(self, field: str, description: str):
+        self._field = field
+        self._description = description
+
+    def __getitem__(self, name: str):
+        return getattr(_EXERCISES[name], self._field)
+
+    def __iter__(self) -> Iterator[str]:
+        # sorted() is stable: exercises of one chapter keep the order in which they were registered
+        return iter(sorted(_EXERCISES, key=lambda name: _EXERCISES[name].chapter))
+
+    def __len__(self) -> int:
+        return len(_EXERCISES)
+
+    def __repr__(self) -> str:
+        return f"<{self._description}: {dict(self)!r}>"
+
+
+#: exercise function name -> a short, specific hint; the student edition's stub raises it.
+HINTS: Mapping[str, str] = _RegistryView("hint", "exercise name -> hint")
+
+#: exercise function name -> its checker, in the order of the chapters
+CHECKERS: Mapping[str, Callable] = _RegistryView("checker", "exercise name -> checker")
+
+
+def exercise(name: str, hint: str, *, chapter: int) -> Callable:
+    """Register a checker for the exercise function ``name``, taught in ``chapter``, and its hint.
 
     The wrapped checker refuses a non-callable argument with a teaching message and tags every
-    :class:`CheckFailed` it raises with the exercise name.
+    :class:`CheckFailed` it raises with the exercise name. Registering the same checker again (its module
+    reloaded, by ``importlib.reload`` or IPython's ``%autoreload``) replaces the entry; a second, different
+    checker for the same exercise is an error.
     """
-    if name in HINTS:
-        raise ValueError(f"exercise {name!r} is registered twice")
-    HINTS[name] = hint
 
     def decorate(checker: Callable) -> Callable:
         @functools.wraps(checker)
@@ -114,9 +163,21 @@ def exercise(name: str, hint: str) -> Callable:
                 raise
 
         wrapper.exercise = name
+        previous = _EXERCISES.get(name)
+        if previous is not None and _origin(previous.checker) != _origin(wrapper):
+            raise ValueError(
+                f"exercise {name!r} is registered twice: by {_origin(previous.checker)} and by "
+                f"{_origin(wrapper)}"
+            )
+        _EXERCISES[name] = Exercise(name, chapter, hint, wrapper)
         return wrapper
 
     return decorate
+
+
+def _origin(checker: Callable) -> str:
+    """Where a checker is defined, the same across reloads of its module: ``module.qualname``."""
+    return f"{checker.__module__}.{checker.__qualname__}"
 
 
 def not_implemented(name: str) -> str:

@@ -45,6 +45,7 @@ _HOLD_CASES = (
     "hold_target",
     "return a force u that pulls the cart toward TARGET and brakes its velocity, "
     "e.g. u = -kp (x[0] - TARGET) - kd x[1] with kp, kd > 0",
+    chapter=0,
 )
 def check_hold_target(hold_target):
     """Simulate ``hold_target(t, x)`` on the double integrator from several starts and pushes (Chapter 0)."""
@@ -133,6 +134,7 @@ def check_hold_target(hold_target):
     "double_integrator_matrices",
     "x = [position, velocity]: the position's rate is the velocity and u sets the velocity's rate, "
     "so A is 2x2 and B is 2x1",
+    chapter=1,
 )
 def check_double_integrator_matrices(double_integrator_matrices):
     """Compare ``(A, B)`` with the double integrator ``xddot = u`` (Chapter 1)."""
@@ -201,7 +203,9 @@ _P_CASES = (
 
 
 @exercise(
-    "p_closed_loop", "xdot = -k x decays exponentially: x(t) = exp(-k t) x0, evaluated at every time in t"
+    "p_closed_loop",
+    "xdot = -k x decays exponentially: x(t) = exp(-k t) x0, evaluated at every time in t",
+    chapter=2,
 )
 def check_p_closed_loop(p_closed_loop):
     """Compare with ``x(t) = e^{-kt} x(0)`` and with a simulation of ``u = -kx`` (Chapter 2)."""

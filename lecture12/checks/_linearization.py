@@ -53,6 +53,7 @@ def _named_mistake(A, B, A_ref, B_ref, mass, inertia, gravity) -> str | None:
     "linearize_drone",
     "differentiate xddot = -T sin(theta)/m, zddot = T cos(theta)/m - g, thetaddot = tau/I at theta = 0, "
     "T = m g; the state is [x, z, theta, xdot, zdot, thetadot], the input [thrust, torque]",
+    chapter=9,
 )
 def check_linearize_drone(linearize_drone):
     """Compare with the Jacobians of :class:`lecture12.PlanarQuadrotor` for several drones (Chapter 9)."""

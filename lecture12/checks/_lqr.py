@@ -34,6 +34,7 @@ def settling_time(t: np.ndarray, position: np.ndarray, band: float = SETTLE_BAND
     "effort_limited_lqr",
     "for the double integrator u(0) = -K x0, so the first push is K[0, 0] = sqrt(Q[0, 0] / R): "
     "grow R as u_max shrinks (e.g. R ~ 1/u_max^2)",
+    chapter=7,
 )
 def check_effort_limited_lqr(effort_limited_lqr):
     """LQR with the student's weights for several ``u_max``, simulated from ``x0 = [1, 0]`` (Chapter 7)."""
@@ -201,6 +202,7 @@ def _run_riccati(riccati_recursion_fn, case):
     "riccati_recursion",
     "the cost-to-go at the horizon is the terminal weight Qf; sweep t backward from N-1 to 0, getting "
     "K_t and then P_t from P_{t+1} with the chapter's two equations; return K (N, m, n) and P (N+1, n, n)",
+    chapter=8,
 )
 def check_riccati_recursion(riccati_recursion_fn):
     """Compare with :func:`lecture12.laws.riccati_recursion`; show that a long horizon's ``K[0]`` stabilizes.

@@ -112,6 +112,7 @@ def _sequence(value, what, length, shown):
     "pid_loop",
     "each step: u = -kp p - kd v - ki I; record u; move the cart with x <- Ad x + Bd (u + wind); "
     "then I <- I + p dt (p = the position u saw)",
+    chapter=3,
 )
 def check_pid_loop(pid_loop):
     """Run ``pid_loop`` on several gain sets against the reference loop; show the wind offset (Chapter 3)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg
 
@@ -29,7 +31,9 @@ def _lyapunov_cases():
 
 
 @exercise(
-    "lyapunov_rate", "V = x'x/2 changes at Vdot = x' xdot, and along xdot = -K x that is -x' K x (one number)"
+    "lyapunov_rate",
+    "V = x'x/2 changes at Vdot = x' xdot, and along xdot = -K x that is -x' K x (one number)",
+    chapter=4,
 )
 def check_lyapunov_rate(lyapunov_rate):
     """Compare ``lyapunov_rate(K, x)`` with ``-x'Kx`` on non-symmetric and random gains (Chapter 4)."""
@@ -92,6 +96,7 @@ def _closed_loop_cases():
 @exercise(
     "closed_loop_matrix",
     "with u = -K x, xdot = A x + B u becomes (A - B K) x; mind the order: B (n x m) times K (m x n)",
+    chapter=5,
 )
 def check_closed_loop_matrix(closed_loop_matrix):
     """Compare ``closed_loop_matrix(A, B, K)`` with ``A - BK`` for several sizes of system (Chapter 5)."""
@@ -173,6 +178,12 @@ _FIXED_CASES = (
 )
 
 
+@functools.cache
+def _stability_cases():
+    """The fixed cases, then seeded random and sampled loops: solved on first use, not at import."""
+    return _FIXED_CASES + _sampled_and_random_loops()
+
+
 def _sampled_and_random_loops():
     """Seeded random systems under an LQR gain and a random gain, and sampled (discrete) loops."""
     rng = np.random.default_rng(_RNG_SEED + 2)
@@ -193,9 +204,6 @@ def _sampled_and_random_loops():
             "the sampled double integrator with a gain too large for dt = 0.1",
         ),
     )
-
-
-_STABILITY_CASES = _FIXED_CASES + _sampled_and_random_loops()
 
 
 def _mistaken_answers(A_cl, discrete):
@@ -229,11 +237,13 @@ def _mistaken_answers(A_cl, discrete):
     "is_exponentially_stable",
     "compute the eigenvalues of A_cl (np.linalg.eigvals): continuous needs every real part < 0, "
     "discrete every magnitude < 1 (strictly)",
+    chapter=5,
 )
 def check_is_exponentially_stable(is_exponentially_stable):
     """Compare the eigenvalue test with :func:`lecture12.stability.classify` on boundary cases (Chapter 5)."""
+    cases = _stability_cases()
     answers = []
-    for A_cl, discrete, why in _STABILITY_CASES:
+    for A_cl, discrete, why in cases:
         if discrete:
             shown = f"is_exponentially_stable(A_cl, discrete=True) for {why}"
             result = call(
@@ -251,7 +261,7 @@ def check_is_exponentially_stable(is_exponentially_stable):
         answers.append(bool(result))
     wrong = [
         i
-        for i, (case, answer) in enumerate(zip(_STABILITY_CASES, answers, strict=True))
+        for i, (case, answer) in enumerate(zip(cases, answers, strict=True))
         if answer != (stability.classify(case[0], discrete=case[1]) == stability.EXPONENTIALLY_STABLE)
     ]
     if not wrong:
@@ -265,11 +275,9 @@ def check_is_exponentially_stable(is_exponentially_stable):
                 "eigenvalue outside it, rejected)",
             ),
         )
-    correct = [
-        stability.classify(c[0], discrete=c[1]) == stability.EXPONENTIALLY_STABLE for c in _STABILITY_CASES
-    ]
-    mistakes = [_mistaken_answers(case[0], case[1]) for case in _STABILITY_CASES]
-    case = _STABILITY_CASES[wrong[0]]
+    correct = [stability.classify(c[0], discrete=c[1]) == stability.EXPONENTIALLY_STABLE for c in cases]
+    mistakes = [_mistaken_answers(case[0], case[1]) for case in cases]
+    case = cases[wrong[0]]
     for message in mistakes[0]:
         predicted = [
             right if m[message] is None else m[message] for m, right in zip(mistakes, correct, strict=True)
@@ -290,9 +298,8 @@ def _fail(message, case, answer):
         fact = f"its rightmost eigenvalue {_complex(worst)} has real part {worst.real:+.3g}"
     kind = "x[t+1] = A_cl x[t]" if discrete else "xdot = A_cl x"
     verdict = "stable" if answer else "not stable"
-    text = (
-        f"for {why} ({kind}) you said {verdict}, but {fact}: the loop is {stability.classify(A_cl, discrete)}"
-    )
+    loop = stability.classify(A_cl, discrete=discrete)
+    text = f"for {why} ({kind}) you said {verdict}, but {fact}: the loop is {loop}"
     raise CheckFailed(f"{message}.\n{text}." if message else text + ".")
 
 

@@ -67,6 +67,7 @@ _MISTAKES = (
     "tracking_control",
     "PD on the tracking error plus the reference's acceleration: u = -kp (x - x_d) - kd (xdot - "
     "xdot_d) + xddot_d",
+    chapter=6,
 )
 def check_tracking_control(tracking_control):
     """Compare with :func:`lecture12.laws.tracking_law`, then track a moving sine with it (Chapter 6)."""
