@@ -45,12 +45,17 @@ def matrix(value, name: str, *, shape: tuple[int | None, int | None] | None = No
     return array
 
 
-def square(value, name: str, *, size: int | None = None) -> np.ndarray:
+def square(value, name: str, *, size: int | None = None, to_match: str | None = None) -> np.ndarray:
+    """Return ``value`` as a finite square matrix, ``size`` x ``size`` if given.
+
+    ``to_match`` says where the size comes from, for the error message: ``"A"``, ``"the 2 columns of B"``.
+    """
     array = matrix(value, name)
     if array.shape[0] != array.shape[1]:
         raise ValueError(f"{name} must be square, got shape {array.shape}")
     if size is not None and array.shape[0] != size:
-        raise ValueError(f"{name} must be {size}x{size} to match A, got shape {array.shape}")
+        reason = f" to match {to_match}" if to_match else ""
+        raise ValueError(f"{name} must be {size}x{size}{reason}, got shape {array.shape}")
     return array
 
 
@@ -95,16 +100,24 @@ def integer(value, name: str, *, minimum: int | None = None) -> int:
     return number
 
 
-def symmetric_psd(value, name: str, *, size: int) -> np.ndarray:
-    return _definite(value, name, size=size, strict=False)
+def symmetric_psd(value, name: str, *, size: int, to_match: str) -> np.ndarray:
+    """Return ``value`` as a symmetric positive semidefinite ``size`` x ``size`` matrix, as :func:`square`."""
+    return _definite(value, name, size=size, to_match=to_match, strict=False)
 
 
-def symmetric_pd(value, name: str, *, size: int) -> np.ndarray:
-    return _definite(value, name, size=size, strict=True)
+def symmetric_pd(value, name: str, *, size: int, to_match: str) -> np.ndarray:
+    """Return ``value`` as a symmetric positive definite ``size`` x ``size`` matrix, as :func:`square`."""
+    return _definite(value, name, size=size, to_match=to_match, strict=True)
 
 
-def _definite(value, name: str, *, size: int, strict: bool) -> np.ndarray:
-    array = square(value, name, size=size)
+def input_columns(B: np.ndarray) -> str:
+    """Describe where an input weight's size comes from: ``"the 1 column of B (one per input)"``."""
+    m = B.shape[1]
+    return f"the {m} column{'' if m == 1 else 's'} of B (one per input)"
+
+
+def _definite(value, name: str, *, size: int, to_match: str, strict: bool) -> np.ndarray:
+    array = square(value, name, size=size, to_match=to_match)
     _symmetric(array, name)
     smallest = float(np.linalg.eigvalsh(array).min())
     margin = DEFINITENESS_TOL * max(1.0, float(np.abs(array).max()))

@@ -110,8 +110,8 @@ def is_stabilizable(A, B, *, discrete: bool = False, tol: float = 1e-9) -> bool:
 def _check_lq(A, B, Q, R, *, discrete: bool):
     A, B = _validate.state_space(A, B)
     n, m = B.shape
-    Q = _validate.symmetric_psd(Q, "Q", size=n)
-    R = _validate.symmetric_pd(R, "R", size=m)
+    Q = _validate.symmetric_psd(Q, "Q", size=n, to_match="A")
+    R = _validate.symmetric_pd(R, "R", size=m, to_match=_validate.input_columns(B))
     if not is_stabilizable(A, B, discrete=discrete):
         region = "on or outside the unit circle" if discrete else "in the closed right half-plane"
         raise ValueError(
@@ -240,9 +240,9 @@ def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
     """
     A, B = _validate.state_space(A, B)
     n, m = B.shape
-    Q = _validate.symmetric_psd(Q, "Q", size=n)
-    R = _validate.symmetric_pd(R, "R", size=m)
-    Qf = _validate.symmetric_psd(Qf, "Qf", size=n)
+    Q = _validate.symmetric_psd(Q, "Q", size=n, to_match="A")
+    R = _validate.symmetric_pd(R, "R", size=m, to_match=_validate.input_columns(B))
+    Qf = _validate.symmetric_psd(Qf, "Qf", size=n, to_match="A")
     N = _validate.integer(N, "N", minimum=1)
     K = np.empty((N, m, n))
     P = np.empty((N + 1, n, n))

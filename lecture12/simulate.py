@@ -22,7 +22,7 @@ A run whose state leaves ``|x| <= bound`` (or stops being finite) is cut there a
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -66,6 +66,7 @@ class Trajectory:
     t: np.ndarray
     x: np.ndarray
     u: np.ndarray
+    _: KW_ONLY
     controller_state: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     diverged: bool = False
     message: str = "completed"
@@ -232,14 +233,14 @@ def _trajectory(samples: Samples, bound: float) -> Trajectory:
     magnitude = np.abs(x).max(axis=1)
     bad = ~(magnitude <= bound)  # also catches NaN
     if not bad.any():
-        return Trajectory(t, x, u, z)
+        return Trajectory(t, x, u, controller_state=z)
     k = int(np.argmax(bad))
     keep = max(k, 1)
     return Trajectory(
         t[:keep],
         x[:keep],
         u[:keep],
-        z[:keep],
+        controller_state=z[:keep],
         diverged=True,
         message=f"unstable: diverged at t = {t[k]:.2f} s (|x| passed {bound:g})",
     )

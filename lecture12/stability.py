@@ -55,7 +55,7 @@ def closed_loop(A, B, K) -> np.ndarray:
     return A - B @ K
 
 
-def classify(A_cl, discrete: bool = False, *, tol: float = BOUNDARY_TOL) -> str:
+def classify(A_cl, *, discrete: bool = False, tol: float = BOUNDARY_TOL) -> str:
     """Classify ``xdot = A_cl x`` (or ``x[t+1] = A_cl x[t]`` with ``discrete=True``) by its eigenvalues.
 
     Returns one of ``"exponentially stable"``, ``"marginally stable"`` or ``"unstable"``.
@@ -157,7 +157,7 @@ def lyapunov_decay_rate(K) -> float:
     return 2.0 * smallest
 
 
-def lyapunov_certificate(A_cl, Q=None) -> np.ndarray:
+def lyapunov_certificate(A_cl, *, Q=None) -> np.ndarray:
     """Solve ``A_cl' P + P A_cl = -Q`` for a quadratic Lyapunov function ``V = x' P x``.
 
     Returns P; it is positive definite exactly when ``A_cl`` is Hurwitz (for positive definite Q).
@@ -179,7 +179,7 @@ def lyapunov_certificate(A_cl, Q=None) -> np.ndarray:
     """
     A_cl = _validate.square(A_cl, "A_cl")
     n = A_cl.shape[0]
-    Q = np.eye(n) if Q is None else _validate.symmetric_pd(Q, "Q", size=n)
+    Q = np.eye(n) if Q is None else _validate.symmetric_pd(Q, "Q", size=n, to_match="A_cl")
     if classify(A_cl) != EXPONENTIALLY_STABLE:
         worst = float(np.linalg.eigvals(A_cl).real.max())
         raise ValueError(

@@ -2,6 +2,8 @@
 
 import inspect
 
+import pytest
+
 import lecture12
 
 
@@ -18,3 +20,27 @@ def test_every_public_name_has_a_numpydoc_example():
 def test_init_reexports_and_defines_nothing():
     for name in lecture12.__all__:
         assert getattr(lecture12, name).__module__.startswith("lecture12."), name
+
+
+# Parameters with a default that are the data of the computation rather than options, and may be passed
+# by position: the PID gains after kp, the operating point (as in linearize(f, x_e, u_e)), a model's
+# physical parameters and a signal's parameters. Every other defaulted parameter is keyword-only.
+POSITIONAL_DATA = {
+    "PID": {"kd", "ki"},
+    "StateFeedback": {"x_e", "u_e"},
+    "PlanarQuadrotor": {"mass", "inertia", "gravity"},
+    "sine": {"amplitude", "omega"},
+}
+
+
+@pytest.mark.parametrize("name", lecture12.__all__)
+def test_options_are_keyword_only(name):
+    signature = inspect.signature(getattr(lecture12, name))
+    positional_options = [
+        parameter.name
+        for parameter in signature.parameters.values()
+        if parameter.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD
+        and parameter.default is not inspect.Parameter.empty
+        and parameter.name not in POSITIONAL_DATA.get(name, set())
+    ]
+    assert not positional_options, f"{name}{signature}: put {positional_options} after *"

@@ -98,3 +98,9 @@ def test_iss_offset_matches_the_simulated_steady_state():
     assert l12.iss_offset(d, k) == pytest.approx(0.2)
     trajectory = l12.simulate(l12.single_integrator(), [0.0], 20.0, policy=[[k]], disturbance=d)
     assert trajectory.x[-1, 0] == pytest.approx(d / k, abs=1e-8)
+
+
+def test_classify_takes_discrete_by_keyword_only():
+    with pytest.raises(TypeError):
+        l12.classify([[0.5]], True)
+    assert l12.classify([[0.5]], discrete=True) == "exponentially stable"
