@@ -31,8 +31,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("widgets", "checks", "quiz"),
     ("plots",),
     ("__init__",),
-    ("simulate",),
-    ("laws", "stability", "linearize"),
+    ("simulate", "_stepping"),
+    ("laws", "stability", "linearize", "controllers", "signals"),
     ("models",),
     ("_validate", "environment"),
 )
