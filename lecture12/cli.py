@@ -65,6 +65,7 @@ def _student(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the ``lecture12`` argument parser, one subcommand per job."""
     parser = argparse.ArgumentParser(
         prog="lecture12",
         description=(
@@ -96,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``lecture12`` command with ``argv`` (default: sys.argv); return its exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

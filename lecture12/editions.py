@@ -52,7 +52,7 @@ class EditionError(ChapterError):
 def strip_solutions(
     source: str, *, code: bool = True, where: str = "a cell", hints: dict | None = None
 ) -> str:
-    """Replace every solution region of ``source`` (markers included) by its stub.
+    r"""Replace every solution region of ``source`` (markers included) by its stub.
 
     Parameters
     ----------
@@ -73,7 +73,7 @@ def strip_solutions(
 
     Examples
     --------
-    >>> cell = "def f():\\n    ### BEGIN SOLUTION\\n    return 1, 2\\n    ### END SOLUTION\\n"
+    >>> cell = "def f():\n    ### BEGIN SOLUTION\n    return 1, 2\n    ### END SOLUTION\n"
     >>> print(strip_solutions(cell, hints={"f": "two matrices"}))
     def f():
         raise NotImplementedError("two matrices")
@@ -114,7 +114,7 @@ def _stubbed(source: str, regions, *, code: bool, where: str, hints: dict | None
 
 
 def student_notebook(notebook: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:
-    """A copy of ``notebook`` for students: solutions stubbed, notes dropped, outputs and metadata cleared.
+    """Make a student's copy of ``notebook``: solutions stubbed, notes dropped, outputs and metadata cleared.
 
     Raises
     ------

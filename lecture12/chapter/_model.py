@@ -102,11 +102,11 @@ class Cell:
         return used_names(self.source) if self.kind == "code" else frozenset()
 
     def enclosing_function(self, region: Region) -> str | None:
-        """The innermost function whose body holds ``region``, or None."""
+        """Return the innermost function whose body holds ``region``, or None."""
         return enclosing_function(self.lines, region.start)
 
     def replace_regions(self, stub: Callable[[Region, str], str]) -> str:
-        """The source with each region (markers included) replaced by ``stub(region, indent)``."""
+        """Return the source with each region (markers included) replaced by ``stub(region, indent)``."""
         return replace_regions(self.source, self.regions, stub)
 
 
@@ -173,5 +173,5 @@ class Chapter:
         return tuple(exercises)
 
     def cells_with(self, *roles: Role) -> tuple[Cell, ...]:
-        """The cells with any of these roles, in notebook order."""
+        """Return the cells with any of these roles, in notebook order."""
         return tuple(cell for cell in self.cells if cell.role in roles)

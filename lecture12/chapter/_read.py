@@ -22,12 +22,12 @@ _NOTEBOOK_NAME = re.compile(r"^(?P<number>\d{1,3})_(?P<slug>[\w\-]+)\.ipynb$")
 
 
 def notebook_dir() -> Path:
-    """The folder of the course's chapter notebooks (today the checkout's ``notebooks/``)."""
+    """Return the folder of the course's chapter notebooks (today the checkout's ``notebooks/``)."""
     return Path(__file__).resolve().parents[2] / "notebooks"
 
 
 def course_notebooks(directory=None) -> dict[int, Path]:
-    """The chapter notebooks of a folder, ``{chapter number: path}``, from their ``NN_slug.ipynb`` names.
+    """Find the chapter notebooks of a folder, ``{chapter number: path}``, by their ``NN_slug.ipynb`` names.
 
     Parameters
     ----------

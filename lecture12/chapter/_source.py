@@ -40,7 +40,7 @@ class Region:
 
 
 def solution_regions(source: str, *, where: str | None = None, cell: int | None = None) -> tuple[Region, ...]:
-    """The solution regions of a cell's source.
+    r"""Find the solution regions of a cell's source.
 
     Raises
     ------
@@ -50,7 +50,7 @@ def solution_regions(source: str, *, where: str | None = None, cell: int | None 
 
     Examples
     --------
-    >>> solution_regions("def f():\\n    ### BEGIN SOLUTION\\n    return 1\\n    ## END SOLUTION")
+    >>> solution_regions("def f():\n    ### BEGIN SOLUTION\n    return 1\n    ## END SOLUTION")
     (Region(start=1, end=3),)
     """
     regions, start = [], None
@@ -99,7 +99,7 @@ def _indent(line: str) -> str:
 
 
 def enclosing_function(lines: list[str], line: int) -> str | None:
-    """The name of the innermost ``def`` among ``lines`` whose body holds line index ``line``."""
+    """Return the name of the innermost ``def`` among ``lines`` whose body holds line index ``line``."""
     depth = len(_indent(lines[line]).expandtabs())
     for text in reversed(lines[:line]):
         match = _DEF.match(text)
@@ -109,15 +109,15 @@ def enclosing_function(lines: list[str], line: int) -> str | None:
 
 
 def replace_regions(source: str, regions: Iterable[Region], stub: Callable[[Region, str], str]) -> str:
-    """``source`` with each region's lines, markers included, replaced by ``stub(region, indent)``.
+    r"""Return ``source`` with each region's lines, markers included, replaced by ``stub(region, indent)``.
 
     ``indent`` is the BEGIN marker's indentation; the stub's text goes in as it is (end it with a newline
     to keep the next line apart).
 
     Examples
     --------
-    >>> source = "def f():\\n    ### BEGIN SOLUTION\\n    return 1\\n    ### END SOLUTION\\n"
-    >>> print(replace_regions(source, solution_regions(source), lambda r, i: i + "...\\n"), end="")
+    >>> source = "def f():\n    ### BEGIN SOLUTION\n    return 1\n    ### END SOLUTION\n"
+    >>> print(replace_regions(source, solution_regions(source), lambda r, i: i + "...\n"), end="")
     def f():
         ...
     """
@@ -132,7 +132,7 @@ def replace_regions(source: str, regions: Iterable[Region], stub: Callable[[Regi
 
 
 def _parse(source: str) -> ast.Module | None:
-    """The cell's Python syntax tree (IPython magics blanked out), or None if it does not parse."""
+    """Parse a cell's Python (IPython magics blanked out); None if it does not parse."""
     text = "\n".join("" if _MAGIC.match(line) else line for line in source.splitlines())
     try:
         return ast.parse(text)
@@ -146,7 +146,7 @@ def imports_only(source: str) -> bool:
 
 
 def used_names(source: str) -> frozenset[str]:
-    """The names a cell's code reads (empty if it does not parse)."""
+    """Return the names a cell's code reads (empty if it does not parse)."""
     tree = _parse(source)
     if tree is None:
         return frozenset()
@@ -161,7 +161,7 @@ def defined_functions(source: str) -> tuple[str, ...]:
 
 
 def _is_checks(node: ast.expr) -> bool:
-    """``checks`` or ``<anything>.checks``, the module the checkers live in."""
+    """Tell whether ``node`` is ``checks`` or ``<anything>.checks``, the module the checkers live in."""
     return (isinstance(node, ast.Name) and node.id == "checks") or (
         isinstance(node, ast.Attribute) and node.attr == "checks"
     )

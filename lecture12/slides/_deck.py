@@ -112,7 +112,7 @@ def _static_outputs(outputs, executed: Executed, *, quiz: bool) -> list:
 
 
 def hide_solution(source: str) -> str:
-    """The source with each solution region (markers included) replaced by ``...``.
+    r"""Return the source with each solution region (markers included) replaced by ``...``.
 
     Raises
     ------
@@ -121,7 +121,7 @@ def hide_solution(source: str) -> str:
 
     Examples
     --------
-    >>> print(hide_solution("def f(x):\\n    ### BEGIN SOLUTION\\n    return 2 * x\\n    ### END SOLUTION"))
+    >>> print(hide_solution("def f(x):\n    ### BEGIN SOLUTION\n    return 2 * x\n    ### END SOLUTION"))
     def f(x):
         ...  # solution hidden: build the slides with --show-solutions
     """
@@ -176,7 +176,7 @@ _FETCHED = re.compile(
 
 
 def external_resources(page: str) -> list[str]:
-    """The URLs in an HTML page that a browser would fetch from another host when showing it.
+    """List the URLs in an HTML page that a browser would fetch from another host when showing it.
 
     Links a person may click (``<a href>``) are not fetched and are not listed.
 

@@ -105,7 +105,7 @@ def _scrubber_at(widget, dpi: float | None) -> str:
 
 
 def kernel_env() -> dict[str, str]:
-    """The kernel's environment: the course's (one BLAS thread), this package first, inline figures."""
+    """Return the kernel's environment: the course's (one BLAS thread), this package first, inline figures."""
     env = kernel_environment()
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(PACKAGE.parent), env.get("PYTHONPATH")) if p)
     # pytest and headless shells set MPLBACKEND=Agg, which would keep figures out of the outputs
@@ -183,7 +183,7 @@ def _run_cells(client, demos: set[int], *, stderr) -> Executed:
 
 
 def _scrubber(client, cell, index: int) -> str:
-    """The demo cell's value's scrubber, taken from the kernel's output history by its own count."""
+    """Fetch the scrubber of the demo cell's value, from the kernel's output history by its own count."""
     results = [o for o in cell.outputs if o.get("output_type") == "execute_result"]
     count = results[-1].get("execution_count") if results else None
     if count is None:

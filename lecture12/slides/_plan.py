@@ -77,7 +77,7 @@ class Failed:
 
 
 def select(notebook_dir, chapters) -> dict[int, Path]:
-    """The chapter notebooks to build: all of ``notebook_dir``'s, or the ``chapters`` asked for."""
+    """Choose the chapter notebooks to build: all of ``notebook_dir``'s, or the ``chapters`` asked for."""
     if not Path(notebook_dir).is_dir():
         raise ValueError(f"notebook_dir: expected a folder of chapter notebooks, got {str(notebook_dir)!r}")
     notebooks = course_notebooks(notebook_dir)
@@ -141,7 +141,7 @@ def record(manifest: dict, outdir: Path, built: Built) -> Deck:
 
 
 def read_manifest(outdir: Path) -> dict:
-    """The manifest's ``{chapter: entry}``; empty when there is none or it is unreadable."""
+    """Read the manifest's ``{chapter: entry}``; empty when there is none or it is unreadable."""
     try:
         manifest = json.loads((outdir / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -150,7 +150,7 @@ def read_manifest(outdir: Path) -> dict:
 
 
 def package_digest() -> str:
-    """A hash of every file of the lecture12 package: widgets, plots, quizzes, this builder, the assets."""
+    """Hash every file of the lecture12 package: widgets, plots, quizzes, this builder, the assets."""
     from importlib.metadata import version
 
     # the versions, not the modules: importing nbconvert to read its version costs more than the hashing
@@ -162,7 +162,7 @@ def package_digest() -> str:
 
 
 def build_key(notebook: Path, package: str, show_solutions: bool) -> str:
-    """The hash of one chapter's inputs: its notebook, the package, the options."""
+    """Hash one chapter's inputs: its notebook, the package, the options."""
     digest = hashlib.sha256(notebook.read_bytes())
     digest.update(f"|{package}|solutions={show_solutions}".encode())
     return digest.hexdigest()

@@ -36,7 +36,7 @@ _VALUES = {
 
 
 def widget_html(model_id: str, state: dict, buffers: dict, depth: int = 0) -> str:
-    """A static HTML rendering of a widget tree, from the widget state the kernel sent while executing.
+    """Render a widget tree as static HTML, from the widget state the kernel sent while executing.
 
     Text, HTML, choices (as a lettered list), values, images and output areas are drawn; buttons, which
     do nothing on a static page, and hidden widgets are left out.
