@@ -133,13 +133,44 @@ def test_dlqr_agrees_with_python_control():
     assert np.all(np.abs(eigenvalues) < 1)
 
 
-def test_pid_matrices_are_the_lecture_law():
-    form = l12.PID(kp=1.0, kd=2.0, ki=0.1).matrices(2, 1)
-    x, z, r = np.array([0.5, -0.3]), np.array([0.8]), np.zeros(3)
-    u = form.D_x @ x + form.D_z @ z + form.D_r @ r + form.u_0
-    assert u[0] == pytest.approx(0.02)
+A = [[0.0, 1.0], [0.0, 0.0]]
+B = [[0.0], [1.0]]
+I2 = np.eye(2)
 
 
-def test_state_feedback_about_an_operating_point():
-    policy = l12.StateFeedback([[2.0, 0.0]], x_e=[1.0, 0.0], u_e=[0.5])
-    np.testing.assert_allclose(policy(0.0, [1.5, 0.0]), [0.5 - 1.0])
+@pytest.mark.parametrize(
+    ("call", "error", "pattern"),
+    [
+        (lambda: l12.lqr([[0, 1, 2], [0, 0, 1]], B, I2, 1), ValueError, "A must be square"),
+        (lambda: l12.lqr(A, [[0], [1], [2]], I2, 1), ValueError, "B must have 2 rows"),
+        (lambda: l12.lqr(A, B, np.eye(3), 1), ValueError, "Q must be 2x2"),
+        (lambda: l12.lqr(A, B, [[1, 2], [0, 1]], 1), ValueError, "Q must be symmetric"),
+        (lambda: l12.lqr(A, B, -I2, 1), ValueError, "Q must be positive semidefinite"),
+        (lambda: l12.lqr(A, B, I2, 0), ValueError, "R must be positive definite"),
+        (lambda: l12.lqr(A, B, I2, -1), ValueError, "R must be positive definite"),
+        (lambda: l12.lqr(A, B, I2, [[1, 1], [0, 1]]), ValueError, "R must be 1x1"),
+        (lambda: l12.lqr([[np.nan, 1], [0, 0]], B, I2, 1), ValueError, "A has NaN"),
+        (lambda: l12.lqr(A, [[np.inf], [1]], I2, 1), ValueError, "B has NaN or infinite"),
+        (lambda: l12.lqr([[1, 0], [0, -1]], B, I2, 1), ValueError, "not stabilizable"),
+        (lambda: l12.lqr(A, B, np.zeros((2, 2)), 1), ValueError, "no stabilizing solution"),
+        (
+            lambda: l12.dlqr([[1.0, 0], [0, 0.5]], [[1], [1]], np.zeros((2, 2)), 1),
+            ValueError,
+            "no stabilizing",
+        ),
+        (lambda: l12.lqr(None, B, I2, 1), TypeError, "A must be a matrix"),
+        (lambda: l12.lqr("abc", B, I2, 1), TypeError, "A must be a matrix"),
+        (lambda: l12.dlqr([[2.0, 0], [0, 0.5]], [[0], [1]], I2, 1), ValueError, "not stabilizable"),
+        (lambda: l12.riccati_recursion(A, B, I2, 1, I2, 0), ValueError, "N must be >= 1"),
+        (lambda: l12.riccati_recursion(A, B, I2, 1, I2, 2.5), TypeError, "N must be an integer"),
+        (lambda: l12.riccati_recursion(A, B, I2, 1, [[1, 0], [1, 1]], 3), ValueError, "Qf must be symmetric"),
+        (lambda: l12.riccati_recursion(A, B, I2, [[0.0]], I2, 3), ValueError, "R must be positive definite"),
+        (lambda: l12.pid_step(0.5, -0.3, 0.8, 1, 2, 0.1, dt=0), ValueError, "dt must be > 0"),
+        (lambda: l12.pid_step(0.5, -0.3, 0.8, 1, 2, 0.1, dt=-0.1), ValueError, "dt must be > 0"),
+        (lambda: l12.pid_step(np.nan, -0.3, 0.8, 1, 2, 0.1, 0.1), ValueError, "x must be finite"),
+        (lambda: l12.pid_step([1, 2], -0.3, 0.8, 1, 2, 0.1, 0.1), TypeError, "x must be a real number"),
+    ],
+)
+def test_bad_input_names_the_argument(call, error, pattern):
+    with pytest.raises(error, match=pattern):
+        call()

@@ -174,3 +174,48 @@ def test_pulse_input_on_both_integrators():
     after = np.searchsorted(single.t, 1.02)
     assert single.position[-1] == pytest.approx(single.position[after], abs=1e-12)
     assert double.position[-1] > double.position[after] + 1.5
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "pattern"),
+    [
+        (dict(x0=[1.0]), ValueError, "x0 must have 2 entries"),
+        (dict(x0=[np.nan, 0]), ValueError, "x0 has NaN"),
+        (dict(t_final=0), ValueError, "t_final must be > 0"),
+        (dict(dt=0), ValueError, "dt must be > 0"),
+        (dict(dt=-0.01), ValueError, "dt must be > 0"),
+        (dict(policy=[[1.0, 2.0, 3.0]]), ValueError, r"policy gain K must have shape \(1, 2\)"),
+        (dict(policy="fast"), TypeError, "policy must be None, a gain matrix"),
+        (dict(policy=lambda t, x: [1.0, 2.0]), ValueError, "must return 1 input value"),
+        (
+            dict(policy=lambda t, x: 1 / 0),
+            RuntimeError,
+            "policy\\(t, x\\) failed at t = 0.000 s: ZeroDivisionError",
+        ),
+        (dict(disturbance=[1.0, 2.0, 3.0]), ValueError, "disturbance must give a vector of length 2"),
+        (dict(disturbance=lambda t: np.nan), ValueError, "disturbance produced NaN"),
+        (dict(reference=1.0), ValueError, "reference is only used by a PID policy"),
+        (dict(policy=l12.PID(1.0), reference=lambda t: (1, 2)), ValueError, "reference must return"),
+        (dict(bound=0), ValueError, "bound must be > 0"),
+    ],
+)
+def test_simulate_rejects_bad_arguments(kwargs, error, pattern):
+    args = dict(x0=[1.0, 0.0], t_final=1.0)
+    args.update(kwargs)
+    x0, t_final = args.pop("x0"), args.pop("t_final")
+    with pytest.raises(error, match=pattern):
+        l12.simulate(DOUBLE, x0, t_final, **args)
+
+
+def test_simulate_rejects_unknown_systems_and_mismatched_controllers():
+    with pytest.raises(TypeError, match="system must be a control.StateSpace"):
+        l12.simulate([[0, 1], [0, 0]], [0, 0], 1.0)
+    with pytest.raises(ValueError, match="kd must be 0 on a one-state plant"):
+        l12.simulate(l12.single_integrator(), [1.0], 1.0, policy=l12.PID(1.0, 1.0))
+    with pytest.raises(ValueError, match="PID drives a single input"):
+        l12.simulate(l12.PlanarQuadrotor(), np.zeros(6), 1.0, policy=l12.PID(1.0))
+    sysd = l12.discretize(DOUBLE, 0.1)
+    with pytest.raises(ValueError, match="dt must match the discrete system's sample period"):
+        l12.simulate(sysd, [0, 0], 1.0, dt=0.05)
+    with pytest.raises(ValueError, match=r"K must have shape \(1, 2\)"):
+        l12.simulate(DOUBLE, [0, 0], 1.0, policy=l12.StateFeedback([[1.0, 2.0, 3.0]]))

@@ -104,3 +104,25 @@ def test_classify_takes_discrete_by_keyword_only():
     with pytest.raises(TypeError):
         l12.classify([[0.5]], True)
     assert l12.classify([[0.5]], discrete=True) == "exponentially stable"
+
+
+A = [[0.0, 1.0], [0.0, 0.0]]
+B = [[0.0], [1.0]]
+I2 = np.eye(2)
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "pattern"),
+    [
+        (lambda: l12.closed_loop(A, B, [[1, 2, 3]]), ValueError, r"K must have shape \(1, 2\)"),
+        (lambda: l12.closed_loop(A, B, [[1], [2]]), ValueError, "looks transposed"),
+        (lambda: l12.classify([[1, 2, 3]]), ValueError, "A_cl must be square"),
+        (lambda: l12.classify(A, discrete="yes"), TypeError, "discrete must be True or False"),
+        (lambda: l12.classify(A, tol=0), ValueError, "tol must be > 0"),
+        (lambda: l12.lyapunov_rate(I2, [1, 2, 3]), ValueError, "x must have 2 entries"),
+        (lambda: l12.iss_offset(0.4, 0), ValueError, "k must be > 0"),
+    ],
+)
+def test_bad_input_names_the_argument(call, error, pattern):
+    with pytest.raises(error, match=pattern):
+        call()
