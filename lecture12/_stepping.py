@@ -75,7 +75,7 @@ class Plant:
         )
 
     def step(self, dt) -> float:
-        """The run's step: the sample period of a discrete plant (dt must agree), else dt or the default."""
+        """Return the run's step: a discrete plant's sample period (dt must agree), else dt or the default."""
         if self.kind is PlantKind.DISCRETE:
             if dt is not None and not np.isclose(
                 _validate.scalar(dt, "dt", positive=True), self.sample_period
@@ -177,7 +177,7 @@ def linear_recursion(Phi: np.ndarray, drive: np.ndarray, xi0: np.ndarray, block:
 
 
 def _linear_loop(plant: Plant, x0, t, d, r, law: ControllerMatrices) -> Samples:
-    """The closed loop of a linear plant and controller as one linear system in ``xi = (x, z)``.
+    """Run a linear plant and controller as one linear system in ``xi = (x, z)``.
 
     Continuous time is discretized exactly (first-order hold of the exogenous input), discrete time is
     iterated, with the controller state advanced by the rectangle rule.
@@ -220,7 +220,7 @@ def _evaluate_policy(policy, t, x, m) -> np.ndarray:
 
 
 def _sampled(plant: Plant, x0, t, d, policy, bound) -> Samples:
-    """A general policy on a linear plant: sampled every step and held, the plant stepped exactly."""
+    """Run a general policy on a linear plant: sampled every step and held, the plant stepped exactly."""
     n, m = plant.n, plant.m
     dt = t[1] - t[0]
     x = np.empty((t.size, n))

@@ -7,14 +7,16 @@ Every check names the argument, says what was expected and what arrived, and rai
 from __future__ import annotations
 
 import numbers
+from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 SYMMETRY_TOL = 1e-9
 DEFINITENESS_TOL = 1e-10
 
 
-def _float_array(value, name: str, kind: str, numeric_kind: str) -> np.ndarray:
+def _float_array(value: ArrayLike, name: str, kind: str, numeric_kind: str) -> np.ndarray:
     """``np.array(value, dtype=float)``, with a TypeError naming the argument for None or non-numbers."""
     if value is None:
         raise TypeError(f"{name} must be {kind}, got None")
@@ -24,7 +26,7 @@ def _float_array(value, name: str, kind: str, numeric_kind: str) -> np.ndarray:
         raise TypeError(f"{name} must be {numeric_kind}, got {type(value).__name__}: {error}") from None
 
 
-def matrix(value, name: str, *, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
+def matrix(value: ArrayLike, name: str, *, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
     """Return ``value`` as a finite 2-D float array, promoting scalars to 1x1 and vectors to a row."""
     array = _float_array(value, name, "a matrix (a number, list or numpy array)", "a matrix of numbers")
     if array.ndim == 0:
@@ -45,7 +47,9 @@ def matrix(value, name: str, *, shape: tuple[int | None, int | None] | None = No
     return array
 
 
-def square(value, name: str, *, size: int | None = None, to_match: str | None = None) -> np.ndarray:
+def square(
+    value: ArrayLike, name: str, *, size: int | None = None, to_match: str | None = None
+) -> np.ndarray:
     """Return ``value`` as a finite square matrix, ``size`` x ``size`` if given.
 
     ``to_match`` says where the size comes from, for the error message: ``"A"``, ``"the 2 columns of B"``.
@@ -59,7 +63,7 @@ def square(value, name: str, *, size: int | None = None, to_match: str | None = 
     return array
 
 
-def vector(value, name: str, *, size: int | None = None) -> np.ndarray:
+def vector(value: ArrayLike, name: str, *, size: int | None = None) -> np.ndarray:
     """Return ``value`` as a finite 1-D float array (a scalar becomes length 1)."""
     array = _float_array(value, name, "a vector of numbers", "a vector of numbers")
     if array.ndim == 0:
@@ -75,7 +79,9 @@ def vector(value, name: str, *, size: int | None = None) -> np.ndarray:
     return array
 
 
-def scalar(value, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+def scalar(
+    value: float | np.ndarray, name: str, *, positive: bool = False, nonnegative: bool = False
+) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real | np.ndarray):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
     array = np.asarray(value, dtype=float)
@@ -91,7 +97,7 @@ def scalar(value, name: str, *, positive: bool = False, nonnegative: bool = Fals
     return number
 
 
-def integer(value, name: str, *, minimum: int | None = None) -> int:
+def integer(value: int, name: str, *, minimum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
     number = int(value)
@@ -100,12 +106,12 @@ def integer(value, name: str, *, minimum: int | None = None) -> int:
     return number
 
 
-def symmetric_psd(value, name: str, *, size: int, to_match: str) -> np.ndarray:
+def symmetric_psd(value: ArrayLike, name: str, *, size: int, to_match: str) -> np.ndarray:
     """Return ``value`` as a symmetric positive semidefinite ``size`` x ``size`` matrix, as :func:`square`."""
     return _definite(value, name, size=size, to_match=to_match, strict=False)
 
 
-def symmetric_pd(value, name: str, *, size: int, to_match: str) -> np.ndarray:
+def symmetric_pd(value: ArrayLike, name: str, *, size: int, to_match: str) -> np.ndarray:
     """Return ``value`` as a symmetric positive definite ``size`` x ``size`` matrix, as :func:`square`."""
     return _definite(value, name, size=size, to_match=to_match, strict=True)
 
@@ -116,7 +122,7 @@ def input_columns(B: np.ndarray) -> str:
     return f"the {m} column{'' if m == 1 else 's'} of B (one per input)"
 
 
-def _definite(value, name: str, *, size: int, to_match: str, strict: bool) -> np.ndarray:
+def _definite(value: ArrayLike, name: str, *, size: int, to_match: str, strict: bool) -> np.ndarray:
     array = square(value, name, size=size, to_match=to_match)
     _symmetric(array, name)
     smallest = float(np.linalg.eigvalsh(array).min())
@@ -134,7 +140,7 @@ def _symmetric(array: np.ndarray, name: str) -> None:
         raise ValueError(f"{name} must be symmetric, but {name} - {name}.T has an entry of size {gap:.3g}")
 
 
-def state_space(A, B) -> tuple[np.ndarray, np.ndarray]:
+def state_space(A: ArrayLike, B: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Check an (A, B) pair: A square n x n, B with n rows."""
     A = square(A, "A")
     one_dimensional = np.ndim(B) == 1
@@ -147,7 +153,7 @@ def state_space(A, B) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-def callable_(value, name: str):
+def callable_(value: object, name: str) -> Callable:
     if not callable(value):
         raise TypeError(f"{name} must be callable, got {type(value).__name__}")
     return value

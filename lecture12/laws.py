@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import control
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lecture12 import _validate
 from lecture12.controllers import PID, StateFeedback, TimeVaryingFeedback
@@ -26,7 +27,9 @@ __all__ = [
 ]
 
 
-def pid_step(x, xdot, integral, kp, kd, ki, dt) -> tuple[float, float]:
+def pid_step(
+    x: float, xdot: float, integral: float, kp: float, kd: float, ki: float, dt: float
+) -> tuple[float, float]:
     """One step of the discrete PID law toward the target 0.
 
     Returns the command ``u = -kp x - kd xdot - ki I`` and the updated integral ``I + x dt``.
@@ -55,7 +58,9 @@ def pid_step(x, xdot, integral, kp, kd, ki, dt) -> tuple[float, float]:
     return u, integral + x * dt
 
 
-def tracking_law(x, xdot, x_d, xdot_d, xddot_d, kp, kd) -> float:
+def tracking_law(
+    x: float, xdot: float, x_d: float, xdot_d: float, xddot_d: float, kp: float, kd: float
+) -> float:
     """PD on the tracking error plus the feedforward acceleration of the reference.
 
     ``u = -kp (x - x_d) - kd (xdot - xdot_d) + xddot_d``
@@ -85,7 +90,7 @@ def tracking_law(x, xdot, x_d, xdot_d, xddot_d, kp, kd) -> float:
     return -kp * (x - x_d) - kd * (xdot - xdot_d) + xddot_d
 
 
-def is_stabilizable(A, B, *, discrete: bool = False, tol: float = 1e-9) -> bool:
+def is_stabilizable(A: ArrayLike, B: ArrayLike, *, discrete: bool = False, tol: float = 1e-9) -> bool:
     """Whether every unstable or marginal mode of A can be moved by B (the PBH rank test).
 
     Examples
@@ -146,8 +151,8 @@ def _solve_lq(A, B, Q, R, *, discrete: bool):
     return np.asarray(K), np.asarray(P), eigenvalues
 
 
-def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The continuous-time infinite-horizon LQR: ``K = R^-1 B' P`` with P from the algebraic Riccati equation.
+def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve the continuous-time infinite-horizon LQR: ``K = R^-1 B' P``, P from the Riccati equation.
 
     Parameters
     ----------
@@ -180,8 +185,8 @@ def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return _solve_lq(A, B, Q, R, discrete=False)
 
 
-def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The discrete-time infinite-horizon LQR for ``x[t+1] = A x[t] + B u[t]``, through python-control.
+def dlqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve the discrete-time infinite-horizon LQR for ``x[t+1] = A x[t] + B u[t]``, through python-control.
 
     Returns ``(K, P, closed_loop_eigenvalues)``; the eigenvalues of ``A - B K`` lie inside the unit circle.
 
@@ -200,8 +205,10 @@ def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return _solve_lq(A, B, Q, R, discrete=True)
 
 
-def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
-    """The backward Riccati recursion of finite-horizon discrete LQR.
+def riccati_recursion(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, Qf: ArrayLike, N: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run the backward Riccati recursion of finite-horizon discrete LQR.
 
     Parameters
     ----------

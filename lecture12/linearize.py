@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lecture12 import _validate
 
 __all__ = ["linearize"]
 
 
-def linearize(f, x_e, u_e, *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+def linearize(
+    f: Callable[[np.ndarray, np.ndarray], ArrayLike], x_e: ArrayLike, u_e: ArrayLike, *, eps: float = 1e-6
+) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(A, B)``, the Jacobians of ``f`` with respect to ``x`` and ``u`` at ``(x_e, u_e)``.
 
     Parameters

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lecture12 import _validate
 
@@ -19,7 +20,7 @@ __all__ = [
 
 
 def single_integrator() -> control.StateSpace:
-    """The single integrator ``xdot = u``: the input is the velocity.
+    """Build the single integrator ``xdot = u``: the input is the velocity.
 
     Notes
     -----
@@ -35,7 +36,7 @@ def single_integrator() -> control.StateSpace:
 
 
 def double_integrator() -> control.StateSpace:
-    """The double integrator ``xddot = u``: Newton's law for a unit mass, state ``[position, velocity]``.
+    """Build the double integrator ``xddot = u``: Newton's law for a unit mass, state [position, velocity].
 
     Notes
     -----
@@ -59,8 +60,8 @@ def double_integrator() -> control.StateSpace:
     )
 
 
-def discretize(system, dt: float) -> control.StateSpace:
-    """The exact zero-order-hold discretization ``x[t+1] = Ad x[t] + Bd u[t]`` of a continuous model.
+def discretize(system: control.StateSpace, dt: float) -> control.StateSpace:
+    """Discretize a continuous model exactly with a zero-order hold: ``x[t+1] = Ad x[t] + Bd u[t]``.
 
     Parameters
     ----------
@@ -129,6 +130,7 @@ class PlanarQuadrotor:
     input_names = ("thrust", "torque")
 
     def __post_init__(self):
+        """Check that the parameters are positive numbers."""
         for name in ("mass", "inertia", "gravity"):
             _validate.scalar(getattr(self, name), name, positive=True)
 
@@ -142,15 +144,15 @@ class PlanarQuadrotor:
         """The hover equilibrium ``(x_e, u_e)`` at the origin."""
         return np.zeros(self.n_states), np.array([self.hover_thrust, 0.0])
 
-    def f(self, x, u) -> np.ndarray:
-        """The state derivative ``xdot = f(x, u)``."""
+    def f(self, x: ArrayLike, u: ArrayLike) -> np.ndarray:
+        """Return the state derivative ``xdot = f(x, u)``, validating x and u."""
         x = _validate.vector(x, "x", size=self.n_states)
         u = _validate.vector(u, "u", size=self.n_inputs)
         return quadrotor_dynamics(x, u, self)
 
 
 def quadrotor_dynamics(x: np.ndarray, u: np.ndarray, p: PlanarQuadrotor) -> np.ndarray:
-    """The planar quadrotor's nonlinear dynamics as a pure function of arrays and parameters.
+    """Evaluate the planar quadrotor's nonlinear dynamics, a pure function of arrays and parameters.
 
     Unlike :meth:`PlanarQuadrotor.f` this does not validate, so integrators can call it in a hot loop.
 

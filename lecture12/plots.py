@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
+from numpy.typing import ArrayLike
 
 __all__ = ["new_figure", "png_bytes", "complex_plane", "COLORS"]
 
@@ -30,14 +31,14 @@ COLORS = {
 
 
 def new_figure(width: float = 7.2, height: float = 3.0, dpi: int = 100) -> Figure:
-    """A figure on its own Agg canvas, sized in inches at ``dpi`` pixels per inch."""
+    """Make a figure on its own Agg canvas, sized in inches at ``dpi`` pixels per inch."""
     figure = Figure(figsize=(width, height), dpi=dpi, layout="constrained")
     FigureCanvasAgg(figure)
     return figure
 
 
 def png_bytes(figure: Figure, *, compress_level: int = 1) -> bytes:
-    """Encode the figure's current Agg buffer as an RGB PNG (it must have been drawn).
+    r"""Encode the figure's current Agg buffer as an RGB PNG (it must have been drawn).
 
     This sits on every slider step, so it is a direct encoder: the rows with PNG filter type 0 and one
     zlib stream, about twice as fast as Pillow at level 1 for these mostly flat figures, and lossless.
@@ -47,7 +48,7 @@ def png_bytes(figure: Figure, *, compress_level: int = 1) -> bytes:
     >>> figure = new_figure(2, 1, dpi=50)
     >>> figure.canvas.draw()
     >>> png_bytes(figure)[:8]
-    b'\\x89PNG\\r\\n\\x1a\\n'
+    b'\x89PNG\r\n\x1a\n'
     """
     if not 0 <= compress_level <= 9:
         raise ValueError(f"compress_level: expected an integer from 0 to 9, got {compress_level!r}")
@@ -103,13 +104,13 @@ def trace_axes(ax, *, t_final: float, ylim: tuple[float, float], ylabel: str, ta
 
 
 def legend_above(ax, **kwargs):
-    """A one-row legend above the axes, outside the data area, so blitted traces never cover it."""
+    """Put a one-row legend above the axes, outside the data area, so blitted traces never cover it."""
     options = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=4, fontsize=8, frameon=False)
     return ax.legend(**{**options, **kwargs})
 
 
 def cart_track(ax, *, xlim: tuple[float, float], target: float):
-    """A horizontal track with the dashed target; returns the cart marker (move it with ``set_data``)."""
+    """Draw a horizontal track with the dashed target; return the cart marker (move it with ``set_data``)."""
     ax.set_xlim(*xlim)
     ax.set_ylim(-1.0, 1.0)
     ax.set_yticks([])
@@ -120,8 +121,8 @@ def cart_track(ax, *, xlim: tuple[float, float], target: float):
     return cart
 
 
-def time_leaving_view(t, y, ylim: tuple[float, float]) -> float | None:
-    """The first time at which the plotted signal ``y(t)`` leaves the window ``ylim``, or None."""
+def time_leaving_view(t: ArrayLike, y: ArrayLike, ylim: tuple[float, float]) -> float | None:
+    """Return the first time at which the plotted signal ``y(t)`` leaves the window ``ylim``, or None."""
     low, high = ylim
     outside = (y < low) | (y > high)
     if not outside.any():
@@ -133,7 +134,7 @@ def time_leaving_view(t, y, ylim: tuple[float, float]) -> float | None:
 
 
 def pole_markers(ax, *, color: str, hollow: bool = False, label: str | None = None, size: float = 60):
-    """An empty scatter for eigenvalues on a complex plane; fill it with ``set_offsets``."""
+    """Make an empty scatter for eigenvalues on a complex plane; fill it with ``set_offsets``."""
     if hollow:
         return ax.scatter(
             [], [], s=size * 1.6, facecolors="none", edgecolors=color, lw=1.2, label=label, zorder=3

@@ -72,12 +72,14 @@ class Trajectory:
     message: str = "completed"
 
     def __post_init__(self):
+        """Store every array as a read-only float array."""
         for name in ("t", "x", "u", "controller_state"):
             array = np.array(getattr(self, name), dtype=float)
             array.setflags(write=False)
             object.__setattr__(self, name, array)
 
     def __iter__(self):
+        """Unpack as ``t, x, u``."""
         yield self.t
         yield self.x
         yield self.u
@@ -163,7 +165,7 @@ def simulate(
 
 
 def _linear_law(policy, plant: Plant) -> ControllerMatrices | None:
-    """The policy's matrices if it is linear (None, a gain, a LinearPolicy); None for a general callable."""
+    """Return the policy's matrices if it is linear (None, a gain, a LinearPolicy), else None."""
     if policy is None:
         return ControllerMatrices(D_x=np.zeros((plant.m, plant.n)))
     if isinstance(policy, LinearPolicy):
@@ -228,7 +230,7 @@ def _sample_reference(reference, t: np.ndarray) -> np.ndarray:
 
 
 def _trajectory(samples: Samples, bound: float) -> Trajectory:
-    """The run as a Trajectory, cut before the first state that left the bound (or was not finite)."""
+    """Wrap the run as a Trajectory, cut before the first state that left the bound (or was not finite)."""
     t, x, u, z = samples
     magnitude = np.abs(x).max(axis=1)
     bad = ~(magnitude <= bound)  # also catches NaN

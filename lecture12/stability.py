@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+from numpy.typing import ArrayLike
 
 from lecture12 import _validate
 
@@ -31,8 +32,8 @@ UNSTABLE = "unstable"
 BOUNDARY_TOL = 1e-9
 
 
-def closed_loop(A, B, K) -> np.ndarray:
-    """The closed-loop matrix ``A - B K`` of ``xdot = A x + B u`` under ``u = -K x``.
+def closed_loop(A: ArrayLike, B: ArrayLike, K: ArrayLike) -> np.ndarray:
+    """Return the closed-loop matrix ``A - B K`` of ``xdot = A x + B u`` under ``u = -K x``.
 
     Notes
     -----
@@ -55,7 +56,7 @@ def closed_loop(A, B, K) -> np.ndarray:
     return A - B @ K
 
 
-def classify(A_cl, *, discrete: bool = False, tol: float = BOUNDARY_TOL) -> str:
+def classify(A_cl: ArrayLike, *, discrete: bool = False, tol: float = BOUNDARY_TOL) -> str:
     """Classify ``xdot = A_cl x`` (or ``x[t+1] = A_cl x[t]`` with ``discrete=True``) by its eigenvalues.
 
     Returns one of ``"exponentially stable"``, ``"marginally stable"`` or ``"unstable"``.
@@ -111,8 +112,8 @@ def classify(A_cl, *, discrete: bool = False, tol: float = BOUNDARY_TOL) -> str:
     return MARGINALLY_STABLE
 
 
-def lyapunov_rate(K, x) -> float:
-    """The rate ``Vdot = -x' K x`` of ``V = 1/2 x'x`` along ``xdot = -K x``.
+def lyapunov_rate(K: ArrayLike, x: ArrayLike) -> float:
+    """Return the rate ``Vdot = -x' K x`` of ``V = 1/2 x'x`` along ``xdot = -K x``.
 
     Notes
     -----
@@ -128,8 +129,8 @@ def lyapunov_rate(K, x) -> float:
     return float(-x @ K @ x)
 
 
-def lyapunov_decay_rate(K) -> float:
-    """The exponential decay rate ``alpha = 2 lambda_min(K)`` in ``Vdot <= -alpha V`` for ``xdot = -K x``.
+def lyapunov_decay_rate(K: ArrayLike) -> float:
+    """Return the decay rate ``alpha = 2 lambda_min(K)`` in ``Vdot <= -alpha V`` for ``xdot = -K x``.
 
     Only the symmetric part of K contributes to ``x' K x``, so its smallest eigenvalue is used.
 
@@ -157,7 +158,7 @@ def lyapunov_decay_rate(K) -> float:
     return 2.0 * smallest
 
 
-def lyapunov_certificate(A_cl, *, Q=None) -> np.ndarray:
+def lyapunov_certificate(A_cl: ArrayLike, *, Q: ArrayLike | None = None) -> np.ndarray:
     """Solve ``A_cl' P + P A_cl = -Q`` for a quadratic Lyapunov function ``V = x' P x``.
 
     Returns P; it is positive definite exactly when ``A_cl`` is Hurwitz (for positive definite Q).
@@ -190,8 +191,8 @@ def lyapunov_certificate(A_cl, *, Q=None) -> np.ndarray:
     return (P + P.T) / 2
 
 
-def iss_offset(d, k) -> float:
-    """The steady error ``d / k`` of ``xdot = -k x + d`` under a constant disturbance d.
+def iss_offset(d: float, k: float) -> float:
+    """Return the steady error ``d / k`` of ``xdot = -k x + d`` under a constant disturbance d.
 
     Notes
     -----

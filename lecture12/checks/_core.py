@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "CHECKERS",
@@ -236,7 +237,7 @@ def _short(value, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def as_array(value, what: str, *, shape: tuple[int, ...] | None = None, hint: str = "") -> np.ndarray:
+def as_array(value: object, what: str, *, shape: tuple[int, ...] | None = None, hint: str = "") -> np.ndarray:
     """``value`` as a finite float array of the given shape, or a CheckFailed naming ``what``."""
     if value is None:
         raise CheckFailed(f"{what} is None: did you forget a return statement?")
@@ -260,7 +261,7 @@ def as_array(value, what: str, *, shape: tuple[int, ...] | None = None, hint: st
     return array
 
 
-def as_scalar(value, what: str) -> float:
+def as_scalar(value: object, what: str) -> float:
     """``value`` as one finite float (a size-1 array is fine), or a CheckFailed naming ``what``."""
     if value is None:
         raise CheckFailed(f"{what} is None: did you forget a return statement?")
@@ -279,7 +280,7 @@ def as_scalar(value, what: str) -> float:
     return number
 
 
-def as_pair(value, what: str, names: Sequence[str]) -> tuple:
+def as_pair(value: object, what: str, names: Sequence[str]) -> tuple:
     """``value`` as a tuple of ``len(names)`` items (a tuple or a list)."""
     wanted = ", ".join(names)
     if value is None:
@@ -296,7 +297,7 @@ def as_pair(value, what: str, names: Sequence[str]) -> tuple:
     return tuple(value)
 
 
-def simulate_policy(system, x0, t_final: float, policy: Callable, **options):
+def simulate_policy(system, x0: ArrayLike, t_final: float, policy: Callable, **options):
     """``simulate`` with a student policy: what the policy raised surfaces as its CheckFailed."""
     from lecture12.simulate import simulate
 
@@ -308,14 +309,14 @@ def simulate_policy(system, x0, t_final: float, policy: Callable, **options):
         raise
 
 
-def close(a, b, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
+def close(a: ArrayLike, b: ArrayLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     return a.shape == b.shape and bool(np.allclose(a, b, rtol=rtol, atol=atol))
 
 
-def fmt(value, precision: int = 4) -> str:
-    """A compact rendering of a number or array for messages."""
+def fmt(value: ArrayLike, precision: int = 4) -> str:
+    """Render a number or array compactly, for messages."""
     array = np.asarray(value, dtype=float)
     if array.ndim == 0:
         return f"{float(array):.{precision}g}"

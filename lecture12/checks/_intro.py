@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numbers
+from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
@@ -47,7 +48,7 @@ _HOLD_CASES = (
     "e.g. u = -kp (x[0] - TARGET) - kd x[1] with kp, kd > 0",
     chapter=0,
 )
-def check_hold_target(hold_target):
+def check_hold_target(hold_target: Callable) -> CheckResult:
     """Simulate ``hold_target(t, x)`` on the double integrator from several starts and pushes (Chapter 0)."""
 
     def policy(t, x):
@@ -136,7 +137,7 @@ def check_hold_target(hold_target):
     "so A is 2x2 and B is 2x1",
     chapter=1,
 )
-def check_double_integrator_matrices(double_integrator_matrices):
+def check_double_integrator_matrices(double_integrator_matrices: Callable) -> CheckResult:
     """Compare ``(A, B)`` with the double integrator ``xddot = u`` (Chapter 1)."""
     result = call(double_integrator_matrices, "double_integrator_matrices")
     A, B = as_pair(result, "double_integrator_matrices()", ("A", "B"))
@@ -207,7 +208,7 @@ _P_CASES = (
     "xdot = -k x decays exponentially: x(t) = exp(-k t) x0, evaluated at every time in t",
     chapter=2,
 )
-def check_p_closed_loop(p_closed_loop):
+def check_p_closed_loop(p_closed_loop: Callable) -> CheckResult:
     """Compare with ``x(t) = e^{-kt} x(0)`` and with a simulation of ``u = -kx`` (Chapter 2)."""
     from lecture12.models import single_integrator
 

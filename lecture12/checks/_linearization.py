@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from lecture12.linearize import linearize
@@ -55,7 +57,7 @@ def _named_mistake(A, B, A_ref, B_ref, mass, inertia, gravity) -> str | None:
     "T = m g; the state is [x, z, theta, xdot, zdot, thetadot], the input [thrust, torque]",
     chapter=9,
 )
-def check_linearize_drone(linearize_drone):
+def check_linearize_drone(linearize_drone: Callable) -> CheckResult:
     """Compare with the Jacobians of :class:`lecture12.PlanarQuadrotor` for several drones (Chapter 9)."""
     answers = []
     for mass, inertia, gravity in _PARAMETERS:

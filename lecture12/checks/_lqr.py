@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.linalg
 
@@ -21,7 +23,7 @@ _RUN_TIME = 60.0
 
 
 def settling_time(t: np.ndarray, position: np.ndarray, band: float = SETTLE_BAND) -> float:
-    """The first time after which ``|position|`` stays within ``band`` (inf if it never does)."""
+    """Return the first time after which ``|position|`` stays within ``band`` (inf if it never does)."""
     outside = np.flatnonzero(np.abs(position) > band)
     if outside.size == 0:
         return 0.0
@@ -36,7 +38,7 @@ def settling_time(t: np.ndarray, position: np.ndarray, band: float = SETTLE_BAND
     "grow R as u_max shrinks (e.g. R ~ 1/u_max^2)",
     chapter=7,
 )
-def check_effort_limited_lqr(effort_limited_lqr):
+def check_effort_limited_lqr(effort_limited_lqr: Callable) -> CheckResult:
     """LQR with the student's weights for several ``u_max``, simulated from ``x0 = [1, 0]`` (Chapter 7)."""
     plant = double_integrator()
     verified = []
@@ -147,7 +149,7 @@ def _riccati_cases():
 
 
 def _local_mistakes(A, B, Q, R, P_next, P_here):
-    """What each common one-step mistake gives for (K_t, P_t) from the student's own P_{t+1}."""
+    """Compute what each common one-step mistake gives for (K_t, P_t) from the student's own P_{t+1}."""
     K = _gain(A, B, R, P_next)
     out = {
         "your K_t uses P_t instead of P_{t+1}: the gain at time t needs the cost-to-go of the NEXT step, "
@@ -204,7 +206,7 @@ def _run_riccati(riccati_recursion_fn, case):
     "K_t and then P_t from P_{t+1} with the chapter's two equations; return K (N, m, n) and P (N+1, n, n)",
     chapter=8,
 )
-def check_riccati_recursion(riccati_recursion_fn):
+def check_riccati_recursion(riccati_recursion_fn: Callable) -> CheckResult:
     """Compare with :func:`lecture12.laws.riccati_recursion`; show that a long horizon's ``K[0]`` stabilizes.
 
     Chapter 8.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from lecture12.laws import pid_step
@@ -10,7 +12,7 @@ from ._core import CheckFailed, CheckResult, as_array, as_pair, call, close, exe
 
 
 def pid_reference(x0, v0, kp, kd, ki, wind, dt, steps, *, mistake: str | None = None):
-    """The loop of Chapter 3 built on :func:`lecture12.laws.pid_step`, or with one named ``mistake``.
+    """Run the loop of Chapter 3 built on :func:`lecture12.laws.pid_step`, or with one named ``mistake``.
 
     The mistakes are the wrong variants a checker compares a failing answer with.
     """
@@ -114,7 +116,7 @@ def _sequence(value, what, length, shown):
     "then I <- I + p dt (p = the position u saw)",
     chapter=3,
 )
-def check_pid_loop(pid_loop):
+def check_pid_loop(pid_loop: Callable) -> CheckResult:
     """Run ``pid_loop`` on several gain sets against the reference loop; show the wind offset (Chapter 3)."""
     cases = _cases()
     answers = [_run(pid_loop, case) for case in cases]
@@ -174,7 +176,7 @@ def check_pid_loop(pid_loop):
 
 
 def _diagnose(cases, answers) -> str | None:
-    """The message of the one named mistake that reproduces every answer, if any."""
+    """Return the message of the one named mistake that reproduces every answer, if any."""
     for mistake, message in _MISTAKES.items():
         reproduced = True
         for case, (_, positions, controls) in zip(cases, answers, strict=True):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
@@ -35,7 +36,7 @@ def _lyapunov_cases():
     "V = x'x/2 changes at Vdot = x' xdot, and along xdot = -K x that is -x' K x (one number)",
     chapter=4,
 )
-def check_lyapunov_rate(lyapunov_rate):
+def check_lyapunov_rate(lyapunov_rate: Callable) -> CheckResult:
     """Compare ``lyapunov_rate(K, x)`` with ``-x'Kx`` on non-symmetric and random gains (Chapter 4)."""
     cases = _lyapunov_cases()
     answers = []
@@ -98,7 +99,7 @@ def _closed_loop_cases():
     "with u = -K x, xdot = A x + B u becomes (A - B K) x; mind the order: B (n x m) times K (m x n)",
     chapter=5,
 )
-def check_closed_loop_matrix(closed_loop_matrix):
+def check_closed_loop_matrix(closed_loop_matrix: Callable) -> CheckResult:
     """Compare ``closed_loop_matrix(A, B, K)`` with ``A - BK`` for several sizes of system (Chapter 5)."""
     cases = _closed_loop_cases()
     for A, B, K in cases:
@@ -180,7 +181,7 @@ _FIXED_CASES = (
 
 @functools.cache
 def _stability_cases():
-    """The fixed cases, then seeded random and sampled loops: solved on first use, not at import."""
+    """Return the fixed cases, then seeded random and sampled loops (solved on first use, not at import)."""
     return _FIXED_CASES + _sampled_and_random_loops()
 
 
@@ -207,7 +208,7 @@ def _sampled_and_random_loops():
 
 
 def _mistaken_answers(A_cl, discrete):
-    """The answers of the common mistakes on one case, keyed by the message that explains them."""
+    """Return the answers of the common mistakes on one case, keyed by the message that explains them."""
     eigenvalues = np.linalg.eigvals(A_cl)
     continuous = bool(np.all(eigenvalues.real < 0))
     return {
@@ -239,7 +240,7 @@ def _mistaken_answers(A_cl, discrete):
     "discrete every magnitude < 1 (strictly)",
     chapter=5,
 )
-def check_is_exponentially_stable(is_exponentially_stable):
+def check_is_exponentially_stable(is_exponentially_stable: Callable) -> CheckResult:
     """Compare the eigenvalue test with :func:`lecture12.stability.classify` on boundary cases (Chapter 5)."""
     cases = _stability_cases()
     answers = []

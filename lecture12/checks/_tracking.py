@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from lecture12.laws import tracking_law
@@ -69,7 +71,7 @@ _MISTAKES = (
     "xdot_d) + xddot_d",
     chapter=6,
 )
-def check_tracking_control(tracking_control):
+def check_tracking_control(tracking_control: Callable) -> CheckResult:
     """Compare with :func:`lecture12.laws.tracking_law`, then track a moving sine with it (Chapter 6)."""
     cases = _cases()
     answers = []
