@@ -11,7 +11,7 @@ from which ``simulate`` closes the loop exactly. Any other ``policy(t, x)`` is s
 
 from __future__ import annotations
 
-from dataclasses import KW_ONLY, dataclass, fields
+from dataclasses import KW_ONLY, dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -91,7 +91,10 @@ class ControllerMatrices:
 
     def __post_init__(self):
         """Fill in the zero matrices, check every shape and make the arrays read-only."""
-        D_x = _validate.matrix(self.D_x, "D_x")
+        # simulate builds one of these per call, widgets call simulate per slider step: keep this lean
+        D_x = np.array(self.D_x, dtype=float)
+        if D_x.ndim != 2:
+            raise ValueError(f"D_x must be a 2-D (inputs x states) matrix, got shape {D_x.shape}")
         m, n = D_x.shape
         k = 0 if self.z_0 is None else np.size(self.z_0)
         shapes = {
@@ -104,19 +107,23 @@ class ControllerMatrices:
             "C_r": (k, REFERENCE_SIZE),
             "z_0": (k,),
         }
-        for field in fields(self):
-            value = getattr(self, field.name)
-            shape = shapes[field.name]
-            array = np.zeros(shape) if value is None else np.array(value, dtype=float)
+        arrays = {"D_x": D_x}
+        for name, shape in shapes.items():
+            value = getattr(self, name)
+            if name not in arrays:
+                arrays[name] = np.zeros(shape) if value is None else np.array(value, dtype=float)
+            array = arrays[name]
             if array.shape != shape:
                 raise ValueError(
-                    f"{field.name} must have shape {shape} for {n} plant states, {m} inputs and {k} "
+                    f"{name} must have shape {shape} for {n} plant states, {m} inputs and {k} "
                     f"controller states, got {array.shape}"
                 )
-            if not np.all(np.isfinite(array)):
-                raise ValueError(f"{field.name} has NaN or infinite entries: {array.tolist()}")
+        if not np.isfinite(np.concatenate([array.ravel() for array in arrays.values()])).all():
+            name = next(name for name, array in arrays.items() if not np.isfinite(array).all())
+            raise ValueError(f"{name} has NaN or infinite entries: {arrays[name].tolist()}")
+        for name, array in arrays.items():
             array.setflags(write=False)
-            object.__setattr__(self, field.name, array)
+            object.__setattr__(self, name, array)
 
     @property
     def n_states(self) -> int:

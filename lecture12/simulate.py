@@ -168,7 +168,7 @@ def _linear_law(policy, plant: Plant) -> ControllerMatrices | None:
     """Return the policy's matrices if it is linear (None, a gain, a LinearPolicy), else None."""
     if policy is None:
         return ControllerMatrices(D_x=np.zeros((plant.m, plant.n)))
-    if isinstance(policy, LinearPolicy):
+    if callable(getattr(policy, "matrices", None)):  # a LinearPolicy (isinstance on a Protocol is slow)
         return policy.matrices(plant.n, plant.m)
     if callable(policy):
         return None
