@@ -11,7 +11,7 @@ BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def kernel_environment() -> dict[str, str]:
-    """The environment for Jupyter and its kernels: one BLAS thread unless the user chose otherwise.
+    """Return the environment for Jupyter and its kernels: one BLAS thread unless the user chose otherwise.
 
     The course multiplies tiny matrices; on a busy machine extra BLAS threads only contend, and a
     widget update can get ten times slower.
