@@ -30,7 +30,7 @@ COLORS = {
 }
 
 
-def new_figure(width: float = 7.2, height: float = 3.0, dpi: int = 100) -> Figure:
+def new_figure(width: float = 7.2, height: float = 3.0, *, dpi: int = 100) -> Figure:
     """Make a figure on its own Agg canvas, sized in inches at ``dpi`` pixels per inch."""
     figure = Figure(figsize=(width, height), dpi=dpi, layout="constrained")
     FigureCanvasAgg(figure)

@@ -5,6 +5,7 @@ import inspect
 import pytest
 
 import lecture12
+from lecture12 import controllers, plots
 
 
 def test_every_public_name_has_a_numpydoc_example():
@@ -30,12 +31,20 @@ POSITIONAL_DATA = {
     "StateFeedback": {"x_e", "u_e"},
     "PlanarQuadrotor": {"mass", "inertia", "gravity"},
     "sine": {"amplitude", "omega"},
+    "new_figure": {"width", "height"},
+}
+PUBLIC_CALLABLES = {
+    f"{module.__name__}.{name}": getattr(module, name)
+    for module in (lecture12, controllers, plots)
+    for name in module.__all__
+    if callable(getattr(module, name))
 }
 
 
-@pytest.mark.parametrize("name", lecture12.__all__)
+@pytest.mark.parametrize("name", sorted(PUBLIC_CALLABLES))
 def test_options_are_keyword_only(name):
-    signature = inspect.signature(getattr(lecture12, name))
+    signature = inspect.signature(PUBLIC_CALLABLES[name])
+    name = name.rpartition(".")[2]
     positional_options = [
         parameter.name
         for parameter in signature.parameters.values()
