@@ -8,7 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+from lecture12.chapter import notebook_dir
+from lecture12.environment import kernel_environment
+
+__all__ = ["NOTEBOOKS", "build_parser", "kernel_environment", "main"]
+
+NOTEBOOKS = notebook_dir()
 
 
 def _notebook_dir(path: str | None) -> Path:
@@ -16,18 +21,6 @@ def _notebook_dir(path: str | None) -> Path:
     if not folder.is_dir():
         raise SystemExit(f"lecture12: notebook folder {str(folder)!r} does not exist (pass --notebooks DIR)")
     return folder
-
-
-def kernel_environment() -> dict[str, str]:
-    """The environment for Jupyter and its kernels: one BLAS thread unless the user chose otherwise.
-
-    The course multiplies tiny matrices; on a busy machine extra BLAS threads only contend, and a
-    widget update can get ten times slower.
-    """
-    env = os.environ.copy()
-    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.setdefault(name, "1")
-    return env
 
 
 def _lab(args: argparse.Namespace) -> int:
@@ -72,6 +65,7 @@ def _student(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the ``lecture12`` argument parser, one subcommand per job."""
     parser = argparse.ArgumentParser(
         prog="lecture12",
         description=(
@@ -103,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``lecture12`` command with ``argv`` (default: sys.argv); return its exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
