@@ -5,7 +5,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 OUT    ?= dist
 
-.PHONY: lab test lint unit install node chromium student slides clean
+.PHONY: lab test lint unit install node chromium student slides clean graph
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -56,3 +56,7 @@ slides: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(OUT) test-artifacts
+
+# The import diagram in DEVELOPERS.md, regenerated from the real imports (tests/test_imports.py checks it)
+graph: $(STAMP)
+	$(BIN)/python tools/import_graph.py --write

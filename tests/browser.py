@@ -51,6 +51,18 @@ def chromium_available() -> bool:
     return os.access(CHROMIUM, os.X_OK)
 
 
+def playwright_or_skip():
+    """Return ``playwright.sync_api``; skip the test without Chromium (fail instead under ``CI=true``)."""
+    import pytest
+
+    if not chromium_available():
+        message = f"{CHROMIUM} is missing (apt-get install chromium)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+    return pytest.importorskip("playwright.sync_api")
+
+
 def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))

@@ -8,7 +8,6 @@ server serves the edition (written by ``lecture12.editions``) for the whole modu
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import browser
@@ -32,12 +31,7 @@ _CELLS = """() => window.jupyterapp.shell.currentWidget.content.widgets.map(cell
 
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
-    if not browser.chromium_available():
-        message = f"{browser.CHROMIUM} is missing (apt-get install chromium)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message)
-        pytest.skip(message)
-    playwright_api = pytest.importorskip("playwright.sync_api")
+    playwright_api = browser.playwright_or_skip()
     edition = tmp_path_factory.mktemp("student")
     editions.write_student_edition(ROOT / "notebooks", edition)
     with browser.LabServer(edition) as server, playwright_api.sync_playwright() as p:
