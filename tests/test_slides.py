@@ -346,6 +346,8 @@ def test_a_failing_chapter_is_reported_by_name_and_the_others_still_build(tmp_pa
         ]
     )
     nbformat.write(dies, folder / "02_dies.ipynb")
+    no_value = new_notebook(cells=[_cell("md", "# No value", "slide"), _cell("code", "x = 1", tags=["demo"])])
+    nbformat.write(no_value, folder / "05_no_value.ipynb")
     fine = new_notebook(cells=[_cell("md", "# Fine", "slide"), _cell("md", "## Two", "slide")])
     nbformat.write(fine, folder / "04_fine.ipynb")
     with pytest.raises(slides.SlideBuildError) as failure:
@@ -354,6 +356,7 @@ def test_a_failing_chapter_is_reported_by_name_and_the_others_still_build(tmp_pa
     assert "chapter 1 (01_broken.ipynb)" in message and "ZeroDivisionError" in message
     assert "chapter 3 (03_no_widget.ipynb)" in message and "built no lecture12 interactive" in message
     assert "chapter 2 (02_dies.ipynb)" in message and "the kernel said:\nKERNEL_LAST_WORDS" in message
+    assert "chapter 5 (05_no_value.ipynb)" in message and "it has no value" in message
     assert "chapter 4" not in message and "without encryption" not in message
     assert (tmp_path / "out" / "04_fine.html").is_file()
     assert "04_fine.html" in (tmp_path / "out" / "index.html").read_text()
