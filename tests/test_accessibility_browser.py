@@ -56,17 +56,13 @@ def describe(violations: list[dict]) -> str:
 
 
 def _require_browser():
-    missing = []
-    if not browser.chromium_available():
-        missing.append(f"{browser.CHROMIUM} (apt-get install chromium)")
+    """``playwright.sync_api``; skip without Chromium or axe-core (fail instead under ``CI=true``)."""
     if not browser.axe_available():
-        missing.append(f"{browser.AXE} (make install runs npm ci)")
-    if missing:
-        message = "missing: " + ", ".join(missing)
+        message = f"{browser.AXE} is missing (make install runs npm ci)"
         if os.environ.get("CI") == "true":
             pytest.fail(f"{message}; CI must run the accessibility tests")
         pytest.skip(message)
-    return pytest.importorskip("playwright.sync_api")
+    return browser.playwright_or_skip()
 
 
 @pytest.fixture(scope="module")
