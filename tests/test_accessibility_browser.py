@@ -108,7 +108,7 @@ _GO_TO_SLIDE = """(i) => {
 
 
 @pytest.mark.parametrize("name", [path.stem for path in NOTEBOOKS])
-def test_every_slide_of_the_deck_passes_axe(chromium, decks, name):
+def test_every_slide_of_the_deck_passes_axe_and_describes_its_images(chromium, decks, name):
     # reduced motion: no transition to wait for (test_decks_honour_reduced_motion checks that it is so)
     page = open_deck(chromium, decks[name])
     try:
@@ -120,25 +120,14 @@ def test_every_slide_of_the_deck_passes_axe(chromium, decks, name):
             page.wait_for_timeout(30)
             for violation in real(browser.run_axe(page)):
                 found.append({**violation, "where": f"slide {index + 1}/{count}:"})
+        alts = page.evaluate("Array.from(document.querySelectorAll('.slides img'), i => i.alt)")
     finally:
         page.close()
     assert not found, f"{name}: {len(found)} WCAG violations over {count} slides\n{describe(found)}"
-
-
-@pytest.mark.parametrize("name", [path.stem for path in NOTEBOOKS])
-def test_every_image_of_the_deck_has_a_description(chromium, decks, name):
-    page = open_deck(chromium, decks[name])
-    try:
-        alts = page.evaluate(
-            "Array.from(document.querySelectorAll('.slides img'), i => i.getAttribute('alt'))"
-        )
-    finally:
-        page.close()
+    # axe accepts any alt; a figure needs one that says what it shows (nbconvert's placeholder does not)
     assert alts, f"{name}: no figure in the deck"
     for alt in alts:
-        assert alt and alt.strip() and alt != PLACEHOLDER_ALT, (
-            f"{name}: an image without a description: {alt!r}"
-        )
+        assert alt.strip() and alt != PLACEHOLDER_ALT, f"{name}: an image without a description: {alt!r}"
         assert len(alt.split()) >= 4, f"{name}: {alt!r} does not say what the figure shows"
 
 
