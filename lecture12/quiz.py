@@ -1,38 +1,56 @@
-"""The end-of-chapter quizzes: one multiple-choice question per chapter, kept as data.
+"""The end-of-chapter quizzes: a bank of multiple-choice questions per chapter, kept as data.
 
-Each chapter N has a file ``lecture12/quizzes/chapter_NN.json``::
+The questions live in ``lecture12/quizzes/chapter_NN.json`` (format and validation:
+:mod:`lecture12._quizbank`). ``load`` and ``grade`` are pure; ``show`` builds the widget a notebook
+displays; ``answer_notes`` gives the slide builder the speaker notes (every answer, in displayed order)
+and ``static_html`` the slide's picture of the quiz (the questions and lettered choices, no answers).
 
-    {
-      "chapter": 3,
-      "title": "PID: proportional, derivative, integral",
-      "question": "A PD controller settles ... (may contain LaTeX: $\\dot x = -kx$)",
-      "choices": [{"text": "plain Unicode, e.g. ẋ = −kx", "feedback": "why it is right or wrong"}, ...],
-      "answer": 3
-    }
-
-with exactly four choices, each with its own feedback, and ``answer`` the 0-based index of the right one.
-Choice texts are plain Unicode because ``RadioButtons`` labels do not render LaTeX; the question and the
-feedback are shown with ``ipywidgets.HTMLMath``, which in JupyterLab 4 hands its content to the notebook's
-own MathJax 3 typesetter, so ``$...$`` renders there as it does in markdown cells.
-
-``load`` and ``grade`` are pure; ``show`` builds the widget; ``answer_notes`` gives the slide builder the
-speaker notes for a chapter's quiz.
+The widget shows all of a chapter's questions at once, each with its own Check button, under a running
+score. The question and the feedback are ``ipywidgets.HTMLMath``, which in JupyterLab 4 hands its content
+to the notebook's MathJax, so ``$...$`` renders there as in markdown cells. For keyboard and screen-reader
+users: every choice is a native radio input inside its label (the label text is its accessible name), the
+Check buttons are named after their question, every control is reached with Tab and operated with Space
+or Enter, focus is drawn with a visible outline, and each verdict and the score are also written into a
+polite ARIA live region, so a screen reader announces them.
 """
 
 from __future__ import annotations
 
 import html
-import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import anywidget
 import ipywidgets
+import traitlets
 
 from lecture12 import _validate
+from lecture12._quizbank import (
+    CHAPTERS,
+    KINDS,
+    LETTERS,
+    N_CHOICES,
+    QUIZ_DIR,
+    ChapterQuiz,
+    Question,
+    QuizDataError,
+    check_chapter,
+    load,
+    shuffle_order,
+)
 
 __all__ = [
     "CHAPTERS",
+    "Announcer",
+    "QuestionView",
+    "check_chapter",
+    "KINDS",
+    "LETTERS",
+    "N_CHOICES",
     "NO_SELECTION",
+    "QUIZ_DIR",
+    "ChapterQuiz",
     "Feedback",
     "Question",
     "Quiz",
@@ -41,56 +59,12 @@ __all__ = [
     "grade",
     "load",
     "show",
+    "shuffle_order",
+    "static_html",
 ]
 
-#: The chapters that have a quiz.
-CHAPTERS = range(10)
-#: Every question has this many choices.
-N_CHOICES = 4
-LETTERS = "ABCD"
-#: Where the packaged quiz files live.
-QUIZ_DIR = Path(__file__).with_name("quizzes")
 #: What "Check" says when nothing is selected.
 NO_SELECTION = "Pick an answer first."
-
-_FIELDS = ("chapter", "title", "question", "choices", "answer")
-_CHOICE_FIELDS = ("text", "feedback")
-
-
-class QuizDataError(ValueError):
-    """A quiz file is missing, is not valid JSON, or has a field with the wrong content."""
-
-
-@dataclass(frozen=True)
-class Question:
-    """One chapter's multiple-choice question, as loaded from its data file.
-
-    Attributes
-    ----------
-    chapter : int
-        The lecture chapter, 0 to 9.
-    title : str
-        The chapter's short title.
-    question : str
-        The question; may contain inline LaTeX between ``$`` signs.
-    choices : tuple of str
-        The four choices, plain Unicode text.
-    feedback : tuple of str
-        ``feedback[i]`` explains why ``choices[i]`` is right or wrong; may contain LaTeX.
-    answer : int
-        The index of the right choice.
-    """
-
-    chapter: int
-    title: str
-    question: str
-    choices: tuple[str, ...]
-    feedback: tuple[str, ...]
-    answer: int
-
-    def label(self, index: int) -> str:
-        """The choice as shown to the student: ``"B. <text>"``."""
-        return f"{LETTERS[index]}. {self.choices[index]}"
 
 
 @dataclass(frozen=True)
@@ -100,7 +74,7 @@ class Feedback:
     Attributes
     ----------
     choice : int
-        The index of the choice that was graded.
+        The (displayed) index of the choice that was graded.
     correct : bool
         Whether it is the right answer.
     explanation : str
@@ -112,52 +86,6 @@ class Feedback:
     explanation: str
 
 
-def load(chapter: int, *, directory: str | Path | None = None) -> Question:
-    """Load and validate the quiz of one chapter.
-
-    Parameters
-    ----------
-    chapter : int
-        The chapter, 0 to 9.
-    directory : str or Path, optional
-        The folder holding ``chapter_NN.json``; by default the package's ``quizzes`` folder.
-
-    Returns
-    -------
-    Question
-
-    Raises
-    ------
-    ValueError
-        If ``chapter`` is not one of 0..9.
-    TypeError
-        If ``chapter`` is not an integer.
-    QuizDataError
-        (a ``ValueError``) if the file is missing, is not JSON, or a field is malformed; the message names
-        the file and the field, for example ``choices[2].feedback``.
-
-    Examples
-    --------
-    >>> question = load(3)
-    >>> question.chapter, len(question.choices)
-    (3, 4)
-    >>> question.label(question.answer)[:25]
-    'D. Add an integral term −'
-    """
-    chapter = _chapter(chapter)
-    folder = QUIZ_DIR if directory is None else Path(directory)
-    path = folder / f"chapter_{chapter:02d}.json"
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise QuizDataError(f"no quiz for chapter {chapter}: {path} does not exist") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise QuizDataError(f"{path.name} is not valid JSON: {error}") from None
-    return _parse(data, chapter, path.name)
-
-
 def grade(question: Question, choice_index: int) -> Feedback:
     """Grade one choice: right or wrong, with that choice's own explanation.
 
@@ -166,7 +94,7 @@ def grade(question: Question, choice_index: int) -> Feedback:
     question : Question
         A question from :func:`load`.
     choice_index : int
-        The chosen choice, 0 to 3.
+        The chosen choice, 0 to 3, in displayed order.
 
     Returns
     -------
@@ -174,12 +102,9 @@ def grade(question: Question, choice_index: int) -> Feedback:
 
     Examples
     --------
-    >>> question = load(5)
+    >>> question = load(5).questions[0]
     >>> grade(question, question.answer).correct
     True
-    >>> wrong = grade(question, 0)
-    >>> wrong.correct, wrong.explanation.startswith("That is the discrete-time test")
-    (False, True)
     """
     if not isinstance(question, Question):
         raise TypeError(f"question must be a Question from quiz.load(), got {type(question).__name__}")
@@ -190,19 +115,46 @@ def grade(question: Question, choice_index: int) -> Feedback:
 
 
 def answer_notes(chapter: int, *, directory: str | Path | None = None) -> str:
-    """Speaker notes for a chapter's quiz: the right answer and why, as markdown.
+    """Speaker notes for a chapter's quiz: every question's right answer and why, in displayed order.
 
     Examples
     --------
-    >>> print(answer_notes(4).splitlines()[0])
-    **Quiz answer: A.** Stable, but not asymptotically stable.
+    >>> print(answer_notes(4).splitlines()[0][:28])
+    **Question 1: answer A.** St
     """
-    question = load(chapter, directory=directory)
-    answer = question.answer
-    return (
-        f"**Quiz answer: {LETTERS[answer]}.** {question.choices[answer]}\n\n"
-        f"Why: {question.feedback[answer]}\n"
-    )
+    bank = load(chapter, directory=directory)
+    parts = []
+    for question in bank.questions:
+        answer = question.answer
+        parts.append(
+            f"**Question {question.number}: answer {LETTERS[answer]}.** {question.choices[answer]}\n\n"
+            f"Why: {question.feedback[answer]}\n"
+        )
+    return "\n".join(parts)
+
+
+def static_html(chapter: int, *, directory: str | Path | None = None) -> str:
+    """The quiz as a static HTML fragment for a slide: each question and its lettered choices, no answers.
+
+    The letters are those of the notebook's widget and of :func:`answer_notes`. LaTeX between ``$`` signs
+    is left for the deck's MathJax.
+
+    Examples
+    --------
+    >>> page = static_html(2)
+    >>> page.startswith("<div class='lecture12-quiz'>"), "<ol type='A'>" in page
+    (True, True)
+    """
+    bank = load(chapter, directory=directory)
+    blocks = [f"<p><b>Quiz, chapter {bank.chapter}</b>: {len(bank.questions)} questions</p>"]
+    for question in bank.questions:
+        items = "".join(f"<li>{_html(choice)}</li>" for choice in question.choices)
+        blocks.append(
+            f"<div class='lecture12-quiz-question'>"
+            f"<p><b>{question.number}.</b> {_html(question.question)}</p>"
+            f"<ol type='A'>{items}</ol></div>"
+        )
+    return f"<div class='lecture12-quiz'>{''.join(blocks)}</div>"
 
 
 def show(chapter: int, *, directory: str | Path | None = None) -> Quiz:
@@ -210,61 +162,92 @@ def show(chapter: int, *, directory: str | Path | None = None) -> Quiz:
     return Quiz(load(chapter, directory=directory))
 
 
-class Quiz(ipywidgets.VBox):
-    """A multiple-choice quiz: the question, four radio buttons, "Check", and a feedback area.
+class Announcer(anywidget.AnyWidget):
+    """A visually hidden, polite ARIA live region: a screen reader reads out each new ``message``."""
+
+    _esm = """
+    function render({ model, el }) {
+      el.setAttribute("role", "status");
+      el.setAttribute("aria-live", "polite");
+      el.classList.add("lecture12-sr-only");
+      const show = () => { el.textContent = model.get("message"); };
+      model.on("change:message", show);
+      show();
+    }
+    export default { render };
+    """
+    _css = """
+    .lecture12-sr-only { position: absolute; width: 1px; height: 1px; padding: 0; margin: -1px;
+      overflow: hidden; clip: rect(0, 0, 0, 0); white-space: nowrap; border: 0; }
+    """
+    message = traitlets.Unicode("").tag(sync=True)
+
+
+class QuestionView(ipywidgets.VBox):
+    """One question: the prompt, four radio buttons, Check, Show answer, and a feedback area.
 
     A wrong pick gets its own explanation and a nudge to try again, without giving the answer away; from
-    then on a "Show answer" button is offered. The parts are attributes so the quiz can be driven headless:
-    ``quiz.choices.value = 2; quiz.check.click(); quiz.feedback.value``.
+    then on a "Show answer" button is offered. Drive it headless with
+    ``view.choices.value = 2; view.check.click(); view.feedback.value``.
 
     Attributes
     ----------
     question : Question
-        The data being asked.
-    prompt : ipywidgets.HTMLMath
-        The question text (LaTeX renders).
+    prompt, feedback : ipywidgets.HTMLMath
     choices : ipywidgets.RadioButtons
-        The choices; ``value`` (equal to ``index``) is the chosen index, ``None`` until one is picked.
-    check : ipywidgets.Button
-        Grades the current choice.
-    reveal : ipywidgets.Button
-        "Show answer"; hidden until the first wrong check.
-    feedback : ipywidgets.HTMLMath
-        The verdict and explanation.
+        ``value`` (equal to ``index``) is the chosen displayed index, ``None`` until one is picked.
+    check, reveal : ipywidgets.Button
+    solved : bool
+        Checked right without "Show answer" first.
     """
 
-    def __init__(self, question: Question):
+    def __init__(self, question: Question, on_verdict=None):
         self.question = question
-        self.prompt = ipywidgets.HTMLMath(
-            value=f"<b>Quiz, chapter {question.chapter}.</b> {_html(question.question)}"
-        )
+        self.solved = False
+        self.revealed = False
+        self._on_verdict = on_verdict
+        self.prompt = ipywidgets.HTMLMath(value=f"<b>{question.number}.</b> {_html(question.question)}")
         self.choices = ipywidgets.RadioButtons(
             options=[(question.label(i), i) for i in range(len(question.choices))],
             value=None,
             layout=ipywidgets.Layout(width="auto"),
         )
-        self.check = ipywidgets.Button(description="Check", button_style="primary")
-        self.reveal = ipywidgets.Button(description="Show answer", layout=ipywidgets.Layout(display="none"))
+        self.check = ipywidgets.Button(
+            description=f"Check answer {question.number}",
+            tooltip=f"Check your answer to question {question.number}",
+            button_style="primary",
+        )
+        self.reveal = ipywidgets.Button(
+            description=f"Show answer {question.number}",
+            tooltip=f"Show the right answer to question {question.number}",
+            layout=ipywidgets.Layout(display="none"),
+        )
         self.feedback = ipywidgets.HTMLMath(value="")
         self.check.on_click(self._on_check)
         self.reveal.on_click(self._on_reveal)
         self.choices.observe(self._on_select, names="value")
         buttons = ipywidgets.HBox([self.check, self.reveal])
-        style = ipywidgets.HTML(value=_STYLE, layout=ipywidgets.Layout(display="none"))
-        super().__init__([style, self.prompt, self.choices, buttons, self.feedback])
-        self.add_class("lecture12-quiz")
+        super().__init__([self.prompt, self.choices, buttons, self.feedback])
+        self.add_class("lecture12-quiz-question")
+
+    def _say(self, kind: str, headline: str, explanation: str, nudge: str = "") -> None:
+        self.feedback.value = _verdict(kind, headline, explanation, nudge)
+        if self._on_verdict is not None:
+            spoken = " ".join(part for part in (headline, _plain(explanation), nudge) if part)
+            self._on_verdict(f"Question {self.question.number}: {spoken}")
 
     def _on_check(self, _button=None) -> None:
         if self.choices.value is None:
-            self.feedback.value = _verdict("info", NO_SELECTION, "")
+            self._say("info", NO_SELECTION, "")
             return
         result = grade(self.question, self.choices.value)
         if result.correct:
+            self.solved = self.solved or not self.revealed
             self.reveal.layout.display = "none"
-            self.feedback.value = _verdict("right", "Right!", result.explanation)
+            self._say("right", "Right!", result.explanation)
         else:
             self.reveal.layout.display = None
-            self.feedback.value = _verdict(
+            self._say(
                 "wrong",
                 "Not quite.",
                 result.explanation,
@@ -272,81 +255,56 @@ class Quiz(ipywidgets.VBox):
             )
 
     def _on_reveal(self, _button=None) -> None:
+        self.revealed = True
         answer = self.question.answer
-        self.feedback.value = _verdict(
-            "info", f"The answer is {LETTERS[answer]}.", self.question.feedback[answer]
-        )
+        self._say("info", f"The answer is {LETTERS[answer]}.", self.question.feedback[answer])
 
     def _on_select(self, _change) -> None:
         # Feedback always describes the choice currently selected, so a new pick clears the old verdict.
         self.feedback.value = ""
 
 
-def _chapter(chapter) -> int:
-    chapter = _validate.integer(chapter, "chapter")
-    if chapter not in CHAPTERS:
-        raise ValueError(f"chapter must be one of {CHAPTERS.start}..{CHAPTERS.stop - 1}, got {chapter}")
-    return chapter
+class Quiz(ipywidgets.VBox):
+    """A chapter's quiz: every question at once under a running score.
 
+    Attributes
+    ----------
+    bank : ChapterQuiz
+        The data being asked.
+    questions : list of QuestionView
+        One per question, in order.
+    score : ipywidgets.HTML
+        "Score: k of n", k the questions answered right without "Show answer".
+    announcer : Announcer
+        The live region that repeats each verdict and the score for screen readers.
+    """
 
-def _parse(data, chapter: int, source: str) -> Question:
-    """Check the decoded JSON of one quiz file field by field and build the Question."""
-    if not isinstance(data, dict):
-        raise QuizDataError(f"{source}: the quiz must be a JSON object, got {type(data).__name__}")
-    missing = [name for name in _FIELDS if name not in data]
-    if missing:
-        raise QuizDataError(f"{source}: missing field '{missing[0]}' (a quiz has {', '.join(_FIELDS)})")
-    unknown = sorted(set(data) - set(_FIELDS))
-    if unknown:
-        raise QuizDataError(f"{source}: unknown field '{unknown[0]}' (a quiz has {', '.join(_FIELDS)})")
-    if not _is_int(data["chapter"]) or data["chapter"] != chapter:
-        raise QuizDataError(f"{source}: field 'chapter' must be {chapter}, got {data['chapter']!r}")
-    title = _text(data["title"], source, "title")
-    question = _text(data["question"], source, "question")
-
-    choices = data["choices"]
-    if not isinstance(choices, list) or len(choices) != N_CHOICES:
-        got = f"{len(choices)} entries" if isinstance(choices, list) else type(choices).__name__
-        raise QuizDataError(f"{source}: field 'choices' must be a list of {N_CHOICES} choices, got {got}")
-    texts, feedback = [], []
-    for i, choice in enumerate(choices):
-        where = f"choices[{i}]"
-        if not isinstance(choice, dict):
-            raise QuizDataError(f"{source}: field '{where}' must be an object with text and feedback")
-        for name in _CHOICE_FIELDS:
-            if name not in choice:
-                raise QuizDataError(f"{source}: missing field '{where}.{name}'")
-        extra = sorted(set(choice) - set(_CHOICE_FIELDS))
-        if extra:
-            raise QuizDataError(f"{source}: unknown field '{where}.{extra[0]}' (a choice has text, feedback)")
-        texts.append(_text(choice["text"], source, f"{where}.text"))
-        feedback.append(_text(choice["feedback"], source, f"{where}.feedback"))
-    for name, values in (("text", texts), ("feedback", feedback)):
-        for i, value in enumerate(values):
-            if value in values[:i]:
-                first = values.index(value)
-                raise QuizDataError(
-                    f"{source}: field 'choices[{i}].{name}' repeats 'choices[{first}].{name}'; "
-                    f"each choice needs its own {name}"
-                )
-
-    answer = data["answer"]
-    if not _is_int(answer) or not 0 <= answer < N_CHOICES:
-        raise QuizDataError(
-            f"{source}: field 'answer' must be the index of the right choice, 0..{N_CHOICES - 1}, "
-            f"got {answer!r}"
+    def __init__(self, bank: ChapterQuiz):
+        self.bank = bank
+        self.announcer = Announcer()
+        self.score = ipywidgets.HTML()
+        self.questions = [QuestionView(question, self._on_verdict) for question in bank.questions]
+        header = ipywidgets.HTMLMath(
+            value=f"<b>Quiz, chapter {bank.chapter}: {_html(bank.title)}.</b> "
+            f"{len(bank.questions)} questions; pick an answer, then press its Check button."
         )
-    return Question(chapter, title, question, tuple(texts), tuple(feedback), answer)
+        style = ipywidgets.HTML(value=_STYLE, layout=ipywidgets.Layout(display="none"))
+        super().__init__([style, header, self.score, *self.questions, self.announcer])
+        self.add_class("lecture12-quiz")
+        self._update_score()
 
+    @property
+    def right(self) -> int:
+        """How many questions were answered right without "Show answer"."""
+        return sum(view.solved for view in self.questions)
 
-def _is_int(value) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
+    def _update_score(self) -> str:
+        text = f"Score: {self.right} of {len(self.questions)}"
+        self.score.value = f"<b>{text}</b> (right without “Show answer”)"
+        return text
 
-
-def _text(value, source: str, field: str) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise QuizDataError(f"{source}: field '{field}' must be a non-empty string, got {value!r}")
-    return value.strip()
+    def _on_verdict(self, message: str) -> None:
+        self.announcer.message = f"{message} {self._update_score()}."
 
 
 def _html(text: str) -> str:
@@ -354,14 +312,26 @@ def _html(text: str) -> str:
     return html.escape(text, quote=False)
 
 
+def _plain(text: str) -> str:
+    """Feedback as a screen reader should hear it: without the ``$`` and backslashes of its LaTeX."""
+    text = re.sub(r"\\(?:,|;|!|quad)", " ", text)
+    text = re.sub(r"\\([A-Za-z]+)", r"\1", text)
+    return re.sub(r"\s+", " ", text.replace("$", "").replace("{", "").replace("}", "")).strip()
+
+
 # RadioButtons give each label a fixed one-line height, so a long choice that wraps overlaps the next one.
-# This lets labels grow, with the radio button to the left of the text (scoped to the quiz).
+# This lets labels grow, with the radio button to the left of the text, and draws a clear focus ring on
+# every control of the quiz (scoped to the quiz).
 _STYLE = """<style>
 .lecture12-quiz .widget-radio-box label {
   height: auto; line-height: 1.4; margin-bottom: 4px;
   display: flex; flex-direction: row-reverse; justify-content: flex-end; align-items: flex-start;
 }
 .lecture12-quiz .widget-radio-box input { float: none; flex: none; margin-top: 0.2em; }
+.lecture12-quiz input:focus-visible, .lecture12-quiz button:focus-visible {
+  outline: 3px solid #1a56a8; outline-offset: 2px;
+}
+.lecture12-quiz .lecture12-quiz-question { margin-top: 0.8em; }
 </style>"""
 
 _COLORS = {

@@ -1,4 +1,4 @@
-"""The chapter quizzes: the data files, the pure grader, and the widget driven headless."""
+"""The chapter quizzes: the bank's data, the pure grader, the shuffle, and the widget driven headless."""
 
 import html
 import json
@@ -10,20 +10,23 @@ import pytest
 from lecture12 import quiz
 
 CHAPTERS = list(quiz.CHAPTERS)
+BANK = {chapter: quiz.load(chapter) for chapter in CHAPTERS}
+QUESTIONS = [question for bank in BANK.values() for question in bank.questions]
+IDS = [f"ch{q.chapter}q{q.number}" for q in QUESTIONS]
 
 
-def feedback_shows(widget: quiz.Quiz, text: str) -> bool:
+def feedback_shows(view, text: str) -> bool:
     """Whether the feedback area shows ``text`` (it is HTML-escaped there)."""
-    return html.escape(text, quote=False) in widget.feedback.value
+    return html.escape(text, quote=False) in view.feedback.value
 
 
-def pick(widget: quiz.Quiz, index: int) -> str:
-    widget.choices.value = index
-    widget.check.click()
-    return widget.feedback.value
+def pick(view, index: int) -> str:
+    view.choices.value = index
+    view.check.click()
+    return view.feedback.value
 
 
-# --- the data -------------------------------------------------------------------------------------------
+# --- the bank -------------------------------------------------------------------------------------------
 
 
 def test_every_chapter_has_a_quiz_file_and_nothing_else():
@@ -32,21 +35,27 @@ def test_every_chapter_has_a_quiz_file_and_nothing_else():
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
-def test_chapter_loads_with_four_distinct_choices_and_one_answer(chapter):
-    question = quiz.load(chapter)
-    assert question.chapter == chapter
+def test_each_chapter_has_the_lecture_question_and_three_more_with_a_number_and_a_prediction(chapter):
+    kinds = [question.kind for question in BANK[chapter].questions]
+    assert len(kinds) >= 4
+    assert kinds[0] == "lecture" and kinds.count("lecture") == 1
+    assert "number" in kinds, "at least one question asks for a number the student works out"
+    assert "predict" in kinds, "at least one question asks what a plot or a widget setting will do"
+    assert [q.number for q in BANK[chapter].questions] == list(range(1, len(kinds) + 1))
+
+
+@pytest.mark.parametrize("question", QUESTIONS, ids=IDS)
+def test_four_distinct_choices_each_with_its_own_feedback_and_one_answer(question):
     assert len(question.choices) == len(question.feedback) == 4
     assert len(set(question.choices)) == 4
     assert len(set(question.feedback)) == 4, "every choice needs its own explanation"
     assert [quiz.grade(question, i).correct for i in range(4)].count(True) == 1
-    assert quiz.grade(question, question.answer).correct
-
-
-@pytest.mark.parametrize("chapter", CHAPTERS)
-def test_choices_are_plain_text_and_wrong_feedback_does_not_give_the_answer_away(chapter):
-    question = quiz.load(chapter)
     for text in question.choices:
         assert "$" not in text and "\\" not in text, "RadioButtons labels do not render LaTeX"
+
+
+@pytest.mark.parametrize("question", QUESTIONS, ids=IDS)
+def test_wrong_feedback_does_not_give_the_answer_away(question):
     right = question.choices[question.answer]
     for i, explanation in enumerate(question.feedback):
         if i != question.answer:
@@ -54,10 +63,51 @@ def test_choices_are_plain_text_and_wrong_feedback_does_not_give_the_answer_away
             assert f"answer is {quiz.LETTERS[question.answer]}" not in explanation
 
 
-def test_loaded_question_is_immutable():
-    question = quiz.load(0)
+@pytest.mark.parametrize("question", QUESTIONS, ids=IDS)
+def test_distractors_are_about_as_long_as_the_answer(question):
+    right = len(question.choices[question.answer])
+    for i, text in enumerate(question.choices):
+        if i != question.answer:
+            assert 0.5 * right <= len(text) <= 2.0 * right, (text, question.choices[question.answer])
+
+
+def _strategy_scores() -> dict[str, float]:
+    """What a student scores over the whole bank by a rule that ignores the content."""
+
+    def score(pick_index) -> float:
+        return sum(pick_index(q) == q.answer for q in QUESTIONS) / len(QUESTIONS)
+
+    scores = {
+        "always the longest": score(lambda q: max(range(4), key=lambda i: len(q.choices[i]))),
+        "always the shortest": score(lambda q: min(range(4), key=lambda i: len(q.choices[i]))),
+    }
+    for index, letter in enumerate(quiz.LETTERS):
+        scores[f"always {letter}"] = score(lambda q, index=index: index)
+    return scores
+
+
+def test_no_strategy_that_ignores_the_content_scores_above_35_percent():
+    scores = _strategy_scores()
+    print(f"\nquiz bank: {len(QUESTIONS)} questions; scores of content-blind strategies:")
+    for name, value in scores.items():
+        print(f"  {name:<22} {value:6.1%}")
+    assert max(scores.values()) <= 0.35, scores
+
+
+def test_the_strategy_test_can_fail():
+    # The bank as it was before the rewrite (the right choice always the longest) must be caught.
+    longest = [max(range(4), key=lambda i: len(q.choices[i])) for q in QUESTIONS]
+    rigged = [
+        quiz.Question(q.chapter, q.number, q.kind, q.question, q.choices, q.feedback, best)
+        for q, best in zip(QUESTIONS, longest, strict=True)
+    ]
+    share = sum(max(range(4), key=lambda i: len(q.choices[i])) == q.answer for q in rigged) / len(rigged)
+    assert share > 0.35
+
+
+def test_loaded_questions_are_immutable():
     with pytest.raises(AttributeError):
-        question.answer = 0
+        BANK[0].questions[0].answer = 0
 
 
 #: A phrase of the choice that the lecture says is right, per chapter: catches a wrong "answer" index.
@@ -66,9 +116,9 @@ ANSWER_KEY = {
     1: "A (n×n) says how the state evolves on its own",
     2: "With k > 0 the push always points back",
     3: "Add an integral term",
-    4: "Stable, but not asymptotically stable",
+    4: "Stable, but neither asymptotically",
     5: "strictly negative real part",
-    6: "acceleration the desired trajectory itself demands",
+    6: "acceleration the reference itself needs",
     7: "gentler",
     8: "dynamic programming",
     9: "Linearize at an equilibrium",
@@ -76,28 +126,46 @@ ANSWER_KEY = {
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
-def test_the_marked_answer_is_the_one_the_lecture_gives(chapter):
-    question = quiz.load(chapter)
+def test_the_marked_answer_of_the_lecture_question_is_the_one_the_lecture_gives(chapter):
+    question = BANK[chapter].questions[0]
     assert [ANSWER_KEY[chapter] in text for text in question.choices] == [
         i == question.answer for i in range(4)
     ]
 
 
 def test_lecture_facts_are_carried_over():
-    # Spot checks against the lecture's own worked numbers and wording.
-    assert "$K_d = 0$" in quiz.load(5).feedback[2] and r"\pm i" in quiz.load(5).feedback[2]
-    assert r"1 \to 1.5 \to 1.6" in quiz.load(8).feedback[2] and r"0.5 \to 0.6" in quiz.load(8).feedback[2]
-    assert r"$\dot x = 0$" in quiz.load(3).feedback[0]  # at rest the D term is zero
+    def right(chapter, number):
+        question = BANK[chapter].questions[number - 1]
+        return question.feedback[question.answer]
+
+    assert r"$\dot x = 0$" in next(f for f in BANK[3].questions[0].feedback if "damping" in f)
+    assert r"\pm i" in " ".join(BANK[5].questions[0].feedback)
+    assert "LaSalle" in right(4, 3) and "(K + K^\\top)/2" in right(4, 2)
+    assert "detectable" in right(7, 3) and "stabilizable" in right(7, 3)
+
+
+# --- the shuffle ----------------------------------------------------------------------------------------
+
+
+def test_the_shuffle_is_fixed_and_is_a_permutation_of_the_file():
+    assert quiz.shuffle_order(3, 2) == quiz.shuffle_order(3, 2)
+    for q in QUESTIONS:
+        data = json.loads((quiz.QUIZ_DIR / f"chapter_{q.chapter:02d}.json").read_text(encoding="utf-8"))
+        entry = data["questions"][q.number - 1]
+        order = quiz.shuffle_order(q.chapter, q.number)
+        assert list(q.choices) == [entry["choices"][k]["text"] for k in order]
+        assert q.choices[q.answer] == entry["choices"][entry["answer"]]["text"]
+    orders = {tuple(quiz.shuffle_order(q.chapter, q.number)) for q in QUESTIONS}
+    assert len(orders) > 5, "each question gets its own order"
 
 
 # --- grading --------------------------------------------------------------------------------------------
 
 
 def test_grade_returns_the_chosen_choices_own_explanation():
-    question = quiz.load(2)
+    question = BANK[2].questions[1]
     for i in range(4):
-        result = quiz.grade(question, i)
-        assert result == quiz.Feedback(
+        assert quiz.grade(question, i) == quiz.Feedback(
             choice=i, correct=i == question.answer, explanation=question.feedback[i]
         )
 
@@ -105,13 +173,13 @@ def test_grade_returns_the_chosen_choices_own_explanation():
 @pytest.mark.parametrize("bad", [-1, 4, 10])
 def test_grade_rejects_an_out_of_range_choice(bad):
     with pytest.raises(ValueError, match="choice_index"):
-        quiz.grade(quiz.load(0), bad)
+        quiz.grade(BANK[0].questions[0], bad)
 
 
 @pytest.mark.parametrize("bad", [None, 1.0, "1", True])
 def test_grade_rejects_a_non_integer_choice(bad):
     with pytest.raises(TypeError, match="choice_index"):
-        quiz.grade(quiz.load(0), bad)
+        quiz.grade(BANK[0].questions[0], bad)
 
 
 def test_grade_rejects_something_that_is_not_a_question():
@@ -121,7 +189,7 @@ def test_grade_rejects_something_that_is_not_a_question():
 
 @pytest.mark.parametrize("bad", [-1, 10, 12])
 def test_bad_chapter_number_is_a_value_error_naming_chapter(bad):
-    for function in (quiz.load, quiz.show, quiz.answer_notes):
+    for function in (quiz.load, quiz.show, quiz.answer_notes, quiz.static_html):
         with pytest.raises(ValueError, match=r"chapter must be one of 0\.\.9, got"):
             function(bad)
 
@@ -176,28 +244,40 @@ def _set(value, *keys):
     return edit
 
 
+Q = "questions"
 MALFORMED = {
-    "missing answer": (_delete("answer"), "'answer'"),
-    "missing question": (_delete("question"), "'question'"),
-    "misspelt field": (lambda data: data.update(anwser=1), "'anwser'"),
-    "answer out of range": (_set(4, "answer"), "'answer'"),
-    "answer not an int": (_set("D", "answer"), "'answer'"),
-    "answer is a bool": (_set(True, "answer"), "'answer'"),
+    "missing questions": (_delete(Q), "'questions'"),
+    "no questions": (_set([], Q), "'questions'"),
+    "misspelt field": (lambda data: data.update(qestions=1), "'qestions'"),
+    "missing answer": (_delete(Q, 1, "answer"), "'questions[1].answer'"),
+    "missing question": (_delete(Q, 2, "question"), "'questions[2].question'"),
+    "misspelt question field": (lambda data: data[Q][0].update(anwser=1), "'questions[0].anwser'"),
+    "answer out of range": (_set(4, Q, 0, "answer"), "'questions[0].answer'"),
+    "answer not an int": (_set("D", Q, 0, "answer"), "'questions[0].answer'"),
+    "answer is a bool": (_set(True, Q, 0, "answer"), "'questions[0].answer'"),
+    "unknown kind": (_set("essay", Q, 1, "kind"), "'questions[1].kind'"),
+    "lecture question not first": (_set("objective", Q, 0, "kind"), "'questions'"),
+    "two lecture questions": (_set("lecture", Q, 2, "kind"), "'questions'"),
     "wrong chapter": (_set(4, "chapter"), "'chapter'"),
-    "empty question": (_set("  ", "question"), "'question'"),
-    "three choices": (lambda data: data["choices"].pop(), "'choices'"),
-    "choices not a list": (_set("A, B, C, D", "choices"), "'choices'"),
-    "choice not an object": (_set("just text", "choices", 1), "'choices[1]'"),
-    "missing feedback": (_delete("choices", 2, "feedback"), "'choices[2].feedback'"),
-    "feedback not text": (_set(42, "choices", 0, "feedback"), "'choices[0].feedback'"),
-    "extra choice field": (_set(True, "choices", 1, "correct"), "'choices[1].correct'"),
+    "empty question": (_set("  ", Q, 1, "question"), "'questions[1].question'"),
+    "repeated question": (
+        lambda data: [question.update(question="Same?") for question in data[Q][1:3]],
+        "'questions[2].question'",
+    ),
+    "three choices": (lambda data: data[Q][1]["choices"].pop(), "'questions[1].choices'"),
+    "choices not a list": (_set("A, B, C, D", Q, 0, "choices"), "'questions[0].choices'"),
+    "choice not an object": (_set("just text", Q, 0, "choices", 1), "'questions[0].choices[1]'"),
+    "missing feedback": (_delete(Q, 0, "choices", 2, "feedback"), "'questions[0].choices[2].feedback'"),
+    "feedback not text": (_set(42, Q, 0, "choices", 0, "feedback"), "'questions[0].choices[0].feedback'"),
+    "extra choice field": (_set(True, Q, 0, "choices", 1, "correct"), "'questions[0].choices[1].correct'"),
+    "latex in a choice": (_set(r"$\dot x$", Q, 0, "choices", 1, "text"), "'questions[0].choices[1].text'"),
     "repeated feedback": (
-        lambda data: data["choices"][3].update(feedback=data["choices"][1]["feedback"]),
-        "'choices[3].feedback'",
+        lambda data: data[Q][0]["choices"][3].update(feedback=data[Q][0]["choices"][1]["feedback"]),
+        "'questions[0].choices[3].feedback'",
     ),
     "repeated text": (
-        lambda data: [choice.update(text="Same.") for choice in data["choices"][:2]],
-        "'choices[1].text'",
+        lambda data: [choice.update(text="Same.") for choice in data[Q][0]["choices"][:2]],
+        "'questions[0].choices[1].text'",
     ),
 }
 
@@ -224,96 +304,146 @@ def test_invalid_json_and_missing_file_are_clear(tmp_path):
         quiz.load(5, directory=tmp_path)
 
 
-# --- speaker notes --------------------------------------------------------------------------------------
+# --- speaker notes and the static slide view ------------------------------------------------------------
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
-def test_answer_notes_give_the_right_answer_and_why(chapter):
-    question = quiz.load(chapter)
+def test_answer_notes_give_every_right_answer_and_why_in_displayed_order(chapter):
     notes = quiz.answer_notes(chapter)
-    letter = quiz.LETTERS[question.answer]
-    assert notes.startswith(f"**Quiz answer: {letter}.** {question.choices[question.answer]}")
-    assert question.feedback[question.answer] in notes
-    for i in set(range(4)) - {question.answer}:
-        assert question.feedback[i] not in notes
+    position = 0
+    for question in BANK[chapter].questions:
+        letter = quiz.LETTERS[question.answer]
+        head = f"**Question {question.number}: answer {letter}.** {question.choices[question.answer]}"
+        found = notes.find(head, position)
+        assert found >= position, head
+        position = found
+        assert question.feedback[question.answer] in notes
+        for i in set(range(4)) - {question.answer}:
+            assert question.feedback[i] not in notes
+
+
+@pytest.mark.parametrize("chapter", CHAPTERS)
+def test_static_html_shows_every_question_with_the_displayed_letters_and_no_answer(chapter):
+    page = quiz.static_html(chapter)
+    assert page.startswith("<div class='lecture12-quiz'>")
+    for question in BANK[chapter].questions:
+        assert html.escape(question.question, quote=False) in page
+        items = "".join(f"<li>{html.escape(choice, quote=False)}</li>" for choice in question.choices)
+        assert f"<ol type='A'>{items}</ol>" in page
+        for explanation in question.feedback:
+            assert html.escape(explanation, quote=False) not in page
+    assert "Check" not in page and "Show answer" not in page
 
 
 # --- the widget, driven headless ------------------------------------------------------------------------
 
 
-def test_widget_starts_with_nothing_selected_and_math_capable_text():
+def test_widget_shows_every_question_with_nothing_selected_and_a_score():
     widget = quiz.show(5)
     assert isinstance(widget, ipywidgets.VBox)
-    assert isinstance(widget.prompt, ipywidgets.HTMLMath)
-    assert isinstance(widget.feedback, ipywidgets.HTMLMath)
-    assert isinstance(widget.choices, ipywidgets.RadioButtons)
-    assert widget.choices.value is None and widget.choices.index is None
-    assert r"$A_{cl}$" in widget.prompt.value
-    assert widget.choices.options[1][0].startswith("B. ")
-    assert widget.feedback.value == ""
-    assert widget.reveal.layout.display == "none"
-    # Long choices wrap: the quiz carries a scoped style that lets radio labels grow.
+    assert len(widget.questions) == len(BANK[5].questions)
+    assert "Score: 0 of" in widget.score.value
+    for view in widget.questions:
+        assert isinstance(view.prompt, ipywidgets.HTMLMath)
+        assert isinstance(view.feedback, ipywidgets.HTMLMath)
+        assert isinstance(view.choices, ipywidgets.RadioButtons)
+        assert view.choices.value is None and view.choices.index is None
+        assert view.feedback.value == ""
+        assert view.reveal.layout.display == "none"
+    assert r"$A_{cl}$" in widget.questions[0].prompt.value
+    assert widget.questions[0].choices.options[1][0].startswith("B. ")
     assert ".lecture12-quiz .widget-radio-box label" in widget.children[0].value
+    assert ":focus-visible" in widget.children[0].value, "a visible focus ring for keyboard users"
     assert "lecture12-quiz" in widget._dom_classes
 
 
+def test_the_displayed_order_is_the_shuffled_order_in_notebook_notes_and_slides():
+    widget = quiz.show(6)
+    for view, question in zip(widget.questions, BANK[6].questions, strict=True):
+        assert [label for label, _ in view.choices.options] == [question.label(i) for i in range(4)]
+    assert quiz.show(6).questions[2].choices.options == widget.questions[2].choices.options
+
+
+def test_controls_have_accessible_names():
+    widget = quiz.show(3)
+    names = set()
+    for view in widget.questions:
+        # each radio is a native input inside a label holding its text: the label is its accessible name
+        assert all(label.strip() for label, _ in view.choices.options)
+        assert view.check.description == f"Check answer {view.question.number}"
+        assert view.question.number == int(view.check.tooltip.split()[-1])
+        names.add(view.check.description)
+    assert len(names) == len(widget.questions), "each Check button says which question it checks"
+
+
+def test_verdicts_and_score_go_to_a_polite_live_region():
+    widget = quiz.show(3)
+    assert 'aria-live", "polite"' in quiz.Announcer._esm and '"role", "status"' in quiz.Announcer._esm
+    view = widget.questions[1]
+    wrong = (view.question.answer + 1) % 4
+    pick(view, wrong)
+    assert widget.announcer.message.startswith("Question 2: Not quite.")
+    assert "$" not in widget.announcer.message and "\\" not in widget.announcer.message
+    pick(view, view.question.answer)
+    assert widget.announcer.message.startswith("Question 2: Right!")
+    assert widget.announcer.message.endswith(f"Score: 1 of {len(widget.questions)}.")
+
+
 @pytest.mark.parametrize("chapter", CHAPTERS)
-def test_right_answer_is_accepted(chapter):
+def test_right_answers_are_accepted_and_the_score_runs(chapter):
     widget = quiz.show(chapter)
-    shown = pick(widget, widget.question.answer)
-    assert "Right!" in shown and "Not quite" not in shown
-    assert feedback_shows(widget, widget.question.feedback[widget.question.answer])
+    for done, view in enumerate(widget.questions, start=1):
+        shown = pick(view, view.question.answer)
+        assert "Right!" in shown and "Not quite" not in shown
+        assert feedback_shows(view, view.question.feedback[view.question.answer])
+        assert f"Score: {done} of {len(widget.questions)}" in widget.score.value
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
 def test_each_wrong_answer_gets_its_own_feedback(chapter):
     widget = quiz.show(chapter)
-    question = widget.question
-    shown = {}
-    for i in set(range(4)) - {question.answer}:
-        shown[i] = pick(widget, i)
-        assert "Not quite." in shown[i] and "Right!" not in shown[i]
-        assert feedback_shows(widget, question.feedback[i])
-        for j in set(range(4)) - {i}:
-            assert not feedback_shows(widget, question.feedback[j]), "only the chosen choice's feedback"
-        assert widget.reveal.layout.display is None, "Show answer is offered after a wrong try"
-    assert len(set(shown.values())) == 3
-
-
-def test_index_and_value_drive_the_same_choice():
-    widget = quiz.show(3)
-    widget.choices.index = widget.question.answer
-    assert widget.choices.value == widget.question.answer
-    widget.check.click()
-    assert "Right!" in widget.feedback.value
+    for view in widget.questions:
+        question = view.question
+        shown = {}
+        for i in set(range(4)) - {question.answer}:
+            shown[i] = pick(view, i)
+            assert "Not quite." in shown[i] and "Right!" not in shown[i]
+            assert feedback_shows(view, question.feedback[i])
+            for j in set(range(4)) - {i}:
+                assert not feedback_shows(view, question.feedback[j]), "only the chosen choice's feedback"
+            assert view.reveal.layout.display is None, "Show answer is offered after a wrong try"
+        assert len(set(shown.values())) == 3
+    assert "Score: 0 of" in widget.score.value
 
 
 def test_check_without_a_selection_asks_for_one():
-    widget = quiz.show(0)
-    widget.check.click()
-    assert quiz.NO_SELECTION in widget.feedback.value
-    assert "Right!" not in widget.feedback.value and "Not quite" not in widget.feedback.value
+    view = quiz.show(0).questions[0]
+    view.check.click()
+    assert quiz.NO_SELECTION in view.feedback.value
+    assert "Right!" not in view.feedback.value and "Not quite" not in view.feedback.value
 
 
-def test_show_answer_reveals_it_and_a_new_pick_clears_the_old_verdict():
+def test_show_answer_reveals_it_does_not_score_and_a_new_pick_clears_the_old_verdict():
     widget = quiz.show(7)
-    question = widget.question
-    wrong = (question.answer + 1) % 4
-    pick(widget, wrong)
-    assert f"answer is {quiz.LETTERS[question.answer]}" not in widget.feedback.value
-    widget.reveal.click()
-    assert f"The answer is {quiz.LETTERS[question.answer]}." in widget.feedback.value
-    assert feedback_shows(widget, question.feedback[question.answer])
-    widget.choices.value = question.answer
-    assert widget.feedback.value == ""
-    widget.check.click()
-    assert "Right!" in widget.feedback.value
-    assert widget.reveal.layout.display == "none"
+    view = widget.questions[0]
+    question = view.question
+    pick(view, (question.answer + 1) % 4)
+    assert f"answer is {quiz.LETTERS[question.answer]}" not in view.feedback.value
+    view.reveal.click()
+    assert f"The answer is {quiz.LETTERS[question.answer]}." in view.feedback.value
+    assert feedback_shows(view, question.feedback[question.answer])
+    view.choices.value = question.answer
+    assert view.feedback.value == ""
+    view.check.click()
+    assert "Right!" in view.feedback.value
+    assert view.reveal.layout.display == "none"
+    assert "Score: 0 of" in widget.score.value, "a revealed answer does not count"
 
 
 def test_html_special_characters_are_escaped_for_the_feedback_area(quiz_dir):
     folder, write = quiz_dir
-    write(_set(r"Here $a < b$ & $c > d$.", "choices", 0, "feedback"))
-    widget = quiz.show(3, directory=folder)
-    pick(widget, 0)
-    assert r"$a &lt; b$ &amp; $c &gt; d$" in widget.feedback.value
+    write(_set(r"Here $a < b$ & $c > d$.", Q, 0, "choices", 0, "feedback"))
+    view = quiz.show(3, directory=folder).questions[0]
+    shown = quiz.shuffle_order(3, 1).index(0)
+    pick(view, shown)
+    assert r"$a &lt; b$ &amp; $c &gt; d$" in view.feedback.value
