@@ -1,8 +1,9 @@
 """Chapter 7: one Q/R slider reshapes the LQR response of the double-integrator cart.
 
-The cost is ``J = integral of (x'Qx + u'Ru) dt`` with ``Q = (Q/R) I`` and ``R = 1``; the optimal law is
-``u = -K x`` with ``K = R^-1 B'P``. A large ratio makes error expensive (fast, large input); a small one
-makes effort expensive (slow, gentle input). The closed-loop poles of ``A - B K`` move on the right.
+The cost is ``J = integral of (x'Qx + u'Ru) dt`` with ``Q = diag(Q/R, 0)`` (the position error
+only) and ``R = 1``; the optimal law is ``u = -K x`` with ``K = R^-1 B'P``. A large ratio makes error
+expensive (fast, large input); a small one makes effort expensive (slow, gentle input). The closed-loop
+poles of ``A - B K`` move on the right.
 """
 
 from __future__ import annotations

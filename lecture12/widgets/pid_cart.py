@@ -125,7 +125,8 @@ class PIDCart(Interactive):
         else:
             status = (
                 f"{stability}: K_i = {ki:.2f} is too strong for this damping "
-                "(with the integral the loop needs K_p K_d > K_i). Lower K_i or raise K_d."
+                "(with the integral the loop is s³ + K_d s² + K_p s + K_i, and Routh-Hurwitz asks "
+                "K_p K_d > K_i: Chapter 5). Lower K_i or raise K_d."
             )
         if trajectory.diverged:
             return f"{status} ({trajectory.message})"

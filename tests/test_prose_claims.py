@@ -1,0 +1,269 @@
+"""Every number the chapters' prose claims about a widget, pinned to the widget's own ``update``.
+
+Each test reads the sentence from the notebook cell (so an edit of the prose is caught) and recomputes the
+number from the widget's status line or from the curve it draws (so a change of the widget is caught).
+"""
+
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import lecture12 as l12
+from lecture12 import widgets
+
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+
+
+def cell(chapter: int, cell_id: str) -> str:
+    """The source of one cell of a chapter notebook, found by its id."""
+    (path,) = NOTEBOOKS.glob(f"{chapter:02d}_*.ipynb")
+    for entry in nbformat.read(path, as_version=4).cells:
+        if entry.id == cell_id:
+            return entry.source
+    raise KeyError(f"{path.name} has no cell {cell_id}")
+
+
+def curve(widget, label: str) -> tuple[np.ndarray, np.ndarray]:
+    """The data of the line with this legend label, as the widget last drew it."""
+    for axes in widget.figure.axes:
+        for line in axes.get_lines():
+            if line.get_label() == label:
+                t, y = line.get_data()
+                return np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    raise KeyError(label)
+
+
+def settling_time(t: np.ndarray, x: np.ndarray, start: float, band: float = 0.02) -> float:
+    """When x enters, for good, the band of ``band`` times the distance travelled around its final value."""
+    final = x[-1]
+    outside = np.flatnonzero(np.abs(x - final) > band * abs(final - start))
+    return float(t[outside[-1] + 1]) if outside.size else float(t[0])
+
+
+def number_after(text: str, marker: str) -> float:
+    """The number that follows ``marker`` in a status line."""
+    rest = text.split(marker, 1)[1].lstrip()
+    digits = ""
+    for char in rest:
+        if char.isdigit() or char in ".-+e" and not (char == "." and not digits):
+            digits += char
+        else:
+            break
+    return float(digits.rstrip(".e"))
+
+
+# --- Chapter 0: feedback_cart ---------------------------------------------------------------------------
+
+
+def test_ch0_the_offsets_and_the_drift():
+    text = cell(0, "c576666a")
+    cart = widgets.feedback_cart()
+    default = number_after(cart.update(disturbance=0.4, feedback=True), "settled")
+    largest = number_after(cart.update(disturbance=1.5, feedback=True), "settled")
+    assert f"{default:.2f} at the default" in text and f"{largest:.2f} at 1.5" in text
+    left = number_after(cart.update(disturbance=0.4, feedback=False), "left the view at t =")
+    assert left < 4.0 and "within 4 s" in text
+    still = cart.update(disturbance=0.0, feedback=False)
+    assert "stays 1.00 from the target" in still and "1.00 from the target" in text
+
+
+# --- Chapter 1: integrator_pulse ------------------------------------------------------------------------
+
+
+def test_ch1_single_and_double_integrator_after_the_pulse():
+    text = cell(1, "1a41796f")
+    pulse = widgets.integrator_pulse()
+    assert "holds at 1.00" in pulse.update(system="single") and "= 1.00)" in text
+    at_six = number_after(pulse.update(system="double"), "x(6 s) =")
+    assert f"reaching\n   {at_six:.2f} at $t = 6$ s" in text
+
+
+# --- Chapter 2: p_gain ----------------------------------------------------------------------------------
+
+
+def test_ch2_time_constants():
+    text = cell(2, "9450653d")
+    gain = widgets.p_gain()
+    slow = number_after(gain.update(k=0.1), "one time constant is")
+    assert f"$1/k = {slow:.0f}$ s" in text and "past the end of the plot" in gain.update(k=0.1)
+    t, x = curve(gain, r"$x(t) = e^{-kt}\,x(0)$")
+    assert f"$e^{{-0.5}} \\approx {x[-1]:.2f}$" in text and t[-1] == pytest.approx(5.0)
+    assert f"Every $1/k = {number_after(gain.update(k=0.8), 'every'):.2f}$ s" in text
+    assert f"time constant is {number_after(gain.update(k=5.0), 'every'):.1f} s" in text
+
+
+# --- Chapter 3: pid_cart --------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def pid():
+    return widgets.pid_cart()
+
+
+def test_ch3_undamped_ringing(pid):
+    text = cell(3, "b4bd5fb2")
+    status = pid.update(kp=2.0, kd=0.0, ki=0.0, wind=0.4)
+    _, x = curve(pid, "cart position")
+    assert status.startswith("marginally stable")
+    assert f"between $-1$ and ${x.max():.2f}$, around the offset wind$/K_p$ = 0.20" in text
+    assert x.min() == pytest.approx(-1.0) and "wind/K_p = 0.20" in status
+
+
+def test_ch3_settling_times_at_kd_2_and_4(pid):
+    text = cell(3, "b4bd5fb2")
+    times = {}
+    for kd in (2.0, 4.0):
+        pid.update(kp=2.0, kd=kd, ki=0.0, wind=0.4)
+        times[kd] = settling_time(*curve(pid, "cart position"), start=-1.0)
+    assert f"$K_d = 2$ settles in {times[2.0]:.1f} s" in text
+    assert f"$K_d = 4$ is overdamped and takes {times[4.0]:.1f} s" in text
+    assert times[4.0] > times[2.0]
+    assert (times[2.0], times[4.0]) == pytest.approx((4.2, 7.0), abs=0.05)
+
+
+def test_ch3_offset_and_integral(pid):
+    text = cell(3, "b4bd5fb2")
+    assert "wind/K_p = 0.20" in pid.update(kp=2.0, kd=2.0, ki=0.0, wind=0.4)
+    assert "wind$/K_p$ = 0.40/2.0 = 0.20" in text
+    assert "the integral erased the offset" in pid.update(kp=2.0, kd=2.0, ki=0.4, wind=0.4)
+    assert "Exactly on the target" in text
+
+
+def test_ch3_integral_overshoot(pid):
+    text = cell(3, "b4bd5fb2")
+    peaks = {}
+    for ki in (0.4, 1.5):
+        pid.update(kp=2.0, kd=2.0, ki=ki, wind=0.4)
+        peaks[ki] = curve(pid, "cart position")[1].max()
+    assert f"$K_i = 1.5$ peaks at {peaks[1.5]:.2f} against {peaks[0.4]:.2f}" in text
+
+
+def test_ch3_too_much_integral_is_unstable(pid):
+    text = cell(3, "b4bd5fb2")
+    status = pid.update(kp=2.0, kd=0.5, ki=2.0, wind=0.4)
+    assert status.startswith("unstable") and "leaves the view" in status
+    assert "Unstable: the swings grow and leave the view" in text and "(here $1 < 2$)" in text
+
+
+# --- Chapter 5: Routh-Hurwitz against the Chapter 3 widget, eigenvalue_placement ------------------------
+
+
+def test_ch5_routh_edge_matches_the_pid_widget(pid):
+    text = cell(5, "c5routh")
+    assert "K_d K_p > K_i" in text and "the edge is $K_i = 1$" in text
+    verdicts = [pid.update(kp=2.0, kd=0.5, ki=ki, wind=0.4) for ki in (0.9, 1.0, 1.1)]
+    assert [v.split(";")[0].split(":")[0] for v in verdicts] == [
+        "exponentially stable",
+        "marginally stable",
+        "unstable",
+    ]
+
+
+def _pid_matrix(kp, kd, ki):
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    B = np.array([[0.0], [1.0], [0.0]])
+    return l12.closed_loop(A, B, [[kp, kd, ki]])
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    kp=st.floats(0.05, 6.0),
+    kd=st.floats(0.05, 4.0),
+    ki=st.floats(0.05, 2.0),
+)
+def test_ch5_routh_hurwitz_is_the_eigenvalue_test(kp, kd, ki):
+    margin = kd * kp - ki
+    if abs(margin) < 1e-3:
+        return  # too close to the edge for a floating-point verdict
+    routh = kd > 0 and ki > 0 and margin > 0
+    assert (l12.classify(_pid_matrix(kp, kd, ki)) == "exponentially stable") == routh
+
+
+def test_ch5_the_edge_polynomial_factors():
+    eigenvalues = np.linalg.eigvals(_pid_matrix(2.0, 0.5, 1.0))
+    np.testing.assert_allclose(
+        sorted(eigenvalues, key=lambda z: (z.imag, z.real)),
+        [-1j * np.sqrt(2), -0.5, 1j * np.sqrt(2)],
+        atol=1e-9,
+    )
+
+
+def test_ch5_sampled_loops():
+    text = cell(5, "508a1206")
+    placement = widgets.eigenvalue_placement()
+    radius = number_after(placement.update(Kp=1.0, Kd=0.0, T=0.1), "largest |z| =")
+    assert 1.0 < radius < 1.01 and "$|z|$ just above one" in text
+    inside = number_after(placement.update(Kp=8.0, Kd=6.0, T=0.32), "largest |z| =")
+    outside = number_after(placement.update(Kp=8.0, Kd=6.0, T=0.34), "largest |z| =")
+    assert inside < 1.0 < outside and "between $T = 0.32$ s and $0.34$ s" in text
+
+
+def test_ch5_repeated_root_response():
+    text = cell(5, "c55c30e1")
+    run = l12.simulate(l12.double_integrator(), [1.0, 0.5], 10.0, policy=[[1.0, 2.0]])
+    np.testing.assert_allclose(run.position, (1 + 1.5 * run.t) * np.exp(-run.t), atol=1e-6)
+    assert "$(1 + 1.5t)e^{-t}$" in text
+
+
+# --- Chapters 4, 6, 7, 8, 9 -----------------------------------------------------------------------------
+
+
+def test_ch4_energy_and_escape():
+    text = cell(4, "a8a67e25")
+    flavours = widgets.stability_flavours()
+    escape = flavours.update(damping=-0.5)
+    assert number_after(escape, "leaves the view at t =") < 3.0 and "before $t = 3$ s" in text
+    assert "went 0.5 → 0.5" in flavours.update(damping=0.0) and "stays at 0.5 forever" in text
+    slow = flavours.update(damping=0.05)
+    assert f"still {number_after(slow, '→'):.2f} at $t = 20$ s" in text
+    flavours.update(damping=0.6)
+    t, x = curve(flavours, "your damping")
+    late = np.abs(x[t >= 10.0]).max()
+    assert f"down to {late:.0%} of the nudge by $t = 10$ s" in text
+    assert "without a swing" in flavours.update(damping=2.0) and "without a single swing" in text
+
+
+def test_ch6_tracking():
+    text = cell(6, "256c89af")
+    tracking = widgets.tracking_wind()
+    windy = tracking.update(wind=1.5, feedforward=True)
+    assert f"({number_after(windy, 'mean'):.3f} at wind 1.5)" in text
+    lagging = tracking.update(wind=0.0, feedforward=False)
+    assert f"amplitude {number_after(lagging, 'peak'):.1f}" in text
+    assert f"without, {number_after(lagging, 'RMS error'):.2f}" in text
+    assert number_after(tracking.update(wind=0.0, feedforward=True), "RMS error") == 0.0
+
+
+def test_ch7_peak_effort():
+    text = cell(7, "21505dc9")
+    trade = widgets.lqr_tradeoff()
+    default = number_after(trade.update(ratio=2.0), "peak |u| =")
+    assert f"$\\sqrt 2 \\approx {default:.2f}$ at the default" in text
+    assert default == pytest.approx(np.sqrt(2), abs=0.005)
+    assert number_after(trade.update(ratio=1.0), "peak |u| =") == pytest.approx(1.0, abs=0.005)
+    assert "the peak is 1 at $Q/R = 1$" in text
+
+
+def test_ch8_recursion_steps():
+    text = cell(8, "d4a8cb9b")
+    stepper = widgets.riccati_stepper()
+    status = stepper.update(N=10, Q=1.0, R=1.0, Qf=1.0, A=1.0, steps=2)
+    assert "K = 0.5, P = 1.5" in status and "K = 0.6, P = 1.6" in status
+    assert "$K = 0.5$, $P = 1.5$, then $K = 0.6$, $P = 1.6$" in text
+    assert "K = 0, P = 1" in stepper.update(N=10, Q=1.0, R=1.0, Qf=0.0, A=1.0, steps=1)
+    assert "$K_{N-1} = 0$" in text
+
+
+def test_ch9_tilts():
+    text = cell(9, "52cf2664")
+    hover = widgets.quadrotor_hover()
+    assert number_after(hover.update(tilt=5.0), "Max deviation from the linear prediction:") < 0.01
+    assert "a gap of millimetres" in text
+    sink = number_after(hover.update(tilt=60.0), "the real drone sinks")
+    assert f"about ${sink * 100:.0f}$ cm" in text
+    assert "falls and hits the ground" in hover.update(tilt=120.0)
+    assert "recovers" in hover.update(tilt=110.0) and "From $120°$ on" in text
