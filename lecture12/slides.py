@@ -13,8 +13,9 @@ How a notebook becomes a deck:
 - A cell tagged ``demo`` builds a live widget, which a static page cannot run. After it executes, the
   builder asks the kernel for ``Interactive.latest.scrubber_html()``: a range input over frames of the
   widget's main parameter, precomputed by the widget's own ``update``. That replaces the widget.
-- A cell tagged ``quiz`` is rendered statically (question and choices); its answer and explanation,
-  from :func:`lecture12.quiz.answer_notes`, go into the speaker notes. Any other widget output is
+- A cell tagged ``quiz`` is rendered statically by :func:`lecture12.quiz.static_html` (the questions and
+  their lettered choices); the answers and explanations, from :func:`lecture12.quiz.answer_notes`, go
+  into the speaker notes. Any other widget output is
   rendered statically from the widget state, so the deck needs no ipywidgets JavaScript.
 - Cells tagged ``solution`` show the function's signature with the body between ``### BEGIN SOLUTION``
   and ``### END SOLUTION`` hidden, unless ``show_solutions=True``. The notebook still runs in full, so
@@ -479,6 +480,10 @@ def _prepare(notebook, chapter: int, scrubbers, widget_state, widget_buffers, sh
         tags = _tags(cell)
         if index in scrubbers:
             cell.outputs = [new_output("display_data", data={"text/html": scrubbers[index]})]
+        elif "quiz" in tags:
+            from lecture12 import quiz
+
+            cell.outputs = [new_output("display_data", data={"text/html": quiz.static_html(chapter)})]
         elif cell.cell_type == "code":
             outputs = []
             for output in cell.outputs:
@@ -487,8 +492,6 @@ def _prepare(notebook, chapter: int, scrubbers, widget_state, widget_buffers, sh
                     outputs.append(output)
                     continue
                 page = _widget_html(view.get("model_id", ""), widget_state, widget_buffers)
-                if "quiz" in tags:
-                    page = f"<div class='lecture12-quiz'>{page}</div>"
                 if page:
                     outputs.append(new_output("display_data", data={"text/html": page}))
             cell.outputs = outputs

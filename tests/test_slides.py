@@ -444,7 +444,7 @@ def test_a_quiz_widget_is_rendered_statically_and_its_answer_goes_to_the_notes()
     from lecture12 import quiz
 
     widget = quiz.show(2)
-    question = quiz.load(2)
+    bank = quiz.load(2)
     notebook = new_notebook(
         cells=[_cell("md", "# Quiz", "slide"), _cell("code", "quiz.show(2)", tags=["quiz"])]
     )
@@ -462,13 +462,14 @@ def test_a_quiz_widget_is_rendered_statically_and_its_answer_goes_to_the_notes()
     (output,) = notebook.cells[1].outputs
     rendered = output["data"]["text/html"]
     assert set(output["data"]) == {"text/html"}
-    assert rendered.startswith("<div class='lecture12-quiz'>")
-    assert html.escape(question.question, quote=False) in rendered
-    items = "".join(f"<li>{html.escape(choice)}</li>" for choice in question.choices)
-    assert f"<ol type='A'>{items}</ol>" in rendered  # each choice once, lettered by the list
+    assert rendered == quiz.static_html(2)  # every question, lettered as in the notebook's widget
+    for question in bank.questions:
+        assert html.escape(question.question, quote=False) in rendered
+        items = "".join(f"<li>{html.escape(choice, quote=False)}</li>" for choice in question.choices)
+        assert f"<ol type='A'>{items}</ol>" in rendered
+        assert html.escape(question.feedback[question.answer], quote=False) not in rendered
     assert "Check" not in rendered and "Show answer" not in rendered  # no dead buttons
-    assert "<style>" not in rendered  # widgets with display: none (the quiz's lab styling) are left out
-    assert question.feedback[question.answer] not in rendered  # the answer is not on the slide
+    assert "<style>" not in rendered
     notes = notebook.cells[2]
     assert notes.metadata["slideshow"]["slide_type"] == "notes"
     assert notes.source == quiz.answer_notes(2)
