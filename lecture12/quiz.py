@@ -328,8 +328,10 @@ _STYLE = """<style>
   display: flex; flex-direction: row-reverse; justify-content: flex-end; align-items: flex-start;
 }
 .lecture12-quiz .widget-radio-box input { float: none; flex: none; margin-top: 0.2em; }
-.lecture12-quiz input:focus-visible, .lecture12-quiz button:focus-visible {
-  outline: 3px solid #1a56a8; outline-offset: 2px;
+/* ipywidgets draws a 1px focus outline on buttons; the quiz's ring is 3px and wins over it */
+.lecture12-quiz input:focus-visible, .lecture12-quiz button:focus-visible,
+.lecture12-quiz .jupyter-button:focus-visible {
+  outline: 3px solid #1a56a8 !important; outline-offset: 2px;
 }
 .lecture12-quiz .lecture12-quiz-question { margin-top: 0.8em; }
 </style>"""
