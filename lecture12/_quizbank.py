@@ -1,4 +1,4 @@
-"""The quiz bank as data: load and validate ``lecture12/quizzes/chapter_NN.json``, shuffle the choices.
+r"""The quiz bank as data: load and validate ``lecture12/quizzes/chapter_NN.json``, shuffle the choices.
 
 Each chapter N has a file ``lecture12/quizzes/chapter_NN.json``::
 
@@ -86,7 +86,7 @@ class Question:
     answer: int
 
     def label(self, index: int) -> str:
-        """The choice as shown to the student: ``"B. <text>"``."""
+        """Return the choice as shown to the student: ``"B. <text>"``."""
         return f"{LETTERS[index]}. {self.choices[index]}"
 
 
@@ -110,7 +110,7 @@ class ChapterQuiz:
 
 
 def shuffle_order(chapter: int, number: int) -> list[int]:
-    """The displayed order of a question's file choices: ``order[k]`` is the file index shown at letter k.
+    """Return the displayed order of a question's choices: ``order[k]`` is the file index shown at k.
 
     A fixed seed per question (a string seed is hashed with SHA-512, so it does not depend on
     ``PYTHONHASHSEED``), so every run, deck and note agrees.
