@@ -115,7 +115,19 @@ def grade(question: Question, choice_index: int) -> Feedback:
 
 
 def answer_notes(chapter: int, *, directory: str | Path | None = None) -> str:
-    """Speaker notes for a chapter's quiz: every question's right answer and why, in displayed order.
+    """Write the speaker notes of a chapter's quiz: every right answer and why, in displayed order.
+
+    Parameters
+    ----------
+    chapter : int
+        The chapter, 0 to 9.
+    directory : str or Path, optional
+        Where the quiz files are; by default the package's ``quizzes`` folder.
+
+    Returns
+    -------
+    str
+        Markdown, one paragraph pair per question.
 
     Examples
     --------
@@ -134,7 +146,7 @@ def answer_notes(chapter: int, *, directory: str | Path | None = None) -> str:
 
 
 def static_html(chapter: int, *, directory: str | Path | None = None) -> str:
-    """The quiz as a static HTML fragment for a slide: each question and its lettered choices, no answers.
+    """Render the quiz as a static HTML fragment for a slide: the questions and lettered choices, no answers.
 
     The letters are those of the notebook's widget and of :func:`answer_notes`. LaTeX between ``$`` signs
     is left for the deck's MathJax.
@@ -158,7 +170,19 @@ def static_html(chapter: int, *, directory: str | Path | None = None) -> str:
 
 
 def show(chapter: int, *, directory: str | Path | None = None) -> Quiz:
-    """The quiz widget of a chapter: leave ``quiz.show(N)`` last in a cell to display it."""
+    """Build the quiz widget of a chapter: leave ``quiz.show(N)`` last in a cell to display it.
+
+    Parameters
+    ----------
+    chapter : int
+        The chapter, 0 to 9.
+    directory : str or Path, optional
+        Where the quiz files are; by default the package's ``quizzes`` folder.
+
+    Returns
+    -------
+    Quiz
+    """
     return Quiz(load(chapter, directory=directory))
 
 
