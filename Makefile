@@ -5,7 +5,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 OUT    ?= dist
 
-.PHONY: lab test lint unit install node chromium student slides clean
+.PHONY: lab test lint unit install node chromium student slides grade clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -53,6 +53,11 @@ student: $(STAMP)
 
 slides: $(STAMP)
 	$(BIN)/lecture12 slides $(OUT)/slides
+
+# Grade a class: make grade SUBMISSIONS=path/to/submissions OUT=path/to/grades
+grade: $(STAMP)
+	@if [ -z "$(SUBMISSIONS)" ]; then echo "usage: make grade SUBMISSIONS=DIR OUT=OUTDIR"; exit 2; fi
+	$(BIN)/lecture12 grade $(SUBMISSIONS) --out $(OUT)
 
 clean:
 	rm -rf $(VENV) $(OUT) test-artifacts

@@ -71,6 +71,38 @@ def _student(args: argparse.Namespace) -> int:
     return 0
 
 
+def _size(text: str) -> int:
+    """A byte count such as ``1G``, ``512M`` or ``1073741824``."""
+    units = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30}
+    try:
+        if text[-1:].upper() in units:
+            return int(float(text[:-1]) * units[text[-1].upper()])
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--memory: expected a size such as 1G or 512M, got {text!r}"
+        ) from None
+
+
+def _grade(args: argparse.Namespace) -> int:
+    from lecture12 import grade
+
+    try:
+        rows = grade.grade(
+            args.submissions,
+            args.out,
+            notebooks=args.notebooks,
+            timeout=args.timeout,
+            memory=args.memory,
+            jobs=args.jobs,
+            log=print,
+        )
+    except (grade.GradeError, ValueError) as error:
+        raise SystemExit(f"lecture12 grade: {error}") from None
+    print(f"wrote {Path(args.out) / 'grades.csv'} ({len(rows)} rows)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lecture12",
@@ -99,6 +131,14 @@ def build_parser() -> argparse.ArgumentParser:
     student = sub.add_parser("student", help="write the student edition (solutions removed) into OUTDIR")
     student.add_argument("outdir", help="folder for the student notebooks")
     student.set_defaults(func=_student)
+
+    grade = sub.add_parser("grade", help="grade a class's notebooks into OUTDIR (grades.csv, feedback)")
+    grade.add_argument("submissions", help="one folder per student, or an nbgrader submitted/ tree")
+    grade.add_argument("--out", required=True, metavar="OUTDIR", help="folder for grades.csv and feedback")
+    grade.add_argument("--timeout", type=float, default=10.0, help="seconds per exercise (default 10)")
+    grade.add_argument("--memory", type=_size, default=1 << 30, help="memory per exercise (default 1G)")
+    grade.add_argument("--jobs", type=int, help="students graded at once (default: the CPUs)")
+    grade.set_defaults(func=_grade)
     return parser
 
 
