@@ -98,6 +98,22 @@ def _solution_sources(exercise, submission) -> tuple[tuple[str, str], ...]:
     return tuple((f"<{name} cell {cell.index}>", cell.source) for cell in found)
 
 
+def _read_submission(path, read_chapter, chapter_error):
+    """The submission through the chapter model; a malformed cell other than a solution (an edited check
+    cell, say) is dropped, since only solution cells are graded."""
+    import nbformat
+
+    notebook = nbformat.read(path, as_version=4)
+    for _ in range(len(notebook.cells) + 1):
+        try:
+            return read_chapter(notebook, name=path.name)
+        except chapter_error as error:
+            if error.cell is None or not 0 <= error.cell < len(notebook.cells):
+                raise
+            del notebook.cells[error.cell]
+    raise chapter_error("too many malformed cells", notebook=str(path))
+
+
 def _scratch() -> str:
     scratch = tempfile.mkdtemp(prefix="lecture12-grade-")
     if os.geteuid() == 0:
@@ -115,7 +131,7 @@ def grade_student(course: Course, student: str, notebooks: dict, *, timeout: flo
         submission, unreadable = None, ""
         if path is not None:
             try:
-                submission = read_chapter(path)
+                submission = _read_submission(path, read_chapter, ChapterError)
             except (ChapterError, OSError, ValueError) as error:
                 unreadable = f"{path}: cannot be graded: {error}"
         for exercise in chapter.exercises:

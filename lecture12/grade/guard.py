@@ -176,6 +176,13 @@ class Snapshot:
             if module is not None and _tracked(name) and hasattr(module, "__dict__")
         ]
         self.builtins = dict(vars(builtins))
+        self.classes = [
+            (f"{name}.{value.__qualname__}", value, dict(vars(value)))
+            for name, _, namespace in self.modules
+            if name.startswith("lecture12")
+            for value in namespace.values()
+            if isinstance(value, type) and value.__module__.startswith("lecture12")
+        ]
         self.checkers = [(checker, _function_state(checker)) for checker in checkers]
 
     def changes(self) -> list[str]:
@@ -186,10 +193,27 @@ class Snapshot:
                 found.append(f"sys.modules[{name!r}] was replaced")
             found += [f"{name}.{key}" for key in _diff(before, vars(module))]
         found += [f"builtins.{key}" for key in _diff(self.builtins, vars(builtins), added=True)]
+        for name, cls, before in self.classes:
+            found += [f"{name}.{key}" for key in _diff(before, dict(vars(cls)), added=True)]
         for checker, state in self.checkers:
             if _function_state(checker) != state:
                 found.append(f"the internals of {checker.__module__}.{checker.__name__}")
         return found
+
+    def restore(self) -> None:
+        """Put back what :meth:`changes` found changed in builtins and the modules (so the report can
+        still be written after a solution broke, say, ``isinstance``)."""
+        namespace, modules = vars(builtins), sys.modules
+        for key in [key for key in namespace if key not in self.builtins]:
+            del namespace[key]
+        namespace.update(self.builtins)
+        for name, module, before in self.modules:
+            modules[name] = module
+            vars(module).update(before)
+        for _, cls, before in self.classes:
+            for key, value in before.items():
+                if key not in ("__dict__", "__weakref__", "__doc__") and vars(cls).get(key) is not value:
+                    type.__setattr__(cls, key, value)
 
 
 def _function_state(function) -> tuple:
@@ -284,11 +308,12 @@ class Hook:
             return None
 
     def __call__(self, event: str, args: tuple) -> None:
+        if self.internal:
+            return
         if event in _REFUSED:
             self._refuse(_REFUSED[event], f"{event} {str(args)[:120]}")
         elif event in ("sys.setprofile", "sys.settrace"):
-            if not self.internal:
-                self._refuse("tampered", f"{event}: replacing the grader's profiler")
+            self._refuse("tampered", f"{event}: replacing the grader's profiler")
         elif event in ("object.__setattr__", "object.__delattr__"):
             target = args[0]
             owner = getattr(target, "__module__", None) or getattr(target, "__name__", "")

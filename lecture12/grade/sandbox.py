@@ -239,6 +239,8 @@ def _child(job: Job, scratch: str, course, out: int) -> dict:
             report["error"] = _describe(error)
     hook.internal = True
     report["changes"] = course.snapshot.changes()
+    if report["changes"]:
+        course.snapshot.restore()
     report["delegated"] = list(delegation.hits)
     report["violations"] = [list(v) for v in hook.violations]
     report["printed"] = capped.written
