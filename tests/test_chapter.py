@@ -105,7 +105,7 @@ def test_a_real_chapters_exercises_pair_solutions_with_checkers(real):
         assert callable(getattr(checks, exercise.checker))
         assert exercise.checker == "check_" + exercise.functions[0]
         assert exercise.functions == exercise.check_cell.checker_args
-        assert exercise.grade_id == exercise.checker and exercise.points is None
+        assert exercise.grade_id == exercise.checker and exercise.points == 1  # tools/nbgrader_metadata.py
         (solution,) = exercise.solution_cells
         assert solution.index < exercise.check_cell.index
         assert solution.functions == exercise.functions and solution.grade_id == exercise.functions[0]

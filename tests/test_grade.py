@@ -338,3 +338,13 @@ def test_cli_grades_an_nbgrader_tree(tmp_path, capsys):
     assert "graded 1 students" in capsys.readouterr().out
     rows = list(csv.DictReader(open(tmp_path / "out" / "grades.csv")))
     assert [r["status"] for r in rows if r["notebook"] == source.name] == ["passed"]
+
+
+def test_every_delegation_target_exists():
+    from lecture12.grade import guard
+
+    missing = [name for names in guard.DELEGATION.values() for name in names if guard._resolve(name) is None]
+    assert not missing, f"DELEGATION names functions that no longer exist: {missing}"
+    assert set(guard.DELEGATION) == {
+        ex.functions[0] for p in course_notebooks().values() for ex in read_chapter(p).exercises
+    }
