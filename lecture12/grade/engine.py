@@ -69,7 +69,23 @@ class Course:
             for exercise in chapter.exercises:
                 function = exercise.functions[0] if exercise.functions else exercise.checker
                 self.delegations[function] = guard.Delegation(function, self.checkers.values())
+        self._warm_up()
         self.snapshot = guard.Snapshot(self.checkers.values())
+
+    def _warm_up(self) -> None:
+        """Run each checker once on the instructor's solution, so that what checkers compute on first use
+        (cached cases, lazy imports) exists before the snapshot and is not mistaken for tampering."""
+        from lecture12.checks import CheckFailed
+
+        for name, chapter in self.chapters.items():
+            for exercise in chapter.exercises:
+                namespace = dict(self.templates[exercise.checker])
+                try:
+                    for cell in exercise.solution_cells:
+                        exec(compile(cell.source, f"{name} cell {cell.index}", "exec"), namespace)  # noqa: S102
+                    self.checkers[exercise.checker](namespace[_function(exercise)])
+                except (CheckFailed, Exception):  # noqa: BLE001 - a broken reference fails its own tests
+                    pass
 
     def exercises(self, notebook: str):
         """The exercises of one chapter notebook, in order."""

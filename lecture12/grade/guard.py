@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ast
 import builtins
+import copy
 import importlib
 import os
 import sys
@@ -67,8 +68,10 @@ DELEGATION: dict[str, tuple[str, ...]] = {
     ),
     "linearize_drone": ("lecture12.linearize.linearize", "control.linearize"),
 }
-#: every exercise: the checkers' own reference code (lecture12.checks) is off limits too
+#: every exercise: the checkers' own reference code (lecture12.checks) is off limits too, except the
+#: plumbing that computes no answer (the registry, the failure type, calling the student's function)
 CHECKS_PACKAGE = "lecture12.checks"
+_PLUMBING = {"lecture12.checks._core"}
 
 
 def _resolve(dotted: str):
@@ -102,7 +105,7 @@ def _checks_codes(public: set) -> dict:
     """Code -> name of every function in lecture12.checks except the public checkers themselves."""
     found = {}
     for name, module in list(sys.modules.items()):
-        if name == CHECKS_PACKAGE or not name.startswith(CHECKS_PACKAGE + "."):
+        if not name.startswith(CHECKS_PACKAGE + ".") or name in _PLUMBING:
             continue
         for attr, value in vars(module).items():
             if isinstance(value, types.FunctionType | type) and getattr(value, "__module__", "") == name:
@@ -184,6 +187,13 @@ class Snapshot:
             if isinstance(value, type) and value.__module__.startswith("lecture12")
         ]
         self.checkers = [(checker, _function_state(checker)) for checker in checkers]
+        self.containers = [
+            (f"{name}.{key}", value, copy.copy(value))
+            for name, _, namespace in self.modules
+            if name.startswith("lecture12")
+            for key, value in namespace.items()
+            if type(value) in (dict, list, set)
+        ]
 
     def changes(self) -> list[str]:
         """The names rebound or deleted since the snapshot (builtins: added ones too)."""
@@ -191,10 +201,19 @@ class Snapshot:
         for name, module, before in self.modules:
             if sys.modules.get(name) is not module:
                 found.append(f"sys.modules[{name!r}] was replaced")
-            found += [f"{name}.{key}" for key in _diff(before, vars(module))]
+            course = name.startswith("lecture12")
+            keys = _diff(before, vars(module), added=course)
+            # a library's lazily cached flag (control's slycot_installed: None -> False) is no patch
+            found += [f"{name}.{key}" for key in keys if course or not isinstance(before.get(key), _DATA)]
+        for name, container, before in self.containers:
+            if _container_changed(container, before):
+                found.append(f"the contents of {name}")
         found += [f"builtins.{key}" for key in _diff(self.builtins, vars(builtins), added=True)]
         for name, cls, before in self.classes:
-            found += [f"{name}.{key}" for key in _diff(before, dict(vars(cls)), added=True)]
+            keys = _diff(before, dict(vars(cls)), added=True)
+            found += [
+                f"{name}.{key}" for key in keys if key not in _CLASS_CACHES and not key.startswith("_abc")
+            ]
         for checker, state in self.checkers:
             if _function_state(checker) != state:
                 found.append(f"the internals of {checker.__module__}.{checker.__name__}")
@@ -214,6 +233,29 @@ class Snapshot:
             for key, value in before.items():
                 if key not in ("__dict__", "__weakref__", "__doc__") and vars(cls).get(key) is not value:
                     type.__setattr__(cls, key, value)
+
+
+#: values a library may cache lazily in its own namespace
+_DATA = (type(None), bool, int, float, str, bytes)
+#: what Python itself fills in on a class at first use (typing protocols, abc)
+_CLASS_CACHES = {
+    "__annotations__",
+    "__abstractmethods__",
+    "__parameters__",
+    "__protocol_attrs__",
+    "__non_callable_proto_members__",
+    "__callable_proto_members_only__",
+}
+
+
+def _container_changed(container, before) -> bool:
+    if isinstance(container, dict):
+        return bool(_diff(before, container, added=True))
+    if len(container) != len(before):
+        return True
+    if isinstance(container, set):
+        return container != before
+    return any(a is not b for a, b in zip(container, before, strict=True))
 
 
 def _function_state(function) -> tuple:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
-import json
+import struct
 
 import numpy as np
 
@@ -117,7 +117,38 @@ def decode(data):
     raise ValueError(f"not encoded plain data: {str(data)[:80]}")
 
 
+def _feed(update, value, depth: int = 0) -> None:
+    kind = type(value)
+    if kind is float:
+        update(b"f" + struct.pack("<d", value))
+    elif kind is int or kind is bool or value is None:
+        update(f"{kind.__name__}{value}".encode())
+    elif kind is str:
+        update(b"s%d:" % len(value) + value.encode("utf-8", "replace"))
+    elif kind is np.ndarray and value.dtype.kind in _KINDS:
+        update(f"a{value.dtype.str}{value.shape}".encode())
+        update(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, np.generic) and value.dtype.kind in _KINDS:
+        update(f"g{value.dtype.str}".encode() + value.tobytes())
+    elif kind in (tuple, list) and depth < MAX_DEPTH:
+        update(f"{kind.__name__}{len(value)}(".encode())
+        for item in value:
+            _feed(update, item, depth + 1)
+    elif kind is dict and depth < MAX_DEPTH:
+        update(f"d{len(value)}(".encode())
+        for key in sorted(value, key=repr):
+            _feed(update, key, depth + 1)
+            _feed(update, value[key], depth + 1)
+    else:
+        update(f"o{kind.__module__}.{kind.__qualname__}".encode())
+
+
 def digest(args: tuple, kwargs: dict) -> str:
-    """A short fingerprint of a call's arguments, the same in the sandbox and in the trusted replay."""
-    text = json.dumps([encode(args), encode(dict(sorted(kwargs.items())))], sort_keys=True)
-    return hashlib.blake2b(text.encode(), digest_size=12).hexdigest()
+    """A short fingerprint of a call's arguments, the same in the sandbox and in the trusted replay.
+
+    The arguments are the checker's own (floats, arrays, tuples), so their bytes identify them exactly.
+    """
+    hasher = hashlib.blake2b(digest_size=12)
+    _feed(hasher.update, args)
+    _feed(hasher.update, kwargs)
+    return hasher.hexdigest()

@@ -40,6 +40,8 @@ REPORT_LIMIT = 256 << 20
 #: the largest file a solution may write in its scratch folder
 FILE_LIMIT = 64 << 20
 NOBODY = 65534
+#: the delegation profiler watches every call up to this many, then one in this many
+PROFILE_EVERY = 64
 
 
 @dataclass(frozen=True)
@@ -208,11 +210,16 @@ def _child(job: Job, scratch: str, course, out: int) -> dict:
 
         def recorder(*args, **kwargs):
             key = digest(args, kwargs)
-            student(True)
+            # The profiler watches the first calls and then one in PROFILE_EVERY: a delegating
+            # solution calls the library on every call, and a policy called 10 000 times stays cheap.
+            watched = len(calls) < PROFILE_EVERY or len(calls) % PROFILE_EVERY == 0
+            if watched:
+                student(True)
             try:
                 value = fn(*args, **kwargs)
             except BaseException as error:
-                student(False)
+                if watched:
+                    student(False)
                 if isinstance(error, MemoryError | RecursionError):
                     raise Abort(_describe(error)) from None
                 if not isinstance(error, Exception):
@@ -221,7 +228,8 @@ def _child(job: Job, scratch: str, course, out: int) -> dict:
                 record["message"] = _text(error) + _student_line(error, fn)
                 calls.append(record)
                 raise _rebuild(record) from None
-            student(False)
+            if watched:
+                student(False)
             calls.append({"key": key, "returned": encode(value)})
             return value
 
