@@ -90,7 +90,8 @@ def nbgrader_run(class_dir: Path, work: Path, students: list[str], chapters: lis
     course = work / "nbgrader-course"
     (course / "source").mkdir(parents=True)
     (course / "nbgrader_config.py").write_text(
-        f"c = get_config()\nc.CourseDirectory.course_id = 'bench'\nc.ExecutePreprocessor.timeout = {timeout}\n"
+        "c = get_config()\nc.CourseDirectory.course_id = 'bench'\n"
+        f"c.ExecutePreprocessor.timeout = {timeout}\n"
     )
     paths = course_notebooks()
     notebooks = 0
@@ -134,9 +135,8 @@ def main(argv=None) -> int:
         peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(grade.summary(rows, ours))
-        print(
-            f"lecture12 grade: {ours:.1f} s wall for {submitted} notebooks = {ours / submitted * 1000:.0f} ms/notebook"
-        )
+        rate = ours / submitted * 1000
+        print(f"lecture12 grade: {ours:.1f} s wall for {submitted} notebooks = {rate:.0f} ms/notebook")
         print(f"peak RSS: grader {own:.0f} MiB, largest child {peak:.0f} MiB")
         subset = sorted(p.name for p in class_dir.iterdir())[: args.nbgrader_students]
         sub_dir = work / "subset"
