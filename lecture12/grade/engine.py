@@ -73,8 +73,11 @@ class Course:
         self.snapshot = guard.Snapshot(self.checkers.values())
 
     def _warm_up(self) -> None:
-        """Run each checker once on the instructor's solution, so that what checkers compute on first use
-        (cached cases, lazy imports) exists before the snapshot and is not mistaken for tampering."""
+        """Run each checker once on the instructor's solution, before the snapshot.
+
+        What checkers compute on first use (cached cases, lazy imports) then exists before the snapshot
+        and is not mistaken for tampering.
+        """
         from lecture12.checks import CheckFailed
 
         for name, chapter in self.chapters.items():
@@ -88,7 +91,7 @@ class Course:
                     pass
 
     def exercises(self, notebook: str):
-        """The exercises of one chapter notebook, in order."""
+        """Return the exercises of one chapter notebook, in order."""
         return self.chapters[notebook].exercises
 
 
@@ -101,7 +104,7 @@ def _points(exercise) -> float:
 
 
 def _solution_sources(exercise, submission) -> tuple[tuple[str, str], ...]:
-    """The submission's solution cells for ``exercise``: same grade_id, else the same function names."""
+    """Return the submission's solution cells for ``exercise`` (same grade_id, else same functions)."""
     from lecture12.chapter import Role
 
     solutions = submission.cells_with(Role.SOLUTION)
@@ -115,8 +118,11 @@ def _solution_sources(exercise, submission) -> tuple[tuple[str, str], ...]:
 
 
 def _read_submission(path, read_chapter, chapter_error):
-    """The submission through the chapter model; a malformed cell other than a solution (an edited check
-    cell, say) is dropped, since only solution cells are graded."""
+    """Read the submission through the chapter model.
+
+    A malformed cell (an edited check cell, say) is dropped and the rest read again: only solution cells
+    are graded.
+    """
     import nbformat
 
     notebook = nbformat.read(path, as_version=4)

@@ -83,7 +83,7 @@ def _resolve(dotted: str):
 
 
 def _codes(obj) -> set:
-    """The code objects of a function or of every method of a class (following ``__wrapped__``)."""
+    """Return the code objects of a function or of every method of a class (following ``__wrapped__``)."""
     found = set()
     if isinstance(obj, type):
         for value in vars(obj).values():
@@ -145,7 +145,7 @@ _RECORDER: list = [None]
 
 
 def static_delegation(sources, function: str) -> list[str]:
-    """The forbidden names a solution's source refers to (``l12.simulate``, ``from scipy import ...``)."""
+    """Return the forbidden names a solution refers to (``l12.simulate``, ``from scipy import ...``)."""
     forbidden = {dotted.rpartition(".")[2]: dotted for dotted in DELEGATION.get(function, ())}
     found = []
     for source in sources:
@@ -196,7 +196,7 @@ class Snapshot:
         ]
 
     def changes(self) -> list[str]:
-        """The names rebound or deleted since the snapshot (builtins: added ones too)."""
+        """Return the names rebound or deleted since the snapshot (and added ones, where they matter)."""
         found = []
         for name, module, before in self.modules:
             if sys.modules.get(name) is not module:
@@ -220,8 +220,10 @@ class Snapshot:
         return found
 
     def restore(self) -> None:
-        """Put back what :meth:`changes` found changed in builtins and the modules (so the report can
-        still be written after a solution broke, say, ``isinstance``)."""
+        """Put back builtins, the modules and the classes as they were at the snapshot.
+
+        The report can then still be written after a solution broke, say, ``isinstance``.
+        """
         namespace, modules = vars(builtins), sys.modules
         for key in [key for key in namespace if key not in self.builtins]:
             del namespace[key]
@@ -350,6 +352,7 @@ class Hook:
             return None
 
     def __call__(self, event: str, args: tuple) -> None:
+        """Refuse and record ``event`` if a solution may not do it (see the class docstring)."""
         if self.internal:
             return
         if event in _REFUSED:

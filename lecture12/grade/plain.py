@@ -33,12 +33,15 @@ class Opaque:
         self.text = text
 
     def __repr__(self) -> str:
+        """Show the original's repr."""
         return self.text
 
     def __eq__(self, other) -> bool:
+        """Compare by type name and repr."""
         return isinstance(other, Opaque) and (self.type_name, self.text) == (other.type_name, other.text)
 
     def __hash__(self) -> int:
+        """Hash by type name and repr."""
         return hash((self.type_name, self.text))
 
 
@@ -81,7 +84,7 @@ def encode(value, depth: int = 0):
 
 
 def decode(data):
-    """The value :func:`encode` made ``data`` from (an :class:`Opaque` for what could not travel)."""
+    """Rebuild the value :func:`encode` made ``data`` from (an :class:`Opaque` for what could not travel)."""
     if data is None or isinstance(data, bool):
         return data
     if not isinstance(data, dict) or len(data) == 0:
@@ -144,7 +147,7 @@ def _feed(update, value, depth: int = 0) -> None:
 
 
 def digest(args: tuple, kwargs: dict) -> str:
-    """A short fingerprint of a call's arguments, the same in the sandbox and in the trusted replay.
+    """Fingerprint a call's arguments, the same way in the sandbox and in the trusted replay.
 
     The arguments are the checker's own (floats, arrays, tuples), so their bytes identify them exactly.
     """

@@ -95,7 +95,7 @@ def replay(checker, report: dict) -> tuple[bool, str, bool]:
 
 
 def decide(outcome: Outcome, checker, static_delegation: list[str], *, timeout: float) -> Decision:
-    """The status of one exercise from everything that is known about it (see the module docstring)."""
+    """Decide the status of one exercise from all that is known about it (see the module docstring)."""
     from lecture12.checks._core import NOT_IMPLEMENTED
 
     if outcome.timed_out:

@@ -71,7 +71,7 @@ def write_reports(outdir, rows) -> list[Path]:
 
 
 def summary(rows, seconds: float) -> str:
-    """The closing summary: students, exercises, time taken and a count per status."""
+    """Return the closing summary: students, exercises, time taken and a count per status."""
     counts = Counter(row.status for row in rows)
     students = len({row.student for row in rows})
     parts = ", ".join(f"{status} {counts[status]}" for status in STATUSES if counts[status])

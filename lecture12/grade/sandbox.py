@@ -115,7 +115,7 @@ class _CappedOutput:
 
 
 def _rebuild(record: dict) -> BaseException:
-    """The exception a recorded call raised, rebuilt from its name and message (see replay)."""
+    """Rebuild the exception a recorded call raised from its name and message (see replay)."""
     from lecture12.checks import CheckFailed
 
     name, message = record["raised"], record["message"]
@@ -134,7 +134,7 @@ def _text(error: BaseException) -> str:
 
 
 def _describe(error: BaseException) -> str:
-    """What an exception that ended the student's code means, in plain words."""
+    """Say in plain words what an exception that ended the student's code means."""
     if isinstance(error, SystemExit):
         return f"your code called sys.exit({_text(error)}), which ends the notebook's kernel"
     if isinstance(error, KeyboardInterrupt):
