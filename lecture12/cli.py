@@ -65,7 +65,7 @@ def _student(args: argparse.Namespace) -> int:
 
 
 def _size(text: str) -> int:
-    """A byte count such as ``1G``, ``512M`` or ``1073741824``."""
+    """Parse a byte count such as ``1G``, ``512M`` or ``1073741824``."""
     units = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30}
     try:
         if text[-1:].upper() in units:
@@ -97,6 +97,7 @@ def _grade(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the ``lecture12`` argument parser, one subcommand per job."""
     parser = argparse.ArgumentParser(
         prog="lecture12",
         description=(
@@ -136,6 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``lecture12`` command with ``argv`` (default: sys.argv); return its exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
