@@ -107,7 +107,9 @@ def test_a_module_of_no_layer_is_named(package):
 
 def test_a_stale_diagram_fails_the_check(tmp_path):
     stale = tmp_path / "DEVELOPERS.md"
-    stale.write_text(graph.DEVELOPERS.read_text().replace("-> editions, slides", "-> slides"))
+    text = graph.DEVELOPERS.read_text()
+    stale.write_text(text.replace("editions    -> chapter, checks", "editions    -> chapter"))
+    assert stale.read_text() != text
     assert graph.main(["--check", "--developers", str(stale)]) == 1
     assert graph.main(["--write", "--developers", str(stale)]) == 0
     assert graph.main(["--check", "--developers", str(stale)]) == 0
