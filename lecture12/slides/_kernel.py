@@ -7,7 +7,6 @@ the object the factory call returned), which must have ``scrubber_html(dpi=None)
 
 from __future__ import annotations
 
-import inspect
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -63,45 +62,7 @@ def demo_scrubber(value, *, dpi: float | None = None):
             f"{type(value).__name__} {str(value)[:40]!r} (it should be one factory call such as "
             "widgets.p_gain())"
         )
-    if "dpi" not in inspect.signature(scrubber_html).parameters:
-        return HTML(_scrubber_at(value, dpi))
     return HTML(scrubber_html(dpi=dpi))
-
-
-def _scrubber_at(widget, dpi: float | None) -> str:
-    """For an interactive whose ``scrubber_html`` takes no ``dpi`` (the widgets before their split).
-
-    The sweep is snapped to the slider's step, plus its start value: a live slider with ``step=0.1``
-    can never show ``k = 0.835``, and the scrubber opens on exactly the frame the live widget opens on.
-    """
-    import math
-
-    import ipywidgets
-
-    control = widget.controls[widget.main_parameter]
-    values = widget.sweep_values()
-    step = getattr(control, "step", None)
-    if step and isinstance(control, ipywidgets.FloatSlider | ipywidgets.FloatLogSlider):
-        logarithmic = isinstance(control, ipywidgets.FloatLogSlider)
-
-        def snap(value: float) -> float:
-            position = math.log(value, control.base) if logarithmic else value
-            position = min(
-                max(control.min + round((position - control.min) / step) * step, control.min), control.max
-            )
-            return float(round(control.base**position if logarithmic else position, 12))
-
-        values = sorted({snap(value) for value in values} | {float(control.value)})
-    own_dpi = widget.figure.get_dpi()
-    try:
-        if dpi and dpi != own_dpi:
-            widget.figure.set_dpi(dpi)
-            widget.invalidate()
-        return widget.scrubber_html(values=values)
-    finally:
-        if widget.figure.get_dpi() != own_dpi:
-            widget.figure.set_dpi(own_dpi)
-            widget.invalidate()
 
 
 def kernel_env() -> dict[str, str]:

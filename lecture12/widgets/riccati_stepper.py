@@ -9,26 +9,42 @@ values (dashed). On the right, the state driven by the time-varying gains ``u_t 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import control
-import ipywidgets
 import numpy as np
+from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from lecture12 import plots
 from lecture12.laws import TimeVaryingFeedback, dlqr, riccati_recursion
 from lecture12.simulate import simulate
-from lecture12.widgets._base import Interactive
+from lecture12.widgets.params import int_slider, slider, value_grid
+from lecture12.widgets.scene import Scene
+
+if TYPE_CHECKING:
+    from lecture12.widgets.live import Interactive
+
+CHAPTER = 8
 
 B = 1.0
 X0 = 1.0
 MAX_HORIZON = 30
 
 
-class RiccatiStepper(Interactive):
+class RiccatiStepper(Scene):
     """Horizon, weights and a "steps back" counter for the scalar backward Riccati recursion."""
 
     main_parameter = "steps"
+    title = "Backward Riccati recursion: P_t and K_t by time step t, and x_t under those gains"
+    params = {
+        "N": int_slider("horizon N", 10, 1, MAX_HORIZON),
+        "Q": slider("Q", 1.0, 0.1, 3.0, 0.1),
+        "R": slider("R", 1.0, 0.1, 3.0, 0.1),
+        "Qf": slider("Qf", 1.0, 0.0, 5.0, 0.1),
+        "A": slider("A", 1.0, 0.5, 1.5, 0.1),
+        "steps": int_slider("steps back", 2, 0, MAX_HORIZON),
+    }
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
@@ -51,30 +67,36 @@ class RiccatiStepper(Interactive):
         state.set_ylabel(r"$x_t$ from $x_0 = 1$")
         # one legend above both plots: blitted lines would be drawn over a legend inside the axes
         figure.legend(loc="outside upper center", ncol=6, fontsize=8, frameon=False)
+        # past the horizon: shaded, so a short N reads as short on the fixed time axis
+        self.beyond = [
+            ax.add_patch(
+                Rectangle((0.0, 0.0), 0.0, 1.0, transform=ax.get_xaxis_transform(), color="0.6", alpha=0.15)
+            )
+            for ax in (gains, state)
+        ]
         self.dynamic(
-            self.P_line, self.K_line, self.P_limit, self.K_limit, self.current, self.x_line, self.x_steady
+            *self.beyond,
+            self.P_line,
+            self.K_line,
+            self.P_limit,
+            self.K_limit,
+            self.current,
+            self.x_line,
+            self.x_steady,
         )
         self.axes = (gains, state)
+        # one time axis for every horizon: moving N redraws no background (issue 11: that redraw was
+        # the slow step of this slider in the browser)
+        for ax in self.axes:
+            ax.set_xlim(-0.5, MAX_HORIZON + 0.5)
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         self._limits = None
 
-    def make_controls(self):
-        def weight(value, low, high, label):
-            return ipywidgets.FloatSlider(value=value, min=low, max=high, step=0.1, description=label)
-
-        return {
-            "N": ipywidgets.IntSlider(value=10, min=1, max=MAX_HORIZON, description="horizon N"),
-            "Q": weight(1.0, 0.1, 3.0, "Q"),
-            "R": weight(1.0, 0.1, 3.0, "R"),
-            "Qf": weight(1.0, 0.0, 5.0, "Qf"),
-            "A": weight(1.0, 0.5, 1.5, "A"),
-            "steps": ipywidgets.IntSlider(value=2, min=0, max=MAX_HORIZON, description="steps back"),
-        }
-
-    def sweep_values(self, parameter: str | None = None) -> list:
+    def sweep_values(self, parameter: str, values: dict) -> list:
         """A scrubber over "steps back" stops at the horizon: further steps would repeat t = 0."""
-        if (parameter or self.main_parameter) == "steps":
-            return list(range(0, int(self.controls["N"].value) + 1))
-        return super().sweep_values(parameter)
+        if parameter == "steps":
+            return [steps for steps in value_grid(self.params["steps"]) if steps <= int(values["N"])]
+        return super().sweep_values(parameter, values)
 
     def update(self, *, N: int, Q: float, R: float, Qf: float, A: float, steps: int) -> str:
         K, P = riccati_recursion(A, B, Q, R, Qf, N)
@@ -84,6 +106,9 @@ class RiccatiStepper(Interactive):
         done = min(int(steps), N)
         first = N - done  # the earliest time computed so far
         times = np.arange(N + 1)
+        for band in self.beyond:
+            band.set_x(N + 0.5)
+            band.set_width(MAX_HORIZON - N)
         self.P_line.set_data(times[first:], p_t[first:])
         self.K_line.set_data(times[first:N], k_t[first:N])
         self.P_limit.set_ydata([p_inf, p_inf])
@@ -95,7 +120,7 @@ class RiccatiStepper(Interactive):
         with_steady = simulate(plant, [X0], N, policy=K_inf)
         self.x_line.set_data(with_gains.t, with_gains.position)
         self.x_steady.set_data(with_steady.t, with_steady.position)
-        self._set_limits(N, max(p_t.max(), k_t.max(), p_inf), max(with_gains.x.max(), with_steady.x.max()))
+        self._set_limits(max(p_t.max(), k_t.max(), p_inf), max(with_gains.x.max(), with_steady.x.max()))
 
         if done == 0:
             text = f"P_N = Qf = {Qf:.4g} at t = N = {N}. Step back to run the recursion."
@@ -112,17 +137,17 @@ class RiccatiStepper(Interactive):
             text += f" (The horizon has only N = {N} step{'s' if N > 1 else ''}.)"
         return text
 
-    def _set_limits(self, N: int, gain_top: float, state_top: float) -> None:
+    def _set_limits(self, gain_top: float, state_top: float) -> None:
+        """The value axes, in coarse steps (1, 1.5, 2, 3, 5, 7.5 x 10^k): a redraw of the background only
+        when a curve outgrows them. The time axes are fixed for every horizon (set in ``build``), so moving
+        N only blits."""
         state_limit = 1.1 if state_top <= 1.05 else _nice_ceiling(1.05 * state_top)
-        limits = (N, _nice_ceiling(1.1 * gain_top), state_limit)
+        limits = (_nice_ceiling(1.1 * gain_top), state_limit)
         if limits == self._limits:
             return
         gains, state = self.axes
-        for ax in self.axes:
-            ax.set_xlim(-0.5, N + 0.5)
-            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        gains.set_ylim(0.0, limits[1])
-        state.set_ylim(-0.05 * limits[2], limits[2])
+        gains.set_ylim(0.0, limits[0])
+        state.set_ylim(-0.05 * limits[1], limits[1])
         self._limits = limits
         self.invalidate()
 
@@ -141,6 +166,8 @@ def _nice_ceiling(value: float) -> float:
     return 10.0 * power
 
 
-def riccati_stepper() -> RiccatiStepper:
+def riccati_stepper() -> Interactive:
     """The Chapter 8 interactive: ``lecture12.widgets.riccati_stepper()``."""
-    return RiccatiStepper()
+    from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
+
+    return Interactive(RiccatiStepper())
