@@ -5,7 +5,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 OUT    ?= dist
 
-.PHONY: lab test lint unit install node chromium student slides clean
+.PHONY: lab test lint unit install node chromium student slides clean hub hub-env
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -41,11 +41,35 @@ chromium:
 	  else echo "note: /usr/bin/chromium missing (apt-get install chromium as root); browser tests will skip"; fi; \
 	fi
 
+# The class's environment for `lecture12 hub`: students' servers run as their own Unix users, who cannot
+# enter root's home (where pyenv's python lives). So: a venv from the system's python3 under HUB_HOME, with
+# the course installed from this checkout (not editable: the files are copied, world-readable), and the
+# pinned node tools. Rebuilt when the package, the notebooks or the pins change.
+HUB_HOME   ?= /opt/lecture12-hub
+HUB_PYTHON ?= /usr/bin/python3
+HUB_STAMP   = $(HUB_HOME)/.installed
+$(HUB_STAMP): pyproject.toml setup.py package.json package-lock.json $(shell find lecture12 notebooks -type f -not -path '*/__pycache__/*' 2>/dev/null)
+	@test -x $(HUB_PYTHON) || { echo "error: $(HUB_PYTHON) missing (apt-get install python3 python3-venv)"; exit 1; }
+	umask 022; mkdir -p $(HUB_HOME) && chmod 755 $(HUB_HOME)
+	umask 022; [ -x $(HUB_HOME)/venv/bin/python ] || $(HUB_PYTHON) -m venv $(HUB_HOME)/venv
+	umask 022; $(HUB_HOME)/venv/bin/python -m pip install --quiet --upgrade pip
+	umask 022; $(HUB_HOME)/venv/bin/python -m pip install --quiet '.[hub]'
+	umask 022; cp package.json package-lock.json $(HUB_HOME)/ && npm ci --prefix $(HUB_HOME) --no-audit --no-fund --loglevel=error
+	chmod -R a+rX $(HUB_HOME)/venv $(HUB_HOME)/node_modules
+	touch $(HUB_STAMP)
+
+hub-env: $(HUB_STAMP)
+
+# A hub for a quick try: 3 demo students (pass HUB_ARGS="--roster FILE --instructor NAME" for a class)
+HUB_ARGS ?= --demo 3
+hub: $(STAMP) $(NODE_STAMP) $(HUB_STAMP)
+	$(BIN)/lecture12 hub $(HUB_ARGS)
+
 lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/ruff format --check
 
-test: $(STAMP) $(NODE_STAMP) chromium lint
+test: $(STAMP) $(NODE_STAMP) chromium lint $(if $(filter 0,$(shell id -u)),hub-env)
 	$(BIN)/python -m pytest
 
 student: $(STAMP)

@@ -8,7 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+# a wheel carries the notebooks as package data (see setup.py); a checkout has them at the top level
+_PACKAGED = Path(__file__).resolve().parent / "notebooks"
+NOTEBOOKS = _PACKAGED if _PACKAGED.is_dir() else Path(__file__).resolve().parent.parent / "notebooks"
 
 
 def _notebook_dir(path: str | None) -> Path:
@@ -71,6 +73,44 @@ def _student(args: argparse.Namespace) -> int:
     return 0
 
 
+def _hub(args: argparse.Namespace) -> int:
+    from lecture12.hub import accounts, course, launch
+
+    try:
+        if args.remove_users or args.publish:
+            state = Path(args.state) if args.state else launch.default_state()
+            if args.publish:
+                commit = course.publish(_notebook_dir(args.notebooks), state / "course.git")
+                print(f"published {commit}" if commit else "the student edition is unchanged")
+                print(
+                    "students get it when their server next starts (or when they follow the nbgitpuller link)"
+                )
+            if args.remove_users:
+                print(
+                    f"removed Unix users: {', '.join(accounts.remove_created_users(state / 'hub')) or 'none'}"
+                )
+            return 0
+        settings = launch.settings_from(
+            notebooks=_notebook_dir(args.notebooks),
+            ip=args.ip,
+            port=args.port,
+            roster=Path(args.roster) if args.roster else None,
+            instructor=args.instructor,
+            demo=args.demo,
+            state_dir=Path(args.state) if args.state else None,
+            home_root=Path(args.home_root),
+            python=args.python,
+            proxy=args.proxy,
+            cull_idle=args.cull_idle,
+            cull_every=args.cull_every,
+            api_token_file=args.api_token_file,
+            singleuser_args=args.singleuser_arg,
+        )
+        return launch.run_hub(settings)
+    except launch.HubError as error:
+        raise SystemExit(f"lecture12 hub: {error}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lecture12",
@@ -99,6 +139,67 @@ def build_parser() -> argparse.ArgumentParser:
     student = sub.add_parser("student", help="write the student edition (solutions removed) into OUTDIR")
     student.add_argument("outdir", help="folder for the student notebooks")
     student.set_defaults(func=_student)
+
+    hub = sub.add_parser(
+        "hub",
+        help="serve the course to a class with JupyterHub (each student their own Unix user; needs root)",
+        description=(
+            "Start a JupyterHub for a class on this machine, through configurable-http-proxy. Each student "
+            "gets their own copy of the student edition on first login (nbgitpuller), runs as their own Unix "
+            "user with a private home, and idle servers are culled. Ctrl-C stops everything."
+        ),
+    )
+    who = hub.add_mutually_exclusive_group()
+    who.add_argument(
+        "--roster", metavar="FILE", help="one user name a line; each sets a password on first login"
+    )
+    who.add_argument(
+        "--demo", type=int, metavar="N", help="make student1..N with one random password, printed once"
+    )
+    hub.add_argument("--instructor", metavar="NAME", help="an admin user (the JupyterHub admin panel)")
+    hub.add_argument("--ip", default="127.0.0.1", help="address the class connects to (default: %(default)s)")
+    hub.add_argument(
+        "--port", type=int, default=8000, help="port the class connects to (default: %(default)s)"
+    )
+    hub.add_argument(
+        "--cull-idle",
+        type=int,
+        default=3600,
+        metavar="SECONDS",
+        help="stop a server idle this long; 0 never (default: %(default)s)",
+    )
+    hub.add_argument(
+        "--cull-every",
+        type=int,
+        default=300,
+        metavar="SECONDS",
+        help="how often the culler looks (default: %(default)s)",
+    )
+    hub.add_argument("--state", metavar="DIR", help="the hub's database, config and course repository")
+    hub.add_argument("--home-root", default="/home", metavar="DIR", help="where student homes are made")
+    hub.add_argument(
+        "--python", metavar="PATH", help="the students' interpreter (default: the `make hub-env` venv)"
+    )
+    hub.add_argument("--proxy", metavar="PATH", help="configurable-http-proxy (default: ./node_modules)")
+    hub.add_argument(
+        "--api-token-file", metavar="FILE", help="register an API token for scripts (tests, benchmarks)"
+    )
+    hub.add_argument(
+        "--singleuser-arg",
+        action="append",
+        default=[],
+        metavar="OPTION",
+        help="an extra option for every student's server (repeatable), e.g. --ServerApp.terminals_enabled=0",
+    )
+    hub.add_argument(
+        "--publish",
+        action="store_true",
+        help="publish the current student edition to a running hub's course repository and exit",
+    )
+    hub.add_argument(
+        "--remove-users", action="store_true", help="delete the Unix users the hub created, and exit"
+    )
+    hub.set_defaults(func=_hub)
     return parser
 
 

@@ -1,0 +1,20 @@
+"""``lecture12 hub``: the course for a class, on a real JupyterHub on this machine.
+
+Nothing here is a server of its own. The CLI fills in a ``jupyterhub_config.py`` for the field's engines:
+
+- JupyterHub (PyPI) with configurable-http-proxy, installed from the repository's ``package-lock.json``;
+- FirstUseAuthenticator for a roster (each student sets a password on first login), or JupyterHub's
+  SharedPasswordAuthenticator for ``--demo N`` (one random password, printed once);
+- LocalProcessSpawner, so that each student's server and kernels run as that student's own Unix user, made
+  by the hub (:mod:`lecture12.hub.accounts`) with a home directory only that user can enter;
+- nbgitpuller to hand out the student edition from a git repository the hub keeps
+  (:mod:`lecture12.hub.course`): the first start clones it, a later start merges an update and keeps what the
+  student wrote;
+- jupyterhub-idle-culler, as a hub service, to stop idle servers.
+
+:mod:`lecture12.hub.launch` checks the settings, writes the config and runs the hub until Ctrl-C.
+"""
+
+from lecture12.hub.launch import HubError, HubSettings, render_config, run_hub
+
+__all__ = ["HubError", "HubSettings", "render_config", "run_hub"]

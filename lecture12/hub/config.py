@@ -1,0 +1,162 @@
+"""The ``jupyterhub_config.py`` that ``lecture12 hub`` fills in: every value written out, nothing hidden."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+__all__ = ["Secrets", "render_config"]
+
+
+@dataclass(frozen=True)
+class Secrets:
+    """What the generated config holds that no student may read (the file is mode 0600).
+
+    Attributes
+    ----------
+    proxy_token : str
+        The token the hub uses on configurable-http-proxy's REST API.
+    hub_id : str
+        A random marker set in the environment of every process the hub starts, so that the launcher
+        can tell, after the hub stopped, whether any of them outlived it.
+    scripts_token : str or None
+        The API token of the ``lecture12-scripts`` service (``--api-token-file``), or None.
+    """
+
+    proxy_token: str
+    hub_id: str
+    scripts_token: str | None = None
+
+
+def _assign(lines: list[str], name: str, value) -> None:
+    lines.append(f"c.{name} = {value!r}")
+
+
+def render_config(settings, secrets: Secrets, *, hub_port: int, proxy_api_port: int) -> str:
+    """The text of ``jupyterhub_config.py`` for ``settings`` (a :class:`lecture12.hub.HubSettings`).
+
+    Parameters
+    ----------
+    settings : HubSettings
+        The checked settings.
+    secrets : Secrets
+        Tokens the config needs.
+    hub_port, proxy_api_port : int
+        Free ports on 127.0.0.1 for the hub's internal API and the proxy's REST API.
+
+    Returns
+    -------
+    str
+        Python source for JupyterHub's ``-f`` option.
+    """
+    state = settings.hub_state
+    marker = {"LECTURE12_HUB_ID": secrets.hub_id}
+    lines = [
+        f"# jupyterhub_config.py, written by `lecture12 hub` at {time.strftime('%Y-%m-%d %H:%M:%S %Z')}.",
+        "# It is written again on every start: change the command line, not this file.",
+        "import sys",
+        "",
+        "c = get_config()  # noqa: F821 - JupyterHub's config loader provides get_config",
+        "",
+        "# where the hub listens (through configurable-http-proxy) and its internal API",
+    ]
+    _assign(lines, "JupyterHub.ip", settings.ip)
+    _assign(lines, "JupyterHub.port", settings.port)
+    _assign(lines, "JupyterHub.hub_ip", "127.0.0.1")
+    _assign(lines, "JupyterHub.hub_port", hub_port)
+    _assign(lines, "JupyterHub.db_url", f"sqlite:///{state / 'jupyterhub.sqlite'}")
+    _assign(lines, "JupyterHub.cookie_secret_file", str(state / "jupyterhub_cookie_secret"))
+    _assign(lines, "JupyterHub.pid_file", str(state / "jupyterhub.pid"))
+    lines.append("# Ctrl-C stops the proxy and every student's server with the hub")
+    _assign(lines, "JupyterHub.cleanup_servers", True)
+    _assign(lines, "JupyterHub.cleanup_proxy", True)
+    lines += ["", "# the proxy: configurable-http-proxy from the course's package-lock.json"]
+    _assign(lines, "ConfigurableHTTPProxy.command", [str(settings.proxy_command)])
+    _assign(lines, "ConfigurableHTTPProxy.api_url", f"http://127.0.0.1:{proxy_api_port}")
+    _assign(lines, "ConfigurableHTTPProxy.auth_token", secrets.proxy_token)
+    _assign(lines, "ConfigurableHTTPProxy.pid_file", str(state / "proxy.pid"))
+
+    lines += ["", "# who may log in"]
+    if settings.demo_password is not None:
+        _assign(lines, "JupyterHub.authenticator_class", "shared-password")
+        _assign(lines, "SharedPasswordAuthenticator.user_password", settings.demo_password)
+        if settings.instructor:
+            _assign(lines, "SharedPasswordAuthenticator.admin_password", settings.admin_password)
+    else:
+        _assign(lines, "JupyterHub.authenticator_class", "firstuseauthenticator.FirstUseAuthenticator")
+        _assign(lines, "FirstUseAuthenticator.dbm_path", str(state / "passwords.dbm"))
+        _assign(lines, "FirstUseAuthenticator.create_users", False)
+        _assign(lines, "FirstUseAuthenticator.min_password_length", 8)
+    _assign(lines, "Authenticator.allowed_users", set(settings.students))
+    _assign(lines, "Authenticator.admin_users", {settings.instructor} if settings.instructor else set())
+
+    lines += ["", "# each student's server and kernels"]
+    if settings.isolated:
+        lines.append("# as the student's own Unix user, made on first spawn with a private (0700) home")
+        lines.append("from lecture12.hub.accounts import pre_spawn_hook")
+        _assign(lines, "JupyterHub.spawner_class", "localprocess")
+        lines.append(
+            f"c.Spawner.pre_spawn_hook = pre_spawn_hook({str(settings.home_root)!r}, {str(state)!r})"
+        )
+    else:
+        lines.append("# not root: one student, as the hub's own user, in a home under the state folder")
+        _assign(lines, "JupyterHub.spawner_class", "simple")
+        _assign(lines, "SimpleLocalProcessSpawner.home_dir_template", str(state / "home" / "{username}"))
+    _assign(lines, "Spawner.cmd", [str(settings.python), "-m", "lecture12.hub.course"])
+    if settings.singleuser_args:
+        _assign(lines, "Spawner.args", list(settings.singleuser_args))
+    _assign(lines, "Spawner.default_url", "/lab/tree/lecture12")
+    _assign(lines, "Spawner.notebook_dir", "~")
+    _assign(lines, "Spawner.start_timeout", 240)
+    _assign(lines, "Spawner.http_timeout", 240)
+    environment = {
+        "LECTURE12_COURSE_REPO": str(settings.course_repo),
+        # git refuses a repository another user owns unless a system or global config marks it safe: a
+        # system config that marks this one (read-only to the students) and includes /etc/gitconfig
+        "GIT_CONFIG_SYSTEM": str(settings.state_dir / "gitconfig"),
+        # tiny matrices: one BLAS thread (see `lecture12 lab`)
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        **marker,
+    }
+    _assign(lines, "Spawner.environment", environment)
+
+    services, roles = [], []
+    if settings.cull_idle:
+        lines += ["", "# stop servers idle for longer than --cull-idle seconds (jupyterhub-idle-culler)"]
+        services.append(
+            {
+                "name": "idle-culler",
+                "command": [
+                    "@PYTHON@",
+                    "-m",
+                    "jupyterhub_idle_culler",
+                    f"--timeout={settings.cull_idle}",
+                    f"--cull-every={settings.cull_every}",
+                ],
+                "environment": marker,
+            }
+        )
+        roles.append(
+            {
+                "name": "idle-culler",
+                "scopes": ["list:users", "read:users:activity", "read:servers", "delete:servers"],
+                "services": ["idle-culler"],
+            }
+        )
+    if secrets.scripts_token:
+        lines += ["", "# a token for scripts (the tests and the class-load benchmark): --api-token-file"]
+        services.append({"name": "lecture12-scripts", "api_token": secrets.scripts_token})
+        roles.append(
+            {
+                "name": "lecture12-scripts",
+                "scopes": ["admin:users", "admin:servers", "tokens", "access:servers", "read:hub"],
+                "services": ["lecture12-scripts"],
+            }
+        )
+    if services:
+        text = repr(services).replace("'@PYTHON@'", "sys.executable")
+        lines.append(f"c.JupyterHub.services = {text}")
+        _assign(lines, "JupyterHub.load_roles", roles)
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,386 @@
+"""Check the settings, write ``jupyterhub_config.py``, run JupyterHub until Ctrl-C, leave nothing behind."""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from dataclasses import dataclass
+from pathlib import Path
+
+from lecture12.hub import accounts, course
+from lecture12.hub.config import Secrets, render_config
+
+__all__ = ["HUB_HOME", "HubError", "HubSettings", "find_proxy", "render_config", "run_hub", "settings_from"]
+
+#: the hub's world-readable environment (``make hub-env``): a venv from the system's python3, and node tools
+HUB_HOME = Path(os.environ.get("LECTURE12_HUB_HOME", "/opt/lecture12-hub"))
+_CHECKOUT = Path(__file__).resolve().parents[2]
+_CHP = Path("node_modules") / ".bin" / "configurable-http-proxy"
+
+
+class HubError(ValueError):
+    """The hub cannot start with these settings; the message names the option to change."""
+
+
+@dataclass(frozen=True)
+class HubSettings:
+    """Everything ``jupyterhub_config.py`` is filled in from (see :func:`settings_from`).
+
+    Attributes
+    ----------
+    ip, port : str, int
+        Where the proxy listens for the class.
+    students : tuple of str
+        Who may log in (the instructor included).
+    instructor : str or None
+        The admin.
+    demo_password, admin_password : str or None
+        For ``--demo``: the shared student password and the instructor's; None with a roster.
+    notebooks : Path
+        The course notebooks the student edition is made from.
+    state_dir : Path
+        The hub's files: ``hub/`` (config, database, secrets; mode 0700) and ``course.git``.
+    home_root : Path
+        Where the students' home directories are made.
+    python : Path
+        The interpreter of the students' environment; it must be usable by every student.
+    proxy_command : Path
+        configurable-http-proxy.
+    cull_idle, cull_every : int
+        Seconds of inactivity after which a server is stopped (0: never), and how often to look.
+    isolated : bool
+        Whether each student runs as their own Unix user (the hub runs as root).
+    api_token_file : Path or None
+        A file with an API token for scripts, or None.
+    singleuser_args : tuple of str
+        Extra options for every student's ``jupyterhub-singleuser``.
+    """
+
+    ip: str
+    port: int
+    students: tuple[str, ...]
+    instructor: str | None
+    demo_password: str | None
+    admin_password: str | None
+    notebooks: Path
+    state_dir: Path
+    home_root: Path
+    python: Path
+    proxy_command: Path
+    cull_idle: int = 3600
+    cull_every: int = 300
+    isolated: bool = True
+    api_token_file: Path | None = None
+    singleuser_args: tuple[str, ...] = ()
+
+    @property
+    def hub_state(self) -> Path:
+        return self.state_dir / "hub"
+
+    @property
+    def course_repo(self) -> Path:
+        return self.state_dir / "course.git"
+
+    @property
+    def url(self) -> str:
+        host = "127.0.0.1" if self.ip in ("", "0.0.0.0") else self.ip
+        return f"http://{host}:{self.port}/"
+
+
+def read_roster(path: Path) -> tuple[str, ...]:
+    """User names from a roster file: one a line; blank lines and ``#`` comments are skipped."""
+    path = Path(path)
+    if not path.is_file():
+        raise HubError(f"--roster: {str(path)!r} is not a file")
+    names: list[str] = []
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        name = line.split("#", 1)[0].strip()
+        if not name:
+            continue
+        try:
+            accounts.validate_username(name, where=f"--roster {path}, line {number}")
+        except ValueError as error:
+            raise HubError(str(error)) from None
+        if name in names:
+            raise HubError(f"--roster {path}, line {number}: {name!r} is listed twice")
+        names.append(name)
+    if not names:
+        raise HubError(f"--roster: {str(path)!r} lists no user names")
+    return tuple(names)
+
+
+def find_proxy(explicit: str | None = None) -> Path:
+    """configurable-http-proxy: ``explicit``, else in the checkout's or the hub home's ``node_modules``."""
+    candidates = [Path(explicit)] if explicit else [_CHECKOUT / _CHP, HUB_HOME / _CHP]
+    if not explicit and shutil.which("configurable-http-proxy"):
+        candidates.append(Path(shutil.which("configurable-http-proxy")))
+    for candidate in candidates:
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    where = explicit or " or ".join(str(c) for c in candidates[:2])
+    raise HubError(
+        f"--proxy: configurable-http-proxy not found at {where} (run `make install` or `make hub-env`)"
+    )
+
+
+def default_state(is_root: bool | None = None) -> Path:
+    """The hub's state folder: under the hub home as root, else in the user's data folder."""
+    is_root = (os.geteuid() == 0) if is_root is None else is_root
+    return HUB_HOME / "state" if is_root else Path.home() / ".local" / "share" / "lecture12-hub"
+
+
+def port_is_free(ip: str, port: int) -> bool:
+    with socket.socket() as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((ip, port))
+        except OSError:
+            return False
+    return True
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def settings_from(
+    *,
+    notebooks: Path,
+    ip: str = "127.0.0.1",
+    port: int = 8000,
+    roster: Path | None = None,
+    instructor: str | None = None,
+    demo: int | None = None,
+    state_dir: Path | None = None,
+    home_root: Path = Path("/home"),
+    python: Path | None = None,
+    proxy: str | None = None,
+    cull_idle: int = 3600,
+    cull_every: int = 300,
+    api_token_file: Path | None = None,
+    singleuser_args: tuple[str, ...] = (),
+    is_root: bool | None = None,
+) -> HubSettings:
+    """Check the command line's options and make the hub's settings.
+
+    Raises :class:`HubError`, naming the option, for anything the hub cannot start with.
+    """
+    is_root = (os.geteuid() == 0) if is_root is None else is_root
+    if (roster is None) == (demo is None):
+        raise HubError("--roster FILE or --demo N: give exactly one (who may log in)")
+    if not 0 < port < 65536:
+        raise HubError(f"--port: expected 1..65535, got {port}")
+    if cull_idle < 0 or cull_every <= 0:
+        raise HubError(
+            f"--cull-idle/--cull-every: expected >= 0 and > 0 seconds, got {cull_idle}, {cull_every}"
+        )
+    if instructor is not None:
+        try:
+            accounts.validate_username(instructor, where="--instructor")
+        except ValueError as error:
+            raise HubError(str(error)) from None
+    demo_password = admin_password = None
+    if demo is not None:
+        if not 1 <= demo <= 500:
+            raise HubError(f"--demo: expected 1..500 students, got {demo}")
+        students = tuple(f"student{i}" for i in range(1, demo + 1))
+        demo_password = secrets.token_urlsafe(9)
+        admin_password = secrets.token_urlsafe(24) if instructor else None
+    else:
+        students = read_roster(roster)
+    if instructor and instructor not in students:
+        students = (*students, instructor)
+    learners = [name for name in students if name != instructor]
+    if not is_root and len(learners) > 1:
+        raise HubError(
+            f"{len(learners)} students, but the hub is not running as root: each student's server must run "
+            "as their own Unix user so that no student can read another's work, and only root can start "
+            "processes as other users. Run it as root (sudo), or give one student."
+        )
+    python = (
+        Path(python)
+        if python
+        else (HUB_HOME / "venv" / "bin" / "python" if is_root else Path(sys.executable))
+    )
+    if not python.exists():
+        raise HubError(
+            f"--python: {str(python)!r} does not exist (run `make hub-env` to build the students' venv)"
+        )
+    return HubSettings(
+        ip=ip,
+        port=port,
+        students=students,
+        instructor=instructor,
+        demo_password=demo_password,
+        admin_password=admin_password,
+        notebooks=Path(notebooks).resolve(),
+        state_dir=Path(state_dir or default_state(is_root)).resolve(),
+        home_root=Path(home_root),
+        python=python,
+        proxy_command=find_proxy(proxy),
+        cull_idle=cull_idle,
+        cull_every=cull_every,
+        isolated=is_root,
+        api_token_file=Path(api_token_file) if api_token_file else None,
+        singleuser_args=tuple(singleuser_args),
+    )
+
+
+def check_student_python(python: Path) -> None:
+    """As root: the students' interpreter must import the course as an unprivileged user (``nobody``)."""
+    probe = "import lecture12.hub.course, jupyterhub.singleuser, nbgitpuller, ipykernel, lecture12.widgets"
+    done = subprocess.run(
+        ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups", str(python), "-c", probe],
+        capture_output=True,
+        text=True,
+        cwd="/",
+        env={"PATH": "/usr/bin:/bin", "HOME": "/nonexistent", "MPLBACKEND": "Agg", "MPLCONFIGDIR": "/tmp"},
+    )
+    if done.returncode:
+        raise HubError(
+            f"--python: {python} cannot load the course as another user (students run as their own users):\n"
+            f"{done.stderr.strip()[-800:]}\nBuild a world-readable environment with `make hub-env`."
+        )
+
+
+def _marked(hub_id: str) -> list[int]:
+    """Processes whose environment carries the hub's marker (those the hub started, and their children)."""
+    needle = f"LECTURE12_HUB_ID={hub_id}".encode()
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            if needle in (entry / "environ").read_bytes().split(b"\0"):
+                found.append(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
+def _stop(pids: list[int], grace: float = 5.0) -> None:
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in pids:
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + grace
+        while time.monotonic() < deadline and any(Path(f"/proc/{pid}").exists() for pid in pids):
+            time.sleep(0.1)
+
+
+def _wait_until_up(settings: HubSettings, process: subprocess.Popen, timeout: float = 120.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and process.poll() is None:
+        try:
+            with urllib.request.urlopen(f"{settings.url}hub/api/", timeout=2):
+                return True
+        except OSError:
+            time.sleep(0.3)
+    return False
+
+
+def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
+    """Start JupyterHub with ``settings`` and wait; Ctrl-C (or SIGTERM) stops it and everything it started.
+
+    Returns JupyterHub's exit status. After the hub exits, any process it started that is still running
+    (found by a marker in its environment) is reported on stderr and stopped.
+    """
+    if not port_is_free(settings.ip, settings.port):
+        raise HubError(
+            f"--port: {settings.ip}:{settings.port} is already in use (another hub or server?); "
+            "pass a free --port, or stop what is listening there"
+        )
+    if settings.isolated:
+        check_student_python(settings.python)
+    settings.state_dir.mkdir(parents=True, exist_ok=True)
+    settings.state_dir.chmod(0o711)  # students reach course.git through it, but cannot list it
+    settings.hub_state.mkdir(mode=0o700, exist_ok=True)
+    settings.hub_state.chmod(0o700)
+    commit = course.publish(settings.notebooks, settings.course_repo)
+    print(
+        f"student edition: {'published ' + commit[:10] if commit else 'unchanged'} in {settings.course_repo}",
+        file=out,
+    )
+
+    scripts_token = None
+    if settings.api_token_file:
+        scripts_token = settings.api_token_file.read_text().strip()
+        if len(scripts_token) < 16:
+            raise HubError(
+                f"--api-token-file: expected a token of 16 or more characters in {settings.api_token_file}"
+            )
+    hub_secrets = Secrets(secrets.token_hex(32), secrets.token_hex(16), scripts_token)
+    config = settings.hub_state / "jupyterhub_config.py"
+    config.touch(mode=0o600)
+    config.write_text(render_config(settings, hub_secrets, hub_port=free_port(), proxy_api_port=free_port()))
+    env = {**os.environ, "LECTURE12_HUB_ID": hub_secrets.hub_id}
+    env.pop("JUPYTERHUB_API_TOKEN", None)
+    log = open(settings.hub_state / "jupyterhub.log", "a")  # noqa: SIM115 - closed below
+    process = subprocess.Popen(
+        [sys.executable, "-m", "jupyterhub", "-f", str(config)],
+        cwd=settings.hub_state,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,  # signals reach it only through us, so the shutdown below is the only path
+        preexec_fn=lambda: os.umask(0o077),
+    )
+
+    def forward(signum, frame):
+        if process.poll() is None:
+            process.send_signal(signal.SIGTERM)
+
+    previous = {sig: signal.signal(sig, forward) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        if _wait_until_up(settings, process):
+            print(f"lecture12 hub: the class logs in at {settings.url}  (Ctrl-C stops it)", file=out)
+            print(f"log: {log.name}", file=out)
+            if settings.demo_password:
+                print(
+                    f"password for {', '.join(s for s in settings.students if s != settings.instructor)}: "
+                    f"{settings.demo_password}",
+                    file=out,
+                )
+                if settings.admin_password:
+                    print(f"password for {settings.instructor} (admin): {settings.admin_password}", file=out)
+            out.flush()
+        while process.poll() is None:
+            try:
+                process.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                continue
+        status = process.returncode
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if process.poll() is None:
+            process.terminate()
+            try:
+                process.wait(60)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        log.close()
+        leftovers = _marked(hub_secrets.hub_id)
+        if leftovers:
+            print(
+                f"lecture12 hub: {len(leftovers)} processes outlived the hub; stopping them: {leftovers}",
+                file=sys.stderr,
+            )
+            _stop(leftovers)
+    if status and status not in (-signal.SIGTERM, 128 + signal.SIGTERM):
+        tail = (settings.hub_state / "jupyterhub.log").read_text()[-3000:]
+        print(f"lecture12 hub: JupyterHub exited with status {status}:\n{tail}", file=sys.stderr)
+        return status
+    return 0

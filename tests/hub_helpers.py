@@ -1,0 +1,359 @@
+"""Drive a real ``lecture12 hub``: start it on a free port, log in over HTTP, run code in a student's kernel.
+
+Shared by ``tests/test_hub.py`` and ``benchmarks/class_load.py``. Nothing here is a test.
+
+- :class:`Hub` runs ``lecture12 hub --demo N`` (the CLI, so its checks and shutdown are what is exercised)
+  with a scripts token (``--api-token-file``), reads the printed password, and on exit sends SIGINT the way
+  Ctrl-C does, then removes the Unix users the hub created.
+- :meth:`Hub.api` calls the hub's REST API with that token; :meth:`Hub.start_server` and
+  :meth:`Hub.user_token` start a student's server and mint a token that can reach it.
+- :class:`Kernel` is a kernel in a student's server, driven over its websocket (Jupyter's JSON protocol,
+  binary frames for messages with buffers): ``execute`` runs code, ``comm_update`` moves a widget.
+"""
+
+from __future__ import annotations
+
+import http.cookiejar
+import json
+import os
+import pwd
+import re
+import secrets
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+import uuid
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+HUB_HOME = Path(os.environ.get("LECTURE12_HUB_HOME", "/opt/lecture12-hub"))
+HUB_PYTHON = HUB_HOME / "venv" / "bin" / "python"
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def hub_env_ready() -> bool:
+    return HUB_PYTHON.exists() and (HUB_HOME / ".installed").exists()
+
+
+class Hub:
+    """``lecture12 hub --demo N`` on 127.0.0.1 and a free port; use as a context manager."""
+
+    def __init__(self, students: int = 2, *, cull_idle: int = 0, startup_timeout: float = 120.0, extra=()):
+        self.students = students
+        self.port = free_port()
+        self.cull_idle = cull_idle
+        self.startup_timeout = startup_timeout
+        self.extra = list(extra)
+        self.token = secrets.token_hex(24)
+        self.password: str | None = None
+        self.process: subprocess.Popen | None = None
+        self.names = [f"student{i}" for i in range(1, students + 1)]
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def __enter__(self) -> Hub:
+        for name in self.names:  # never take over an account this hub did not make
+            try:
+                pwd.getpwnam(name)
+            except KeyError:
+                continue
+            raise RuntimeError(f"a Unix user {name!r} already exists; remove it (userdel -r {name}) first")
+        self._tmp = tempfile.TemporaryDirectory(prefix="lecture12-hub-")
+        tmp = Path(self._tmp.name)
+        tmp.chmod(0o755)
+        self.state = tmp / "state"
+        self.homes = tmp / "homes"
+        self.homes.mkdir(mode=0o755)
+        token_file = tmp / "token"
+        token_file.write_text(self.token)
+        token_file.chmod(0o600)
+        self.stdout_path = tmp / "stdout.txt"
+        self.stderr_path = tmp / "stderr.txt"
+        command = [
+            sys.executable,
+            "-m",
+            "lecture12.cli",
+            "hub",
+            f"--demo={self.students}",
+            f"--port={self.port}",
+            f"--state={self.state}",
+            f"--home-root={self.homes}",
+            f"--python={HUB_PYTHON}",
+            f"--api-token-file={token_file}",
+            f"--cull-idle={self.cull_idle}",
+            *self.extra,
+        ]
+        self.process = subprocess.Popen(
+            command,
+            stdout=open(self.stdout_path, "w"),  # noqa: SIM115 - the child owns it
+            stderr=open(self.stderr_path, "w"),  # noqa: SIM115
+            cwd=tmp,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
+        deadline = time.monotonic() + self.startup_timeout
+        while time.monotonic() < deadline:
+            text = self.stdout_path.read_text()
+            match = re.search(r"^password for student\S*.*: (\S+)$", text, re.M)
+            if match:
+                self.password = match[1]
+                return self
+            if self.process.poll() is not None:
+                raise RuntimeError(f"lecture12 hub exited early:\n{text}\n{self.stderr_path.read_text()}")
+            time.sleep(0.3)
+        self.stop()
+        raise RuntimeError("lecture12 hub did not start in time")
+
+    def hub_log(self) -> str:
+        path = self.state / "hub" / "jupyterhub.log"
+        return path.read_text() if path.exists() else ""
+
+    def stop(self, timeout: float = 90.0) -> int:
+        """Ctrl-C: SIGINT to the CLI, then wait for it; returns its exit status."""
+        if self.process is None or self.process.poll() is not None:
+            return self.process.returncode if self.process else 0
+        self.process.send_signal(signal.SIGINT)
+        try:
+            return self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            return self.process.wait()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+        subprocess.run(
+            [sys.executable, "-m", "lecture12.cli", "hub", "--remove-users", f"--state={self.state}"],
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+            capture_output=True,
+        )
+        self._tmp.cleanup()
+
+    # --- the REST API, as the scripts service ------------------------------------------------------
+
+    def api(self, path: str, method: str = "GET", body=None, *, token: str | None = None, timeout=30):
+        data = json.dumps(body).encode() if body is not None else None
+        request = urllib.request.Request(
+            f"{self.url}/hub/api/{path}",
+            data=data,
+            method=method,
+            headers={"Authorization": f"token {token or self.token}", "Content-Type": "application/json"},
+        )
+        with urllib.request.urlopen(request, timeout=timeout) as response:
+            text = response.read()
+        return json.loads(text) if text else None
+
+    def start_server(self, name: str, timeout: float = 240.0) -> float:
+        """Start ``name``'s server through the API and wait until it is ready; returns the seconds it took."""
+        started = time.monotonic()
+        try:
+            self.api(f"users/{name}/server", method="POST", body={})
+        except urllib.error.HTTPError as error:
+            if error.code != 400:  # 400: already running
+                raise
+        while time.monotonic() - started < timeout:
+            model = self.api(f"users/{name}")
+            server = model.get("servers", {}).get("")
+            if server and server.get("ready"):
+                return time.monotonic() - started
+            time.sleep(0.25)
+        raise TimeoutError(f"{name}'s server did not start in {timeout} s")
+
+    def user_token(self, name: str) -> str:
+        """A token owned by ``name`` that reaches their own server."""
+        reply = self.api(
+            f"users/{name}/tokens",
+            method="POST",
+            body={"note": "lecture12 tests", "expires_in": 3600, "scopes": [f"access:servers!user={name}"]},
+        )
+        return reply["token"]
+
+    def server_api(self, name: str, path: str, token: str, method: str = "GET", body=None):
+        data = json.dumps(body).encode() if body is not None else None
+        request = urllib.request.Request(
+            f"{self.url}/user/{name}/api/{path}",
+            data=data,
+            method=method,
+            headers={"Authorization": f"token {token}", "Content-Type": "application/json"},
+        )
+        with urllib.request.urlopen(request, timeout=60) as response:
+            text = response.read()
+        return json.loads(text) if text else None
+
+    # --- a browser-free login --------------------------------------------------------------------
+
+    def login(self, name: str, password: str):
+        """Log in through the proxy's login form; returns ``(opener, final_url, html, status)``.
+
+        The opener keeps the cookies. A refused login is a 403 with the login page again.
+        """
+        jar = http.cookiejar.CookieJar()
+        opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(jar))
+        with opener.open(f"{self.url}/hub/login", timeout=30) as page:
+            html = page.read().decode()
+        xsrf = re.search(r'name="_xsrf"[^>]*value="([^"]+)"', html)
+        form = {"username": name, "password": password, **({"_xsrf": xsrf[1]} if xsrf else {})}
+        data = urllib.parse.urlencode(form).encode()
+        try:
+            with opener.open(f"{self.url}/hub/login", data=data, timeout=60) as page:
+                return opener, page.geturl(), page.read().decode(errors="replace"), page.status
+        except urllib.error.HTTPError as error:
+            return opener, error.geturl(), error.read().decode(errors="replace"), error.code
+
+
+def _processes() -> dict[int, tuple[int, int, str]]:
+    """Every process: pid -> (parent pid, uid, command line)."""
+    table = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+            table[int(entry.name)] = (int(fields[1]), entry.stat().st_uid, cmdline)
+        except (OSError, IndexError, ValueError):
+            continue
+    return table
+
+
+def process_tree(root: int, uids=()) -> dict[int, str]:
+    """``root`` and all its descendants, plus every process owned by one of ``uids``: pid -> command line."""
+    table = _processes()
+    found = {root} if root in table else set()
+    grew = True
+    while grew:
+        grew = False
+        for pid, (parent, _, _) in table.items():
+            if parent in found and pid not in found:
+                found.add(pid)
+                grew = True
+    found |= {pid for pid, (_, uid, _) in table.items() if uid in uids}
+    return {pid: table[pid][2] for pid in found}
+
+
+def still_running(processes: dict[int, str], uids=()) -> list[str]:
+    """Those of ``processes`` that still run (same pid and command line), and any process of ``uids``."""
+    table = _processes()
+    left = [f"{pid} {cmd[:160]}" for pid, cmd in processes.items() if pid in table and table[pid][2] == cmd]
+    left += [f"{pid} uid={uid} {cmd[:160]}" for pid, (_, uid, cmd) in table.items() if uid in uids]
+    return sorted(set(left))
+
+
+class Kernel:
+    """A kernel in a student's server, over its websocket (tornado's client; no extra package)."""
+
+    def __init__(self, hub: Hub, name: str, token: str, kernel_id: str):
+        self.hub, self.name, self.token, self.kernel_id = hub, name, token, kernel_id
+        self.session = uuid.uuid4().hex
+        self.comms: dict[str, dict] = {}  # comm_id -> state from comm_open
+        self.listeners: list = []
+        self.ws = None
+
+    @classmethod
+    async def start(cls, hub: Hub, name: str, token: str, *, cwd: str = "lecture12") -> Kernel:
+        model = hub.server_api(name, "kernels", token, method="POST", body={"name": "python3", "path": cwd})
+        kernel = cls(hub, name, token, model["id"])
+        await kernel.connect()
+        return kernel
+
+    async def connect(self) -> None:
+        from tornado.httpclient import HTTPRequest
+        from tornado.websocket import websocket_connect
+
+        url = (
+            f"ws://127.0.0.1:{self.hub.port}/user/{self.name}/api/kernels/{self.kernel_id}/channels"
+            f"?session_id={self.session}"
+        )
+        request = HTTPRequest(url, headers={"Authorization": f"token {self.token}"}, request_timeout=120)
+        self.ws = await websocket_connect(request, max_message_size=64 * 2**20)
+
+    def _message(self, msg_type: str, content: dict, channel: str = "shell") -> dict:
+        return {
+            "header": {
+                "msg_id": uuid.uuid4().hex,
+                "username": self.name,
+                "session": self.session,
+                "msg_type": msg_type,
+                "version": "5.3",
+                "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            },
+            "parent_header": {},
+            "metadata": {},
+            "content": content,
+            "channel": channel,
+            "buffers": [],
+        }
+
+    @staticmethod
+    def _decode(frame) -> dict:
+        if isinstance(frame, str):
+            return json.loads(frame)
+        # Jupyter's binary websocket frame: n, n offsets (uint32, big-endian), the JSON message, buffers
+        count = struct.unpack("!I", frame[:4])[0]
+        offsets = struct.unpack(f"!{count}I", frame[4 : 4 + 4 * count])
+        message = json.loads(frame[offsets[0] : offsets[1]].decode())
+        message["buffers"] = [
+            frame[offsets[i] : offsets[i + 1] if i + 1 < count else None] for i in range(1, count)
+        ]
+        return message
+
+    async def receive(self, timeout: float = 60.0) -> dict:
+        import asyncio
+
+        frame = await asyncio.wait_for(self.ws.read_message(), timeout)
+        if frame is None:
+            raise ConnectionError(f"{self.name}'s kernel websocket closed")
+        message = self._decode(frame)
+        if message.get("msg_type") == "comm_open" or message["header"]["msg_type"] == "comm_open":
+            content = message["content"]
+            self.comms[content["comm_id"]] = dict(content.get("data", {}).get("state", {}))
+        for listener in self.listeners:
+            listener(message)
+        return message
+
+    async def execute(self, code: str, timeout: float = 300.0) -> dict:
+        """Run ``code``; returns ``{'status', 'stdout', 'error'}`` once the kernel is idle again."""
+        request = self._message("execute_request", {"code": code, "silent": False, "store_history": True})
+        await self.ws.write_message(json.dumps(request))
+        msg_id = request["header"]["msg_id"]
+        stdout, error, status, idle = [], None, None, False
+        deadline = time.monotonic() + timeout
+        while not (idle and status):
+            message = await self.receive(max(1.0, deadline - time.monotonic()))
+            if message.get("parent_header", {}).get("msg_id") != msg_id:
+                continue
+            kind, content = message["header"]["msg_type"], message["content"]
+            if kind == "stream":
+                stdout.append(content["text"])
+            elif kind == "error":
+                error = f"{content['ename']}: {content['evalue']}"
+            elif kind == "execute_reply":
+                status = content["status"]
+            elif kind == "status" and content["execution_state"] == "idle":
+                idle = True
+        return {"status": status, "stdout": "".join(stdout), "error": error}
+
+    async def comm_update(self, comm_id: str, state: dict) -> None:
+        """Set widget state from the "browser" side, as a slider drag does."""
+        content = {"comm_id": comm_id, "data": {"method": "update", "state": state, "buffer_paths": []}}
+        await self.ws.write_message(json.dumps(self._message("comm_msg", content)))
+
+    async def close(self) -> None:
+        if self.ws is not None:
+            self.ws.close()
+        try:
+            self.hub.server_api(self.name, f"kernels/{self.kernel_id}", self.token, method="DELETE")
+        except OSError:
+            pass

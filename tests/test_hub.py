@@ -1,0 +1,297 @@
+"""``lecture12 hub``: a real JupyterHub, configurable-http-proxy and two demo students, on 127.0.0.1.
+
+The fast tests check the settings, the generated config and the hand-out (publish + nbgitpuller). The class
+tests start ``lecture12 hub --demo 2`` (needs root, to make the students' Unix users, and ``make hub-env``)
+and drive it through the proxy: two students log in with Chromium and run chapter 3 of their own copy; one
+student's kernel is refused the other's home; a request without a login gets the login page; a wrong password
+is refused; Ctrl-C leaves no process behind. The Unix users are removed afterwards.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import pwd
+import socket
+import stat
+import subprocess
+import sys
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import browser
+import hub_helpers
+import pytest
+
+from lecture12.hub import HubError, course, launch
+from lecture12.hub.config import Secrets, render_config
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ROOT / "notebooks"
+IS_ROOT = os.geteuid() == 0
+
+
+def _settings(tmp_path, **options):
+    options.setdefault("notebooks", NOTEBOOKS)
+    options.setdefault("state_dir", tmp_path / "state")
+    options.setdefault("python", sys.executable)
+    return launch.settings_from(**options)
+
+
+# --- settings, config, hand-out (no hub) -------------------------------------------------------------
+
+
+def test_more_than_one_student_without_root_is_refused_and_says_why(tmp_path):
+    with pytest.raises(HubError, match="not running as root.*own Unix user"):
+        _settings(tmp_path, demo=2, is_root=False)
+    single = _settings(tmp_path, demo=1, is_root=False)  # one student is fine: nobody to keep apart
+    assert single.students == ("student1",) and not single.isolated
+
+
+def test_options_are_checked_and_named(tmp_path):
+    with pytest.raises(HubError, match="--roster FILE or --demo N"):
+        _settings(tmp_path, is_root=True)
+    roster = tmp_path / "roster.txt"
+    roster.write_text("# class of 2026\nada\n\nalan  # TA\n")
+    settings = _settings(tmp_path, roster=roster, instructor="grace", is_root=True)
+    assert settings.students == ("ada", "alan", "grace") and settings.demo_password is None
+    roster.write_text("ada\nAda Lovelace\n")
+    with pytest.raises(HubError, match=r"--roster .*line 2.*'Ada Lovelace'"):
+        _settings(tmp_path, roster=roster, is_root=True)
+    roster.write_text("ada\nada\n")
+    with pytest.raises(HubError, match="listed twice"):
+        _settings(tmp_path, roster=roster, is_root=True)
+    with pytest.raises(HubError, match="--port"):
+        _settings(tmp_path, demo=1, port=70000, is_root=True)
+    with pytest.raises(HubError, match="--python"):
+        _settings(tmp_path, demo=1, python=tmp_path / "nope", is_root=True)
+    with pytest.raises(HubError, match="--proxy"):
+        _settings(tmp_path, demo=1, proxy=str(tmp_path / "nope"), is_root=True)
+
+
+def test_config_names_the_real_engines_and_compiles(tmp_path):
+    roster = tmp_path / "roster.txt"
+    roster.write_text("ada\nalan\n")
+    settings = _settings(tmp_path, roster=roster, instructor="grace", cull_idle=600, is_root=True)
+    text = render_config(settings, Secrets("p" * 64, "h" * 32, "s" * 48), hub_port=8081, proxy_api_port=8001)
+    compile(text, "jupyterhub_config.py", "exec")
+    for line in [
+        "c.JupyterHub.ip = '127.0.0.1'",
+        "c.JupyterHub.authenticator_class = 'firstuseauthenticator.FirstUseAuthenticator'",
+        "c.FirstUseAuthenticator.create_users = False",
+        "c.Authenticator.admin_users = {'grace'}",
+        "c.JupyterHub.spawner_class = 'localprocess'",
+        f"c.ConfigurableHTTPProxy.command = [{str(settings.proxy_command)!r}]",
+        "c.JupyterHub.cleanup_servers = True",
+    ]:
+        assert line in text
+    assert "jupyterhub_idle_culler" in text and "--timeout=600" in text
+    assert "configurable-http-proxy" in str(settings.proxy_command)
+    assert str(ROOT / "node_modules") in str(settings.proxy_command)  # the pinned one, not a download
+
+
+def test_a_taken_port_gets_a_clear_message(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        done = subprocess.run(
+            [sys.executable, "-m", "lecture12.cli", "hub", "--demo=1", f"--port={port}"]
+            + [f"--state={tmp_path}", f"--python={sys.executable}"],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+            timeout=60,
+        )
+    assert done.returncode != 0
+    assert f"--port: 127.0.0.1:{port} is already in use" in done.stderr
+
+
+def _edit_markdown(path: Path, old: str, new: str) -> None:
+    notebook = json.loads(path.read_text())
+    for cell in notebook["cells"]:
+        source = "".join(cell["source"])
+        if old in source:
+            cell["source"] = source.replace(old, new)
+            path.write_text(json.dumps(notebook, indent=1))
+            return
+    raise AssertionError(f"{old!r} not in {path.name}")
+
+
+def test_an_updated_edition_reaches_students_without_overwriting_their_work(tmp_path):
+    """publish -> nbgitpuller clone; the student edits ch. 3; the instructor edits ch. 3 and ch. 4 and
+    publishes; the next pull brings ch. 4's change and keeps the student's ch. 3."""
+    from nbgitpuller.pull import GitPuller
+
+    notebooks = tmp_path / "notebooks"
+    subprocess.run(["cp", "-r", str(NOTEBOOKS), str(notebooks)], check=True)
+    repo = tmp_path / "state" / "course.git"
+    first = course.publish(notebooks, repo)
+    assert first and course.publish(notebooks, repo) is None  # nothing new, no commit
+    home = tmp_path / "home" / course.COURSE_FOLDER
+    env = {**os.environ, "GIT_CONFIG_SYSTEM": str(repo.parent / "gitconfig")}
+    os.environ.update(env)
+    for _ in GitPuller(f"file://{repo}", str(home), branch=course.BRANCH, depth=0).pull():
+        pass
+    assert sorted(p.name for p in home.glob("*.ipynb")) == sorted(p.name for p in notebooks.glob("*.ipynb"))
+    mine = home / "03_pid.ipynb"
+    text = mine.read_text()
+    assert "BEGIN SOLUTION" not in text  # the student edition, not the instructor's
+    student_text = text.replace("# PID", "# PID (my notes: kd damps the ringing)", 1)
+    assert student_text != text
+    mine.write_text(student_text)
+    _edit_markdown(notebooks / "04_stability.ipynb", "Lyapunov", "Lyapunov (updated)")
+    _edit_markdown(notebooks / "03_pid.ipynb", "# PID", "# PID (instructor's new title)")
+    assert course.publish(notebooks, repo, message="Update") not in (None, first)
+    for _ in GitPuller(f"file://{repo}", str(home), branch=course.BRANCH, depth=0).pull():
+        pass
+    assert mine.read_text() == student_text  # the student's work is kept
+    assert "Lyapunov (updated)" in (home / "04_stability.ipynb").read_text()  # the update arrived
+
+
+# --- the class: a real hub with two demo students -------------------------------------------------
+
+needs_class = pytest.mark.skipif(
+    not (IS_ROOT and hub_helpers.hub_env_ready()),
+    reason="needs root (to make the students' Unix users) and `make hub-env` (the students' venv)",
+)
+
+
+@pytest.fixture(scope="module")
+def hub():
+    if IS_ROOT and not hub_helpers.hub_env_ready() and os.environ.get("CI") == "true":
+        pytest.fail("`make hub-env` has not been run")
+    extra = ["--singleuser-arg=--LabApp.expose_app_in_browser=True"]
+    with hub_helpers.Hub(2, cull_idle=3600, extra=extra) as running:
+        yield running
+
+
+@needs_class
+def test_without_a_login_you_get_the_login_page(hub):
+    for path in ("/", "/user/student1/lab", "/hub/spawn"):
+        with urllib.request.urlopen(hub.url + path, timeout=30) as page:
+            assert "/hub/login" in page.geturl(), path
+            assert 'name="password"' in page.read().decode()
+
+
+@needs_class
+def test_a_wrong_password_is_refused(hub):
+    _, url, html, status = hub.login("student1", hub.password + "x")
+    assert status == 403 and "/hub/login" in url and "Invalid username or password" in html
+    _, url, html, status = hub.login("intruder", hub.password)  # not a demo student
+    assert status == 403 and "/hub/login" in url
+    assert "intruder" not in {user["name"] for user in hub.api("users")}  # and no account appeared
+    _, url, html, status = hub.login("student2", hub.password)  # the right one gets in
+    assert status == 200 and "/hub/login" not in url
+
+
+def _open_chapter_3(chromium, hub, name: str):
+    context = chromium.new_context(viewport={"width": 1280, "height": 1000})
+    page = context.new_page()
+    page.goto(f"{hub.url}/hub/login", wait_until="domcontentloaded")
+    page.fill("#username_input", name)
+    page.fill("#password_input", hub.password)
+    page.click("#login_submit")
+    page.wait_for_url(f"**/user/{name}/lab**", timeout=240_000)
+
+    class Through:  # browser.open_notebook asks its server for a notebook's URL
+        @staticmethod
+        def url(notebook):
+            return f"{hub.url}/user/{name}/lab/tree/lecture12/{notebook}"
+
+    browser.open_notebook(page, Through, "03_pid.ipynb", timeout=240)
+    return context, page
+
+
+@needs_class
+def test_two_students_run_chapter_3_of_their_own_copy_through_the_proxy(hub):
+    if not browser.chromium_available():
+        pytest.fail(f"{browser.CHROMIUM} is missing") if os.environ.get("CI") == "true" else pytest.skip()
+    sync_api = pytest.importorskip("playwright.sync_api")
+    artifacts = ROOT / "test-artifacts"
+    artifacts.mkdir(exist_ok=True)
+    with sync_api.sync_playwright() as p:
+        chromium = browser.launch_chromium(p)
+        try:
+            for name in hub.names:
+                context, page = _open_chapter_3(chromium, hub, name)
+                try:
+                    assert page.url.startswith(f"{hub.url}/user/{name}/")  # through the proxy, as them
+                    browser.run_all_cells(page, timeout=300)
+                    assert browser.errors_on_page(page) == [] or all(
+                        "NotImplementedError" in e or "not implemented yet" in e
+                        for e in browser.errors_on_page(page)
+                    )  # the student edition's stubs are the only errors allowed
+                    output = page.locator(".jp-OutputArea-output:has(.noUi-handle)").first
+                    output.scroll_into_view_if_needed()
+                    browser.install_probe(page, output.element_handle(), "img")
+                    kind, act = browser.keyboard_actuator(page, output)
+                    assert kind == "slider"
+                    result = browser.step_latencies(page, act, 2, timeout=10.0)  # raises if nothing repaints
+                    assert len(result["latencies"]) == 2
+                    page.screenshot(path=str(artifacts / f"hub-{name}-03_pid.png"))
+                finally:
+                    context.close()
+        finally:
+            chromium.close()
+    homes = {name: Path(pwd.getpwnam(name).pw_dir) for name in hub.names}
+    for name, home in homes.items():  # each ran their own copy, owned by them, private
+        info = home.stat()
+        assert info.st_uid == pwd.getpwnam(name).pw_uid and stat.S_IMODE(info.st_mode) == 0o700
+        assert (home / "lecture12" / "03_pid.ipynb").stat().st_uid == pwd.getpwnam(name).pw_uid
+
+
+@needs_class
+def test_one_students_kernel_cannot_touch_anothers_home(hub):
+    hub.start_server("student1")
+    hub.start_server("student2")
+    other = Path(pwd.getpwnam("student2").pw_dir)
+    token = hub.user_token("student1")
+
+    async def attempts():
+        kernel = await hub_helpers.Kernel.start(hub, "student1", token)
+        try:
+            results = {}
+            for label, code in {
+                "whoami": "import os; print(os.getuid())",
+                "list": f"os.listdir({str(other)!r})",
+                "read": f"open({str(other / 'lecture12' / '03_pid.ipynb')!r}).read()",
+                "write": f"open({str(other / 'planted.txt')!r}, 'w').write('x')",
+            }.items():
+                results[label] = await kernel.execute(code)
+            return results
+        finally:
+            await kernel.close()
+
+    results = asyncio.run(attempts())
+    assert results["whoami"]["stdout"].strip() == str(pwd.getpwnam("student1").pw_uid)
+    for label in ("list", "read", "write"):
+        assert results[label]["status"] == "error", label
+        assert results[label]["error"].startswith("PermissionError"), results[label]
+    assert not (other / "planted.txt").exists()
+
+
+@needs_class
+def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
+    hub.start_server("student1")  # at least one student server and kernel to clean up
+    token = hub.user_token("student1")
+    hub.server_api("student1", "kernels", token, method="POST", body={"name": "python3"})
+    uids = {pwd.getpwnam(name).pw_uid for name in hub.names}
+    before = hub_helpers.process_tree(hub.process.pid, uids)
+    commands = " ".join(before.values())
+    for part in (
+        "jupyterhub -f",
+        "configurable-http-proxy",
+        "jupyterhub_idle_culler",
+        "jupyterhub.singleuser",
+        "ipykernel_launcher",
+    ):
+        assert part in commands, f"{part} should be running before the stop"
+    status = hub.stop()
+    assert status == 0, hub.stderr_path.read_text()
+    assert "outlived the hub" not in hub.stderr_path.read_text()  # JupyterHub stopped them itself
+    assert hub_helpers.still_running(before, uids) == []
+    with pytest.raises(urllib.error.URLError):
+        urllib.request.urlopen(hub.url, timeout=5)
