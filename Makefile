@@ -53,6 +53,7 @@ $(HUB_STAMP): pyproject.toml setup.py package.json package-lock.json $(shell fin
 	umask 022; mkdir -p $(HUB_HOME) && chmod 755 $(HUB_HOME)
 	umask 022; [ -x $(HUB_HOME)/venv/bin/python ] || $(HUB_PYTHON) -m venv $(HUB_HOME)/venv
 	umask 022; $(HUB_HOME)/venv/bin/python -m pip install --quiet --upgrade pip
+	rm -rf build  # a stale build/ would put deleted files in the install
 	umask 022; $(HUB_HOME)/venv/bin/python -m pip install --quiet '.[hub]'
 	umask 022; cp package.json package-lock.json $(HUB_HOME)/ && npm ci --prefix $(HUB_HOME) --no-audit --no-fund --loglevel=error
 	chmod -R a+rX $(HUB_HOME)/venv $(HUB_HOME)/node_modules

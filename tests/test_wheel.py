@@ -8,6 +8,7 @@ index as any user's would (pip's cache makes that quick here).
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -24,19 +25,12 @@ def _run(command, **kwargs):
 
 
 def test_a_wheel_in_a_fresh_venv_writes_the_student_edition_and_a_deck(tmp_path):
-    _run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "wheel",
-            "--quiet",
-            "--no-deps",
-            "-w",
-            str(tmp_path / "dist"),
-            str(ROOT),
-        ]
-    )
+    # from a clean copy: a stale build/ in the checkout could otherwise hide a missing file
+    source = tmp_path / "source"
+    junk = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
+    shutil.copytree(ROOT, source, ignore=junk)
+    dist = tmp_path / "dist"
+    _run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(dist), str(source)])
     (wheel,) = (tmp_path / "dist").glob("lecture12-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         shipped = sorted(Path(n).name for n in archive.namelist() if n.startswith("lecture12/notebooks/"))
