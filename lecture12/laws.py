@@ -1,18 +1,18 @@
 """Control laws: the PID step, tracking with feedforward, LQR and the discrete Riccati recursion.
 
-Chapters 2, 3, 6, 7 and 8. The controller objects (:class:`PID`, :class:`StateFeedback`,
-:class:`TimeVaryingFeedback`) carry no mutable state: any state a controller integrates, such as the PID
-integral, is part of the simulated state (see :func:`lecture12.simulate.simulate`).
+Chapters 2, 3, 6, 7 and 8. The controller objects that ``simulate`` runs (:class:`PID`,
+:class:`StateFeedback`, :class:`TimeVaryingFeedback`) live in :mod:`lecture12.controllers` and are
+re-exported here, next to the laws that design their gains.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import control
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lecture12 import _validate
+from lecture12.controllers import PID, StateFeedback, TimeVaryingFeedback
 
 __all__ = [
     "pid_step",
@@ -27,7 +27,9 @@ __all__ = [
 ]
 
 
-def pid_step(x, xdot, integral, kp, kd, ki, dt) -> tuple[float, float]:
+def pid_step(
+    x: float, xdot: float, integral: float, kp: float, kd: float, ki: float, dt: float
+) -> tuple[float, float]:
     """One step of the discrete PID law toward the target 0.
 
     Returns the command ``u = -kp x - kd xdot - ki I`` and the updated integral ``I + x dt``.
@@ -56,7 +58,9 @@ def pid_step(x, xdot, integral, kp, kd, ki, dt) -> tuple[float, float]:
     return u, integral + x * dt
 
 
-def tracking_law(x, xdot, x_d, xdot_d, xddot_d, kp, kd) -> float:
+def tracking_law(
+    x: float, xdot: float, x_d: float, xdot_d: float, xddot_d: float, kp: float, kd: float
+) -> float:
     """PD on the tracking error plus the feedforward acceleration of the reference.
 
     ``u = -kp (x - x_d) - kd (xdot - xdot_d) + xddot_d``
@@ -86,7 +90,7 @@ def tracking_law(x, xdot, x_d, xdot_d, xddot_d, kp, kd) -> float:
     return -kp * (x - x_d) - kd * (xdot - xdot_d) + xddot_d
 
 
-def is_stabilizable(A, B, *, discrete: bool = False, tol: float = 1e-9) -> bool:
+def is_stabilizable(A: ArrayLike, B: ArrayLike, *, discrete: bool = False, tol: float = 1e-9) -> bool:
     """Whether every unstable or marginal mode of A can be moved by B (the PBH rank test).
 
     Examples
@@ -111,8 +115,8 @@ def is_stabilizable(A, B, *, discrete: bool = False, tol: float = 1e-9) -> bool:
 def _check_lq(A, B, Q, R, *, discrete: bool):
     A, B = _validate.state_space(A, B)
     n, m = B.shape
-    Q = _validate.symmetric_psd(Q, "Q", size=n)
-    R = _validate.symmetric_pd(R, "R", size=m)
+    Q = _validate.symmetric_psd(Q, "Q", size=n, to_match="A")
+    R = _validate.symmetric_pd(R, "R", size=m, to_match=_validate.input_columns(B))
     if not is_stabilizable(A, B, discrete=discrete):
         region = "on or outside the unit circle" if discrete else "in the closed right half-plane"
         raise ValueError(
@@ -147,8 +151,8 @@ def _solve_lq(A, B, Q, R, *, discrete: bool):
     return np.asarray(K), np.asarray(P), eigenvalues
 
 
-def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The continuous-time infinite-horizon LQR: ``K = R^-1 B' P`` with P from the algebraic Riccati equation.
+def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve the continuous-time infinite-horizon LQR: ``K = R^-1 B' P``, P from the Riccati equation.
 
     Parameters
     ----------
@@ -181,8 +185,8 @@ def lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return _solve_lq(A, B, Q, R, discrete=False)
 
 
-def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The discrete-time infinite-horizon LQR for ``x[t+1] = A x[t] + B u[t]``, through python-control.
+def dlqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve the discrete-time infinite-horizon LQR for ``x[t+1] = A x[t] + B u[t]``, through python-control.
 
     Returns ``(K, P, closed_loop_eigenvalues)``; the eigenvalues of ``A - B K`` lie inside the unit circle.
 
@@ -201,8 +205,10 @@ def dlqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return _solve_lq(A, B, Q, R, discrete=True)
 
 
-def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
-    """The backward Riccati recursion of finite-horizon discrete LQR.
+def riccati_recursion(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, Qf: ArrayLike, N: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run the backward Riccati recursion of finite-horizon discrete LQR.
 
     Parameters
     ----------
@@ -241,9 +247,9 @@ def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
     """
     A, B = _validate.state_space(A, B)
     n, m = B.shape
-    Q = _validate.symmetric_psd(Q, "Q", size=n)
-    R = _validate.symmetric_pd(R, "R", size=m)
-    Qf = _validate.symmetric_psd(Qf, "Qf", size=n)
+    Q = _validate.symmetric_psd(Q, "Q", size=n, to_match="A")
+    R = _validate.symmetric_pd(R, "R", size=m, to_match=_validate.input_columns(B))
+    Qf = _validate.symmetric_psd(Qf, "Qf", size=n, to_match="A")
     N = _validate.integer(N, "N", minimum=1)
     K = np.empty((N, m, n))
     P = np.empty((N + 1, n, n))
@@ -255,147 +261,3 @@ def riccati_recursion(A, B, Q, R, Qf, N) -> tuple[np.ndarray, np.ndarray]:
         P_t = Q + A.T @ P_next @ A - A.T @ P_next @ B @ K[t]
         P[t] = (P_t + P_t.T) / 2  # symmetric in exact arithmetic; keep rounding from breaking it
     return K, P
-
-
-# --- controller objects used by simulate ------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StateFeedback:
-    """Linear state feedback about an operating point: ``u = u_e - K (x - x_e)``.
-
-    Examples
-    --------
-    >>> policy = StateFeedback([[1.0, 2.0]])
-    >>> policy(0.0, np.array([0.5, -0.3])).tolist()
-    [0.09999999999999998]
-    """
-
-    K: np.ndarray
-    x_e: np.ndarray | None = None
-    u_e: np.ndarray | None = None
-
-    def __post_init__(self):
-        K = _validate.matrix(self.K, "K")
-        m, n = K.shape
-        x_e = np.zeros(n) if self.x_e is None else _validate.vector(self.x_e, "x_e", size=n)
-        u_e = np.zeros(m) if self.u_e is None else _validate.vector(self.u_e, "u_e", size=m)
-        object.__setattr__(self, "K", K)
-        object.__setattr__(self, "x_e", x_e)
-        object.__setattr__(self, "u_e", u_e)
-
-    def __call__(self, t, x) -> np.ndarray:
-        return self.u_e - self.K @ (np.asarray(x, dtype=float) - self.x_e)
-
-    def linear_form(self, n: int, m: int) -> dict:
-        _check_gain_shape(self.K, n, m)
-        return dict(
-            Dx=-self.K,
-            Dz=np.zeros((m, 0)),
-            Dr=np.zeros((m, 3)),
-            u0=self.u_e + self.K @ self.x_e,
-            Cx=np.zeros((0, n)),
-            Cz=np.zeros((0, 0)),
-            Cr=np.zeros((0, 3)),
-        )
-
-
-@dataclass(frozen=True)
-class TimeVaryingFeedback:
-    """``u_t = -K[t] x_t`` for a sequence of gains, as :func:`riccati_recursion` returns them.
-
-    Step ``t`` covers the time ``[t dt, (t+1) dt)``; after the last gain the last one is held.
-
-    Examples
-    --------
-    >>> K, _ = riccati_recursion(1, 1, 1, 1, 1, N=2)
-    >>> policy = TimeVaryingFeedback(K, dt=1.0)
-    >>> policy(0.0, [1.0]).tolist(), policy(1.0, [1.0]).tolist(), policy(5.0, [1.0]).tolist()
-    ([-0.6], [-0.5], [-0.5])
-    """
-
-    K: np.ndarray
-    dt: float
-
-    def __post_init__(self):
-        K = np.asarray(self.K, dtype=float)
-        if K.ndim != 3 or K.shape[0] < 1:
-            raise ValueError(f"K must be a sequence of gains with shape (N, m, n), got shape {K.shape}")
-        if not np.all(np.isfinite(K)):
-            raise ValueError("K has NaN or infinite entries")
-        object.__setattr__(self, "K", K)
-        object.__setattr__(self, "dt", _validate.scalar(self.dt, "dt", positive=True))
-
-    def __call__(self, t, x) -> np.ndarray:
-        step = min(int(np.floor(t / self.dt + 1e-9)), self.K.shape[0] - 1)
-        return -self.K[step] @ np.asarray(x, dtype=float)
-
-
-@dataclass(frozen=True)
-class PID:
-    """PID on the position (state 0) of a 1-D plant, tracking a reference, with optional feedforward.
-
-    ``u = -kp (x - x_d) - kd (xdot - xdot_d) - ki I + [feedforward] xddot_d``, with ``dI/dt = x - x_d``.
-
-    The integral ``I`` is part of the simulated state, so rerunning a simulation starts it from
-    ``integral0`` every time. On a one-state plant (the single integrator) there is no velocity state,
-    so ``kd`` must be 0.
-
-    Notes
-    -----
-    Chapters 3 and 6. With ``ki = 0`` and ``feedforward=True`` this is the tracking controller of Chapter 6.
-    On a discrete-time plant the integral is updated exactly as in :func:`pid_step`.
-
-    Examples
-    --------
-    >>> PID(kp=1.0, kd=2.0, ki=0.1)
-    PID(kp=1.0, kd=2.0, ki=0.1, feedforward=False, integral0=0.0)
-    """
-
-    kp: float
-    kd: float = 0.0
-    ki: float = 0.0
-    feedforward: bool = False
-    integral0: float = 0.0
-
-    def __post_init__(self):
-        for name in ("kp", "kd", "ki", "integral0"):
-            object.__setattr__(self, name, _validate.scalar(getattr(self, name), name))
-        if not isinstance(self.feedforward, bool | np.bool_):
-            raise TypeError(f"feedforward must be True or False, got {self.feedforward!r}")
-
-    def linear_form(self, n: int, m: int) -> dict:
-        """The law as matrices: ``u = Dx x + Dz z + Dr r + u0`` and ``zdot = Cx x + Cz z + Cr r``.
-
-        Here z is the integral and ``r = (x_d, xdot_d, xddot_d)`` the reference.
-        """
-        if m != 1:
-            raise ValueError(f"PID drives a single input, but the plant has {m} inputs")
-        if n == 1 and self.kd != 0:
-            raise ValueError("kd must be 0 on a one-state plant: there is no velocity state to damp")
-        Dx = np.zeros((1, n))
-        Dx[0, 0] = -self.kp
-        if n > 1:
-            Dx[0, 1] = -self.kd
-        Dr = np.array([[self.kp, self.kd if n > 1 else 0.0, 1.0 if self.feedforward else 0.0]])
-        Cx = np.zeros((1, n))
-        Cx[0, 0] = 1.0
-        return dict(
-            Dx=Dx,
-            Dz=np.array([[-self.ki]]),
-            Dr=Dr,
-            u0=np.zeros(1),
-            Cx=Cx,
-            Cz=np.zeros((1, 1)),
-            Cr=np.array([[-1.0, 0.0, 0.0]]),
-        )
-
-    def initial_state(self) -> np.ndarray:
-        return np.array([self.integral0])
-
-
-def _check_gain_shape(K: np.ndarray, n: int, m: int) -> None:
-    if K.shape != (m, n):
-        raise ValueError(
-            f"K must have shape ({m}, {n}) for a plant with {n} states and {m} inputs, got {K.shape}"
-        )

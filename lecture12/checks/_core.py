@@ -16,15 +16,24 @@ import linecache
 import numbers
 import traceback
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-__all__ = ["CheckFailed", "CheckResult", "HINTS", "exercise", "call", "as_array", "as_pair", "as_scalar"]
-
-#: exercise function name -> a short, specific hint; the student edition's stub raises it.
-HINTS: dict[str, str] = {}
+__all__ = [
+    "CHECKERS",
+    "CheckFailed",
+    "CheckResult",
+    "Exercise",
+    "HINTS",
+    "exercise",
+    "call",
+    "as_array",
+    "as_pair",
+    "as_scalar",
+]
 
 #: the message prefix of an exercise the student has not written yet
 NOT_IMPLEMENTED = "not implemented yet: "
@@ -87,15 +96,56 @@ class CheckResult:
         )
 
 
-def exercise(name: str, hint: str) -> Callable:
-    """Register a checker for the exercise function ``name`` and its hint.
+@dataclass(frozen=True)
+class Exercise:
+    """One registered exercise: the function the student writes, where it is taught, its hint and checker."""
+
+    name: str
+    chapter: int
+    hint: str
+    checker: Callable
+
+
+#: exercise function name -> its registration, filled by :func:`exercise` as the checker modules load
+_EXERCISES: dict[str, Exercise] = {}
+
+
+class _RegistryView(Mapping):
+    """A read-only, live view of the registered exercises, in the order of the chapters."""
+
+    def __init__(self, field: str, description: str):
+        self._field = field
+        self._description = description
+
+    def __getitem__(self, name: str):
+        return getattr(_EXERCISES[name], self._field)
+
+    def __iter__(self) -> Iterator[str]:
+        # sorted() is stable: exercises of one chapter keep the order in which they were registered
+        return iter(sorted(_EXERCISES, key=lambda name: _EXERCISES[name].chapter))
+
+    def __len__(self) -> int:
+        return len(_EXERCISES)
+
+    def __repr__(self) -> str:
+        return f"<{self._description}: {dict(self)!r}>"
+
+
+#: exercise function name -> a short, specific hint; the student edition's stub raises it.
+HINTS: Mapping[str, str] = _RegistryView("hint", "exercise name -> hint")
+
+#: exercise function name -> its checker, in the order of the chapters
+CHECKERS: Mapping[str, Callable] = _RegistryView("checker", "exercise name -> checker")
+
+
+def exercise(name: str, hint: str, *, chapter: int) -> Callable:
+    """Register a checker for the exercise function ``name``, taught in ``chapter``, and its hint.
 
     The wrapped checker refuses a non-callable argument with a teaching message and tags every
-    :class:`CheckFailed` it raises with the exercise name.
+    :class:`CheckFailed` it raises with the exercise name. Registering the same checker again (its module
+    reloaded, by ``importlib.reload`` or IPython's ``%autoreload``) replaces the entry; a second, different
+    checker for the same exercise is an error.
     """
-    if name in HINTS:
-        raise ValueError(f"exercise {name!r} is registered twice")
-    HINTS[name] = hint
 
     def decorate(checker: Callable) -> Callable:
         @functools.wraps(checker)
@@ -114,9 +164,21 @@ def exercise(name: str, hint: str) -> Callable:
                 raise
 
         wrapper.exercise = name
+        previous = _EXERCISES.get(name)
+        if previous is not None and _origin(previous.checker) != _origin(wrapper):
+            raise ValueError(
+                f"exercise {name!r} is registered twice: by {_origin(previous.checker)} and by "
+                f"{_origin(wrapper)}"
+            )
+        _EXERCISES[name] = Exercise(name, chapter, hint, wrapper)
         return wrapper
 
     return decorate
+
+
+def _origin(checker: Callable) -> str:
+    """Where a checker is defined, the same across reloads of its module: ``module.qualname``."""
+    return f"{checker.__module__}.{checker.__qualname__}"
 
 
 def not_implemented(name: str) -> str:
@@ -175,7 +237,7 @@ def _short(value, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def as_array(value, what: str, *, shape: tuple[int, ...] | None = None, hint: str = "") -> np.ndarray:
+def as_array(value: object, what: str, *, shape: tuple[int, ...] | None = None, hint: str = "") -> np.ndarray:
     """``value`` as a finite float array of the given shape, or a CheckFailed naming ``what``."""
     if value is None:
         raise CheckFailed(f"{what} is None: did you forget a return statement?")
@@ -199,7 +261,7 @@ def as_array(value, what: str, *, shape: tuple[int, ...] | None = None, hint: st
     return array
 
 
-def as_scalar(value, what: str) -> float:
+def as_scalar(value: object, what: str) -> float:
     """``value`` as one finite float (a size-1 array is fine), or a CheckFailed naming ``what``."""
     if value is None:
         raise CheckFailed(f"{what} is None: did you forget a return statement?")
@@ -218,7 +280,7 @@ def as_scalar(value, what: str) -> float:
     return number
 
 
-def as_pair(value, what: str, names: Sequence[str]) -> tuple:
+def as_pair(value: object, what: str, names: Sequence[str]) -> tuple:
     """``value`` as a tuple of ``len(names)`` items (a tuple or a list)."""
     wanted = ", ".join(names)
     if value is None:
@@ -235,7 +297,7 @@ def as_pair(value, what: str, names: Sequence[str]) -> tuple:
     return tuple(value)
 
 
-def simulate_policy(system, x0, t_final: float, policy: Callable, **options):
+def simulate_policy(system, x0: ArrayLike, t_final: float, policy: Callable, **options):
     """``simulate`` with a student policy: what the policy raised surfaces as its CheckFailed."""
     from lecture12.simulate import simulate
 
@@ -247,14 +309,14 @@ def simulate_policy(system, x0, t_final: float, policy: Callable, **options):
         raise
 
 
-def close(a, b, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
+def close(a: ArrayLike, b: ArrayLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     return a.shape == b.shape and bool(np.allclose(a, b, rtol=rtol, atol=atol))
 
 
-def fmt(value, precision: int = 4) -> str:
-    """A compact rendering of a number or array for messages."""
+def fmt(value: ArrayLike, precision: int = 4) -> str:
+    """Render a number or array compactly, for messages."""
     array = np.asarray(value, dtype=float)
     if array.ndim == 0:
         return f"{float(array):.{precision}g}"

@@ -44,7 +44,7 @@ def validate_username(name: str, *, where: str = "username") -> str:
 
 
 def created_users(state_dir: Path) -> list[str]:
-    """The user names this hub created, in the order it created them."""
+    """Return the user names this hub created, in the order it created them."""
     record = Path(state_dir) / _RECORD
     if not record.exists():
         return []
@@ -121,7 +121,7 @@ def remove_created_users(state_dir: Path) -> list[str]:
 
 
 def pre_spawn_hook(home_root: str, state_dir: str):
-    """A JupyterHub ``Spawner.pre_spawn_hook``: the student's Unix user and private home exist before start.
+    """Make a JupyterHub ``Spawner.pre_spawn_hook`` that creates the student's Unix user and private home.
 
     Parameters
     ----------

@@ -33,7 +33,7 @@ def _assign(lines: list[str], name: str, value) -> None:
 
 
 def render_config(settings, secrets: Secrets, *, hub_port: int, proxy_api_port: int) -> str:
-    """The text of ``jupyterhub_config.py`` for ``settings`` (a :class:`lecture12.hub.HubSettings`).
+    """Write out ``jupyterhub_config.py`` for ``settings`` (a :class:`lecture12.hub.HubSettings`).
 
     Parameters
     ----------

@@ -82,14 +82,17 @@ class HubSettings:
 
     @property
     def hub_state(self) -> Path:
+        """The hub's private folder (config, database, cookie secret, passwords; mode 0700)."""
         return self.state_dir / "hub"
 
     @property
     def course_repo(self) -> Path:
+        """The bare git repository of the student edition that every student pulls from."""
         return self.state_dir / "course.git"
 
     @property
     def url(self) -> str:
+        """The address the class opens."""
         host = "127.0.0.1" if self.ip in ("", "0.0.0.0") else self.ip
         return f"http://{host}:{self.port}/"
 
@@ -131,7 +134,7 @@ def find_proxy(explicit: str | None = None) -> Path:
 
 
 def default_state(is_root: bool | None = None) -> Path:
-    """The hub's state folder: under the hub home as root, else in the user's data folder."""
+    """Return the hub's state folder: under the hub home as root, else in the user's data folder."""
     is_root = (os.geteuid() == 0) if is_root is None else is_root
     return HUB_HOME / "state" if is_root else Path.home() / ".local" / "share" / "lecture12-hub"
 
@@ -253,7 +256,7 @@ def check_student_python(python: Path) -> None:
 
 
 def _marked(hub_id: str) -> list[int]:
-    """Processes whose environment carries the hub's marker (those the hub started, and their children)."""
+    """Find the processes whose environment carries the hub's marker (the hub's, and their children)."""
     needle = f"LECTURE12_HUB_ID={hub_id}".encode()
     found = []
     for entry in Path("/proc").iterdir():
