@@ -1,0 +1,254 @@
+"""A class on one box: N simulated students on a real ``lecture12 hub``, no browser per student.
+
+Each simulated student logs in through the proxy's login form (which spawns their server), gets a kernel in
+their own copy of a chapter (the student edition, pulled by nbgitpuller), runs every code cell of it over the
+kernel websocket, then drags the chapter's demo slider the way a hand does: a step every 50 ms for 2 s, then
+3 s of thought, for 60 s. A slider step is a comm ``update`` from the "browser" side, exactly what the
+ipywidgets front end sends; the round trip ends when the widget's new image (the ``Image`` model's update)
+arrives on the same websocket.
+
+Measured, for N = 1, 5, 10, 20, 40 students at once (one hub, the same run):
+
+- slider change -> new image, p50 and p95 over every step of every student, and the ratio to N = 1;
+- login -> running kernel (kernel answered its first execute), median and max;
+- CPU per student (% of one core, student's processes over the drag phase) and memory per student: RSS and
+  PSS (shared pages split between the processes that share them) of all the student's processes
+  (single-user server + kernel), median over students, sampled at the end of the drag phase.
+
+Needs root and ``make hub-env``. Prints a Markdown table; ``--json FILE`` writes the raw numbers.
+Run: ``.venv/bin/python benchmarks/class_load.py [--students 1 5 10 20 40] [--duration 60]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import pwd
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import hub_helpers  # noqa: E402
+
+CHAPTER = "03_pid.ipynb"
+PAGE = os.sysconf("SC_PAGE_SIZE")
+TICK = os.sysconf("SC_CLK_TCK")
+
+
+def percentile(values, q):
+    ordered = sorted(values)
+    if not ordered:
+        return float("nan")
+    index = min(len(ordered) - 1, max(0, round(q / 100 * (len(ordered) - 1))))
+    return ordered[index]
+
+
+def user_processes(uid: int) -> list[int]:
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if entry.stat().st_uid == uid:
+                    pids.append(int(entry.name))
+            except OSError:
+                pass
+    return pids
+
+
+def memory_mib(uid: int) -> tuple[float, float]:
+    """RSS and PSS of all of ``uid``'s processes, MiB."""
+    rss = pss = 0
+    for pid in user_processes(uid):
+        try:
+            for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+                if line.startswith("Rss:"):
+                    rss += int(line.split()[1])
+                elif line.startswith("Pss:"):
+                    pss += int(line.split()[1])
+        except OSError:
+            pass
+    return rss / 1024, pss / 1024
+
+
+def cpu_seconds(uid: int) -> float:
+    total = 0
+    for pid in user_processes(uid):
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            total += int(fields[11]) + int(fields[12]) + int(fields[13]) + int(fields[14])
+        except (OSError, IndexError):
+            pass
+    return total / TICK
+
+
+class Student:
+    def __init__(self, hub, name: str):
+        self.hub, self.name = hub, name
+        self.latencies: list[float] = []
+        self.kernel = None
+
+    async def login_to_kernel(self, cells: list[str]) -> float:
+        started = time.monotonic()
+        await asyncio.to_thread(self.hub.login, self.name, self.hub.password)  # the form; it spawns
+        await asyncio.to_thread(self.hub.start_server, self.name)
+        self.token = await asyncio.to_thread(self.hub.user_token, self.name)
+        self.kernel = await hub_helpers.Kernel.start(self.hub, self.name, self.token)
+        reply = await self.kernel.execute("1")
+        assert reply["status"] == "ok", reply
+        self.login_seconds = time.monotonic() - started
+        self.cells = cells
+        return self.login_seconds
+
+    async def run_chapter(self) -> None:
+        started = time.monotonic()
+        self.slider = self.image = None
+        for source in self.cells:
+            before = set(self.kernel.comms)
+            await self.kernel.execute(source)  # stubs of the exercises raise; a student's Run All goes on
+            if self.slider is None and "widgets." in source:
+                new = {cid: s for cid, s in self.kernel.comms.items() if cid not in before}
+                sliders = [
+                    c
+                    for c, s in new.items()
+                    if s.get("_model_name") in ("FloatSliderModel", "IntSliderModel")
+                ]
+                images = [c for c, s in new.items() if s.get("_model_name") == "ImageModel"]
+                if sliders and images:
+                    self.slider, self.image = sliders[0], images[0]
+                    state = new[self.slider]
+                    self.range = (state["min"], state["max"], state["step"], state["value"])
+        self.chapter_seconds = time.monotonic() - started
+        if self.slider is None:
+            raise RuntimeError(f"{self.name}: no demo slider and image in {CHAPTER}")
+
+    async def drag(self, duration: float, step: float, burst: float, think: float) -> None:
+        low, high, increment, value = self.range
+        pending: list[float] = []  # send times of changes not yet answered by an image
+
+        def listen(message):
+            if (
+                message["header"]["msg_type"] == "comm_msg"
+                and message["content"]["comm_id"] == self.image
+                and message["content"]["data"].get("method") == "update"
+            ):
+                now = time.monotonic()
+                self.latencies.extend(1000 * (now - sent) for sent in pending)
+                pending.clear()
+
+        self.kernel.listeners.append(listen)
+        reader = asyncio.create_task(self._read_forever())
+        direction = 1
+        end = time.monotonic() + duration
+        try:
+            while time.monotonic() < end:
+                burst_end = min(end, time.monotonic() + burst)
+                while time.monotonic() < burst_end:
+                    if not low <= value + direction * increment <= high:
+                        direction = -direction
+                    value = round(value + direction * increment, 10)
+                    pending.append(time.monotonic())
+                    await self.kernel.comm_update(self.slider, {"value": value})
+                    await asyncio.sleep(step)
+                await asyncio.sleep(min(think, max(0.0, end - time.monotonic())))
+            await asyncio.sleep(2.0)  # let the last burst's image arrive
+        finally:
+            reader.cancel()
+            self.kernel.listeners.remove(listen)
+        self.unanswered = len(pending)
+
+    async def _read_forever(self):
+        while True:
+            try:
+                await self.kernel.receive(timeout=3600)
+            except asyncio.CancelledError:
+                raise
+            except Exception:  # noqa: BLE001 - a closed socket ends the reader
+                return
+
+
+async def one_level(hub, count: int, cells: list[str], args) -> dict:
+    students = [Student(hub, f"student{i}") for i in range(1, count + 1)]
+    logins = await asyncio.gather(*(s.login_to_kernel(cells) for s in students))
+    await asyncio.gather(*(s.run_chapter() for s in students))
+    uids = [pwd.getpwnam(s.name).pw_uid for s in students]
+    cpu_before = [cpu_seconds(uid) for uid in uids]
+    drag_started = time.monotonic()
+    await asyncio.gather(*(s.drag(args.duration, args.step, args.burst, args.think) for s in students))
+    elapsed = time.monotonic() - drag_started
+    memory = [memory_mib(uid) for uid in uids]
+    cpu = [100 * (cpu_seconds(uid) - before) / elapsed for uid, before in zip(uids, cpu_before, strict=True)]
+    latencies = [ms for s in students for ms in s.latencies]
+    for student in students:
+        await student.kernel.close()
+    return {
+        "students": count,
+        "steps": len(latencies),
+        "p50_ms": percentile(latencies, 50),
+        "p95_ms": percentile(latencies, 95),
+        "login_to_kernel_s_median": statistics.median(logins),
+        "login_to_kernel_s_max": max(logins),
+        "chapter_s_median": statistics.median(s.chapter_seconds for s in students),
+        "cpu_percent_per_student": statistics.median(cpu),
+        "rss_mib_per_student": statistics.median(m[0] for m in memory),
+        "pss_mib_per_student": statistics.median(m[1] for m in memory),
+        "unanswered": sum(s.unanswered for s in students),
+        "load_average": os.getloadavg(),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--students", type=int, nargs="+", default=[1, 5, 10, 20, 40])
+    parser.add_argument("--duration", type=float, default=60.0, help="seconds of dragging per level")
+    parser.add_argument("--step", type=float, default=0.05, help="seconds between slider steps in a burst")
+    parser.add_argument("--burst", type=float, default=2.0)
+    parser.add_argument("--think", type=float, default=3.0)
+    parser.add_argument("--json", metavar="FILE")
+    args = parser.parse_args(argv)
+    if os.geteuid() != 0 or not hub_helpers.hub_env_ready():
+        raise SystemExit("class_load: needs root and `make hub-env` (students are Unix users of their own)")
+    edition = Path(hub_helpers.ROOT / "notebooks" / CHAPTER)
+    from lecture12 import editions
+
+    cells = code_cells_from(editions, edition)
+    results = []
+    with hub_helpers.Hub(max(args.students), cull_idle=0, startup_timeout=300) as hub:
+        for count in args.students:
+            print(f"# {count} students ...", file=sys.stderr, flush=True)
+            result = asyncio.run(one_level(hub, count, cells, args))
+            results.append(result)
+            print(json.dumps(result), file=sys.stderr, flush=True)
+    reference = results[0]
+    print(
+        "| students | steps | p50 ms | p95 ms | p50 / N=1 | p95 / N=1 | login -> kernel s (median, max) "
+        "| CPU % of a core / student | RSS MiB / student | PSS MiB / student | load avg (1 min) |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for r in results:
+        print(
+            f"| {r['students']} | {r['steps']} | {r['p50_ms']:.0f} | {r['p95_ms']:.0f} "
+            f"| {r['p50_ms'] / reference['p50_ms']:.1f}x | {r['p95_ms'] / reference['p95_ms']:.1f}x "
+            f"| {r['login_to_kernel_s_median']:.1f}, {r['login_to_kernel_s_max']:.1f} "
+            f"| {r['cpu_percent_per_student']:.0f} | {r['rss_mib_per_student']:.0f} "
+            f"| {r['pss_mib_per_student']:.0f} | {r['load_average'][0]:.1f} |"
+        )
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1))
+    return 0
+
+
+def code_cells_from(editions, path: Path) -> list[str]:
+    """The code cells of the chapter's student edition (what each student's copy holds)."""
+    import nbformat
+
+    notebook = editions.student_notebook(nbformat.read(path, as_version=4), name=path.name)
+    return [cell.source for cell in notebook.cells if cell.cell_type == "code"]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
