@@ -103,6 +103,7 @@ def _hub(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the ``lecture12`` argument parser, one subcommand per job."""
     parser = argparse.ArgumentParser(
         prog="lecture12",
         description=(
@@ -195,6 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``lecture12`` command with ``argv`` (default: sys.argv); return its exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

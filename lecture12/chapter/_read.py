@@ -22,7 +22,7 @@ _NOTEBOOK_NAME = re.compile(r"^(?P<number>\d{1,3})_(?P<slug>[\w\-]+)\.ipynb$")
 
 
 def notebook_dir() -> Path:
-    """The folder of the course's chapter notebooks.
+    """Return the folder of the course's chapter notebooks.
 
     A wheel (``pip install .``, the Docker image, Binder) carries them as package data in
     ``lecture12/notebooks/`` (see ``setup.py``); a checkout or an editable install has them at the top level.
@@ -33,7 +33,7 @@ def notebook_dir() -> Path:
 
 
 def course_notebooks(directory=None) -> dict[int, Path]:
-    """The chapter notebooks of a folder, ``{chapter number: path}``, from their ``NN_slug.ipynb`` names.
+    """Find the chapter notebooks of a folder, ``{chapter number: path}``, by their ``NN_slug.ipynb`` names.
 
     Parameters
     ----------
