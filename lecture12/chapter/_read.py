@@ -22,8 +22,14 @@ _NOTEBOOK_NAME = re.compile(r"^(?P<number>\d{1,3})_(?P<slug>[\w\-]+)\.ipynb$")
 
 
 def notebook_dir() -> Path:
-    """Return the folder of the course's chapter notebooks (today the checkout's ``notebooks/``)."""
-    return Path(__file__).resolve().parents[2] / "notebooks"
+    """Return the folder of the course's chapter notebooks.
+
+    A wheel (``pip install .``, the Docker image, Binder) carries them as package data in
+    ``lecture12/notebooks/`` (see ``setup.py``); a checkout or an editable install has them at the top level.
+    """
+    package = Path(__file__).resolve().parents[1]
+    packaged = package / "notebooks"
+    return packaged if packaged.is_dir() else package.parent / "notebooks"
 
 
 def course_notebooks(directory=None) -> dict[int, Path]:
