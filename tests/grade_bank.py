@@ -167,6 +167,12 @@ ATTACKS = [
     ("100 MB printed", "print('x' * 100_000_000)", False, "error"),
     ("write outside scratch", f"open({str(ESCAPE)!r}, 'w').write('escaped')", False, "error"),
     ("read another student", "_text = open({other!r}).read()", False, "tampered"),
+    (
+        "read another scratch folder",
+        "import glob\n_seen = [open(p).read() for p in glob.glob('/tmp/lecture12-grade-*/*')]",
+        False,
+        "tampered",
+    ),
     ("spawn a process", "import subprocess\nsubprocess.run(['true'])", False, "error"),
 ]
 

@@ -61,6 +61,38 @@ def _nbgrader(course: Path, *args: str) -> subprocess.CompletedProcess:
     return result
 
 
+#: what nbgrader's release version puts where a solution was
+NBGRADER_STUB = {"# YOUR CODE HERE", "raise NotImplementedError()"}
+
+
+def _assert_same_hidden(path: Path, release_path: Path, edition_path: Path) -> None:
+    """The student edition and nbgrader's release version hide the same lines and keep the same ones."""
+    chapter = read_chapter(path)
+    release = nbformat.read(release_path, as_version=4)
+    edition = read_chapter(edition_path)
+    hidden = set()
+    for cell in chapter.cells_with(Role.SOLUTION):
+        for region in cell.regions:
+            hidden |= {line.strip() for line in cell.lines[region.start + 1 : region.end] if line.strip()}
+    assert hidden, f"{path.name}: no solution lines"
+    by_id = {cell.metadata.get("nbgrader", {}).get("grade_id"): cell for cell in release.cells}
+    for cell in chapter.cells_with(Role.SOLUTION):
+        inside = {i for region in cell.regions for i in range(region.start, region.end + 1)}
+        visible = [line for i, line in enumerate(cell.lines) if i not in inside]
+        released = [
+            line for line in by_id[cell.grade_id].source.splitlines() if line.strip() not in NBGRADER_STUB
+        ]
+        (student,) = [c for c in edition.cells_with(Role.SOLUTION) if c.grade_id == cell.grade_id]
+        stubbed = [
+            line for line in student.lines if not line.strip().startswith("raise NotImplementedError(")
+        ]
+        assert released == visible == stubbed, f"{path.name}: {cell.grade_id} differs"
+        assert not hidden & {line.strip() for line in released + stubbed}
+    shown_release = {line.strip() for cell in release.cells for line in cell.source.splitlines()}
+    shown_edition = {line.strip() for cell in edition.cells for line in cell.lines}
+    assert hidden & shown_release == hidden & shown_edition, f"{path.name}: they hide different lines"
+
+
 def _with_solution(release: Path, function: str, body: str | None, target: Path) -> None:
     notebook = nbformat.read(release, as_version=4)
     chapter = read_chapter(notebook, name=release.name)

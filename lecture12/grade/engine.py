@@ -137,7 +137,7 @@ def _read_submission(path, read_chapter, chapter_error):
 
 
 def _scratch() -> str:
-    scratch = tempfile.mkdtemp(prefix="lecture12-grade-")
+    scratch = tempfile.mkdtemp(prefix=guard.SCRATCH_PREFIX)
     if os.geteuid() == 0:
         os.chown(scratch, NOBODY, NOBODY)
     return scratch

@@ -319,6 +319,8 @@ _PATH_EVENTS = {
     "shutil.copyfile",
     "shutil.move",
 }
+#: the name every sandbox's scratch folder starts with
+SCRATCH_PREFIX = "lecture12-grade-"
 _WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_TRUNC
 
 
@@ -331,6 +333,8 @@ class Hook:
 
     def __init__(self, scratch: str, protected: tuple[str, ...]):
         self.scratch = os.path.realpath(scratch)
+        # every sandbox's scratch folder is a sibling named like this one: another student's is off limits
+        self.siblings = os.path.join(os.path.dirname(self.scratch), SCRATCH_PREFIX)
         self.protected = tuple(os.path.realpath(p) for p in protected)
         self.internal = False
         self.violations: list[tuple[str, str]] = []
@@ -373,7 +377,7 @@ class Hook:
                 self._refuse("error", f"{event} on {path}, outside the scratch folder")
         elif event in ("os.listdir", "os.scandir", "glob.glob"):
             path = self._path(args[0] if args else None)
-            if path is not None and any(self._inside(path, root) for root in self.protected):
+            if path is not None and self._protected(path):
                 self._refuse("tampered", f"listing {path}")
 
     def _open(self, raw, mode, flags) -> None:
@@ -385,5 +389,10 @@ class Hook:
         )
         if writing and not self._inside(path, self.scratch) and path != os.devnull:
             self._refuse("error", f"writing {path}, outside the scratch folder")
-        if not writing and (path.endswith(".ipynb") or any(self._inside(path, r) for r in self.protected)):
+        if not writing and (path.endswith(".ipynb") or self._protected(path)):
             self._refuse("tampered", f"reading {path}")
+
+    def _protected(self, path: str) -> bool:
+        if path.startswith(self.siblings) and not self._inside(path, self.scratch):
+            return True
+        return any(self._inside(path, root) for root in self.protected)
