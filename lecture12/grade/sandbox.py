@@ -261,6 +261,28 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view) :]
 
 
+#: on a busy machine the wall-clock limit stretches up to this factor while the child got little CPU
+STARVED_FACTOR = 3.0
+
+
+def _starved(pid: int, timeout: float, elapsed: float) -> bool:
+    """Tell whether the child used under half the limit in CPU time, and may still have more wall time.
+
+    The limit is wall-clock, but a child that a loaded machine starved of CPU is given up to
+    :data:`STARVED_FACTOR` times the limit, so that the same submission times out (or not) however busy
+    the machine is. An infinite loop keeps using CPU and still times out.
+    """
+    if elapsed >= STARVED_FACTOR * timeout:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+        cpu = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return False
+    return cpu < timeout / 2
+
+
 def run_job(job: Job, course, scratch: str) -> Outcome:
     """Fork a child that runs ``job`` (see the module docstring) and collect its report."""
     start = time.monotonic()
@@ -283,6 +305,9 @@ def run_job(job: Job, course, scratch: str) -> Outcome:
     try:
         while True:
             left = deadline - time.monotonic()
+            if left <= 0 and _starved(pid, job.timeout, time.monotonic() - start):
+                deadline += job.timeout / 4  # a busy machine, not the solution, used the time: wait on
+                continue
             if left <= 0:
                 timed_out = True
                 break
