@@ -5,7 +5,7 @@ their own copy of a chapter (the student edition, pulled by nbgitpuller), runs e
 kernel websocket, then drags the chapter's demo slider the way a hand does: a step every 50 ms for 2 s, then
 3 s of thought, for 60 s. A slider step is a comm ``update`` from the "browser" side, exactly what the
 ipywidgets front end sends; the round trip ends when the widget's new image (the ``Image`` model's update)
-arrives on the same websocket.
+arrives on the same websocket (``FigureView.value``, the PNG as a data URL).
 
 Measured, for N = 1, 5, 10, 20, 40 students at once (one hub, the same run):
 
@@ -117,7 +117,12 @@ class Student:
                     for c, s in new.items()
                     if s.get("_model_name") in ("FloatSliderModel", "IntSliderModel")
                 ]
-                images = [c for c, s in new.items() if s.get("_model_name") == "ImageModel"]
+                # the figure: lecture12's FigureView (an anywidget whose `value` is the PNG data URL)
+                images = [
+                    c
+                    for c, s in new.items()
+                    if s.get("_model_name") in ("AnyModel", "ImageModel") and "value" in s
+                ]
                 if sliders and images:
                     self.slider, self.image = sliders[0], images[0]
                     state = new[self.slider]
@@ -135,6 +140,7 @@ class Student:
                 message["header"]["msg_type"] == "comm_msg"
                 and message["content"]["comm_id"] == self.image
                 and message["content"]["data"].get("method") == "update"
+                and "value" in message["content"]["data"].get("state", {})
             ):
                 now = time.monotonic()
                 self.latencies.extend(1000 * (now - sent) for sent in pending)
