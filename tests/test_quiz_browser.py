@@ -18,7 +18,9 @@ from lecture12 import quiz
 
 pytestmark = pytest.mark.browser
 
-ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+ROOT = Path(__file__).resolve().parents[1]
+ARTIFACTS = ROOT / "test-artifacts"
+AXE = ROOT / "node_modules" / "axe-core" / "axe.min.js"  # npm ci installs it (package-lock.json)
 CHAPTER = 3
 
 # the focused element, described as a screen reader would name it
@@ -115,3 +117,18 @@ def test_the_quiz_is_operated_with_the_keyboard_and_announces_its_verdict(quiz_p
     assert f"Score: 1 of {len(bank.questions)}" in live.text_content()
     assert "Right!" in feedback.inner_text()
     page.locator(".lecture12-quiz").first.scroll_into_view_if_needed()
+
+
+def test_axe_finds_no_wcag_a_or_aa_violation_in_the_quiz(quiz_page):
+    if not AXE.exists():
+        pytest.skip(f"{AXE} is missing (npm ci)")
+    page = quiz_page
+    page.add_script_tag(path=str(AXE))
+    result = page.evaluate(
+        """async () => {
+      const r = await axe.run(document.querySelector('.lecture12-quiz'),
+        {runOnly: {type: 'tag', values: ['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa']}});
+      return r.violations.map(v => `${v.id} (${v.impact}): ${v.nodes.length} nodes, e.g. ${v.nodes[0].html}`);
+    }"""
+    )
+    assert result == [], result
