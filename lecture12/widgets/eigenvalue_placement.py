@@ -41,6 +41,7 @@ class EigenvaluePlacement(Scene):
     figsize = (7.2, 3.3)
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         self.plant = double_integrator()
         self._sampled: dict[float, object] = {}
         continuous, discrete = figure.subplots(1, 2)
@@ -78,6 +79,7 @@ class EigenvaluePlacement(Scene):
         return self._sampled[key]
 
     def update(self, *, Kp: float, Kd: float, T: float) -> str:
+        """Set the artists for these values and return the status line."""
         K = np.array([[Kp, Kd]])
         A_cl = closed_loop(self.plant.A, self.plant.B, K)
         sampled_plant = self._sampled_plant(T)
@@ -141,7 +143,7 @@ def _outside(values: np.ndarray, view) -> bool:
 
 
 def eigenvalue_placement() -> Interactive:
-    """The Chapter 5 interactive: ``lecture12.widgets.eigenvalue_placement()``."""
+    """Build the Chapter 5 interactive: ``lecture12.widgets.eigenvalue_placement()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(EigenvaluePlacement())

@@ -30,7 +30,7 @@ def _web(name: str) -> str:
 def scrubber_html(
     scene: Scene, values: dict[str, Any], *, parameter: str | None = None, sweep=None, dpi=None
 ) -> str:
-    """The scrubber over ``parameter`` (default: the scene's main parameter), the others at ``values``.
+    """Render the scrubber over ``parameter`` (default: the main parameter), the others at ``values``.
 
     Parameters
     ----------

@@ -41,6 +41,7 @@ class FeedbackCart(Scene):
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         trace, track = figure.subplots(2, 1, gridspec_kw={"height_ratios": [4, 1]})
         plots.trace_axes(trace, t_final=T_FINAL, ylim=VIEW, ylabel="position x(t)", target=TARGET)
         (self.other,) = trace.plot([], [], color="0.75", lw=1.5, label="with feedback flipped")
@@ -53,13 +54,14 @@ class FeedbackCart(Scene):
 
     @staticmethod
     def trajectory(disturbance: float, feedback: bool):
-        """The run shown for these settings (the tests recompute it the same way)."""
+        """Simulate the run shown for these settings (the tests recompute it the same way)."""
         policy = StateFeedback([[KP, KD]], x_e=[TARGET, 0.0]) if feedback else None
         return simulate(
             double_integrator(), X0, T_FINAL, policy=policy, disturbance=constant(disturbance), dt=DT
         )
 
     def update(self, *, disturbance: float, feedback: bool) -> str:
+        """Set the artists for these values and return the status line."""
         run = self.trajectory(disturbance, feedback)
         other = self.trajectory(disturbance, not feedback)
         self.line.set_data(run.t, run.position)
@@ -88,7 +90,7 @@ class FeedbackCart(Scene):
 
 
 def feedback_cart() -> Interactive:
-    """The Chapter 0 interactive: ``lecture12.widgets.feedback_cart()``."""
+    """Build the Chapter 0 interactive: ``lecture12.widgets.feedback_cart()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(FeedbackCart())

@@ -30,7 +30,7 @@ def _apply_pulse(t, x):
 
 @functools.cache
 def response(system: str) -> Trajectory:
-    """The run from rest under the input pulse, for ``system`` "single" or "double" (computed once)."""
+    """Simulate from rest under the input pulse, for ``system`` "single" or "double" (computed once)."""
     if system not in SYSTEMS:
         raise ValueError(f"system must be one of {sorted(SYSTEMS)}, got {system!r}")
     plant = SYSTEMS[system]()
@@ -52,6 +52,7 @@ class IntegratorPulse(Scene):
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         top, bottom = figure.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [1, 2.4]})
         plots.trace_axes(top, t_final=T_FINAL, ylim=(-0.2, 1.3), ylabel="input u(t)")
         top.set_xlabel("")
@@ -69,6 +70,7 @@ class IntegratorPulse(Scene):
         self.dynamic(self.input_line, self.other, self.velocity, self.position)
 
     def update(self, *, system: str) -> str:
+        """Set the artists for these values and return the status line."""
         run = response(system)
         other = response("double" if system == "single" else "single")
         self.input_line.set_data(run.t, run.u[:, 0])
@@ -91,7 +93,7 @@ class IntegratorPulse(Scene):
 
 
 def integrator_pulse() -> Interactive:
-    """The Chapter 1 interactive: ``lecture12.widgets.integrator_pulse()``."""
+    """Build the Chapter 1 interactive: ``lecture12.widgets.integrator_pulse()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(IntegratorPulse())

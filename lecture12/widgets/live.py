@@ -64,6 +64,7 @@ class BrowserAware:
     from_browser = False
 
     def set_state(self, sync_data):
+        """Apply a state sent by the front end, with ``from_browser`` true meanwhile."""
         self.from_browser = True
         try:
             super().set_state(sync_data)
@@ -92,7 +93,7 @@ class _ToggleButtons(BrowserAware, ipywidgets.ToggleButtons):
 
 
 def control_for(param: Param) -> ipywidgets.ValueWidget:
-    """The control for one declared parameter (the one place a declaration becomes a widget).
+    """Make the control for one declared parameter (the one place a declaration becomes a widget).
 
     Every control is reachable with Tab and operable from the keyboard (arrow keys on a slider, Space on
     a checkbox or a toggle button), with its label as its description.
@@ -306,7 +307,7 @@ class Interactive:
     # --- precomputed sweeps (slide decks) ---------------------------------------------------------------
 
     def sweep_values(self, parameter: str | None = None) -> list:
-        """The values of a parameter a scrubber shows, the others at the controls' values."""
+        """List the values of a parameter a scrubber shows, the others at the controls' values."""
         return self.scene.sweep_values(parameter or self.main_parameter, self.values)
 
     def frames(self, parameter: str | None = None, values=None) -> list[Frame]:
@@ -316,7 +317,7 @@ class Interactive:
         return frames
 
     def scrubber_html(self, parameter: str | None = None, values=None, *, dpi: float | None = None) -> str:
-        """A self-contained HTML player over precomputed frames (see ``widgets.export``), at ``dpi``."""
+        """Render a self-contained HTML player over precomputed frames (see ``widgets.export``) at ``dpi``."""
         page = export.scrubber_html(self.scene, self.values, parameter=parameter, sweep=values, dpi=dpi)
         self._figure_values = self.values
         return page

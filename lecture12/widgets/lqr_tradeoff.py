@@ -38,7 +38,7 @@ POLE_VIEW = ((-2.6, 0.6), (-2.6, 2.6))
 
 
 def weights(ratio: float) -> tuple[np.ndarray, np.ndarray]:
-    """The LQR weights for a Q/R ratio: ``Q = diag(ratio, 0)`` (the position error only), ``R = 1``."""
+    """Return the LQR weights for a Q/R ratio: ``Q = diag(ratio, 0)`` (the position error only), ``R = 1``."""
     return np.diag([ratio, 0.0]), np.eye(1)
 
 
@@ -51,6 +51,7 @@ class LQRTradeoff(Scene):
     figsize = (7.2, 3.6)
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         self.plant = double_integrator()
         grid = figure.add_gridspec(2, 2, width_ratios=[1.7, 1.0])
         position = figure.add_subplot(grid[0, 0])
@@ -84,6 +85,7 @@ class LQRTradeoff(Scene):
         self.dynamic(self.position_line, self.effort_line, self.pole_dots)
 
     def update(self, *, ratio: float) -> str:
+        """Set the artists for these values and return the status line."""
         Q, R = weights(ratio)
         K, _, eigenvalues = lqr(self.plant.A, self.plant.B, Q, R)
         trajectory = simulate(self.plant, X0, T_FINAL, policy=StateFeedback(K), dt=DT)
@@ -107,7 +109,7 @@ class LQRTradeoff(Scene):
 
 
 def lqr_tradeoff() -> Interactive:
-    """The Chapter 7 interactive: ``lecture12.widgets.lqr_tradeoff()``."""
+    """Build the Chapter 7 interactive: ``lecture12.widgets.lqr_tradeoff()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(LQRTradeoff())

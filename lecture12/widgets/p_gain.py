@@ -30,6 +30,7 @@ class PGain(Scene):
     params = {"k": slider("Gain k", 0.8, 0.1, 5.0, 0.1)}
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         ax = figure.add_subplot()
         plots.trace_axes(ax, t_final=T_FINAL, ylim=(-0.05, 1.05), ylabel="error x(t)", target=0.0)
         (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2, label=r"$x(t) = e^{-kt}\,x(0)$")
@@ -50,10 +51,11 @@ class PGain(Scene):
 
     @staticmethod
     def trajectory(k: float):
-        """The run shown for gain k (the tests recompute it the same way)."""
+        """Simulate the run shown for gain k (the tests recompute it the same way)."""
         return simulate(single_integrator(), [X0], T_FINAL, policy=[[k]], dt=DT)
 
     def update(self, *, k: float) -> str:
+        """Set the artists for these values and return the status line."""
         trajectory = self.trajectory(k)
         self.line.set_data(trajectory.t, trajectory.position)
         time_constant = 1.0 / k
@@ -68,7 +70,7 @@ class PGain(Scene):
 
 
 def p_gain() -> Interactive:
-    """The Chapter 2 interactive: ``lecture12.widgets.p_gain()``."""
+    """Build the Chapter 2 interactive: ``lecture12.widgets.p_gain()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(PGain())

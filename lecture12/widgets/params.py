@@ -67,6 +67,7 @@ class Param:
     readout: str | None = None
 
     def __post_init__(self):
+        """Check the declaration; a bad one raises ``ValueError`` naming the field."""
         if self.kind not in KINDS:
             raise ValueError(f"kind: expected one of {KINDS}, got {self.kind!r}")
         if not isinstance(self.label, str) or not self.label:
@@ -90,11 +91,11 @@ class Param:
                 raise ValueError(f"{self.label}: default {self.default!r} is not one of {values}")
 
     def position(self, value) -> float:
-        """Where ``value`` sits on the slider's track: the value itself, or its exponent on a log slider."""
+        """Return where ``value`` sits on the track: the value itself, or its exponent on a log slider."""
         return math.log(value, self.base) if self.kind == "log" else float(value)
 
     def format(self, value) -> str:
-        """The value as the figure's captions and text alternatives print it."""
+        """Format the value as the captions and text alternatives print it."""
         if self.kind == "bool":
             return "on" if value else "off"
         if self.kind == "choice":
@@ -105,40 +106,43 @@ class Param:
 
 
 def slider(label: str, default: float, min: float, max: float, step: float, **kwargs) -> Param:
-    """A float slider."""
+    """Declare a float slider."""
     return Param("float", float(default), label, min=min, max=max, step=step, **kwargs)
 
 
 def int_slider(label: str, default: int, min: int, max: int, step: int = 1) -> Param:
-    """An integer slider."""
+    """Declare an integer slider."""
     return Param("int", int(default), label, min=min, max=max, step=step)
 
 
 def log_slider(label: str, default: float, min: float, max: float, step: float, base: float = 10.0) -> Param:
-    """A slider over ``base ** exponent``; ``min``, ``max`` and ``step`` are exponents."""
+    """Declare a slider over ``base ** exponent``; ``min``, ``max`` and ``step`` are exponents."""
     return Param("log", float(default), label, min=min, max=max, step=step, base=base)
 
 
 def checkbox(label: str, default: bool) -> Param:
-    """An on/off switch."""
+    """Declare an on/off switch."""
     return Param("bool", bool(default), label)
 
 
 def choice(label: str, options, default) -> Param:
-    """One of a few options, given as ``(label, value)`` pairs."""
+    """Declare a choice of one of a few options, given as ``(label, value)`` pairs."""
     return Param("choice", default, label, options=tuple((str(text), value) for text, value in options))
 
 
 def quantize(value):
-    """A float rounded to 12 decimals and 12 significant digits: a slider's float arithmetic (``0.1 + 0.2``,
-    ``-0.5 + 10 * 0.05``) must not make two values of one step differ."""
+    """Round a float to 12 decimals and 12 significant digits.
+
+    A slider's float arithmetic (``0.1 + 0.2``, ``-0.5 + 10 * 0.05``) must not make two values of one step
+    differ.
+    """
     if isinstance(value, float) and math.isfinite(value):
         return float(f"{round(value, 12):.12g}") + 0.0  # + 0.0: no -0.0
     return value
 
 
 def value_grid(param: Param, count: int | None = None) -> list:
-    """The values a parameter can take, in order: every slider step, or ``count`` of them spread out.
+    """List the values a parameter can take, in order: every slider step, or ``count`` of them spread out.
 
     Both ends of a slider are always included and every value lies on its step grid, so it is a value the
     live slider can show. An on/off switch gives ``[False, True]``, a choice its options' values.
@@ -171,7 +175,7 @@ def value_grid(param: Param, count: int | None = None) -> list:
 
 
 def neighbours(param: Param, value, count: int) -> list:
-    """Up to ``count`` grid values on each side of ``value``, nearest first (for rendering ahead)."""
+    """List up to ``count`` grid values on each side of ``value``, nearest first (for rendering ahead)."""
     if count <= 0 or param.kind not in ("float", "int", "log"):
         return []
     grid = value_grid(param)

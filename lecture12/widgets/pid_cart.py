@@ -30,7 +30,7 @@ SETTLED = 0.02
 
 
 def loop_matrix(kp: float, kd: float, ki: float) -> np.ndarray:
-    """The closed-loop matrix the status classifies.
+    """Return the closed-loop matrix the status classifies.
 
     With ``ki = 0`` the integral never reaches the cart, so the loop is the PD loop ``[[0, 1], [-Kp, -Kd]]``
     on ``[x, xdot]``. Otherwise the integral ``I`` (``dI/dt = x``) is a third state and the loop is
@@ -45,7 +45,7 @@ def loop_matrix(kp: float, kd: float, ki: float) -> np.ndarray:
 
 
 def run(kp: float, kd: float, ki: float, wind: float):
-    """The cart under ``u = -Kp x - Kd xdot - Ki I`` with the wind as a constant push on the input."""
+    """Simulate the cart under ``u = -Kp x - Kd xdot - Ki I``, the wind a constant push on the input."""
     return simulate(
         double_integrator(),
         X0,
@@ -70,6 +70,7 @@ class PIDCart(Scene):
     }
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         ax = figure.add_subplot()
         plots.trace_axes(ax, t_final=T_FINAL, ylim=VIEW, ylabel="position x(t)", target=TARGET)
         (self.offset_line,) = ax.plot(
@@ -82,6 +83,7 @@ class PIDCart(Scene):
         self.dynamic(self.offset_line, self.without_integral, self.line)
 
     def update(self, *, kp: float, kd: float, ki: float, wind: float) -> str:
+        """Set the artists for these values and return the status line."""
         trajectory = run(kp, kd, ki, wind)
         self.line.set_data(trajectory.t, trajectory.position)
         offset = iss_offset(wind, kp)
@@ -133,7 +135,7 @@ class PIDCart(Scene):
 
 
 def pid_cart() -> Interactive:
-    """The Chapter 3 interactive: ``lecture12.widgets.pid_cart()``."""
+    """Build the Chapter 3 interactive: ``lecture12.widgets.pid_cart()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(PIDCart())

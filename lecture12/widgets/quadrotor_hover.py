@@ -54,6 +54,7 @@ class QuadrotorHover(Scene):
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         self.drone = PlanarQuadrotor()
         self.x_e, self.u_e = self.drone.hover
         self.A, self.B = linearize(self.drone.f, self.x_e, self.u_e)
@@ -106,12 +107,13 @@ class QuadrotorHover(Scene):
         )
 
     def initial_state(self, tilt: float) -> np.ndarray:
+        """Return the hover state tilted by ``tilt`` degrees."""
         x0 = self.x_e.copy()
         x0[2] = np.radians(tilt)
         return x0
 
     def fly(self, tilt: float):
-        """The nonlinear run and the linear prediction, both under the same gain, from the same tilt."""
+        """Fly the nonlinear drone and the linear prediction, under the same gain, from the same tilt."""
         x0 = self.initial_state(tilt)
         nonlinear = simulate(
             self.drone, x0, T_FINAL, policy=StateFeedback(self.K, self.x_e, self.u_e), dt=DT, bound=1e3
@@ -120,6 +122,7 @@ class QuadrotorHover(Scene):
         return nonlinear, linear
 
     def update(self, *, tilt: float) -> str:
+        """Set the artists for these values and return the status line."""
         nonlinear, linear = self.fly(tilt)
         below = np.flatnonzero(nonlinear.x[:, 1] < -HOVER_HEIGHT)
         crash = int(below[0]) if below.size else None
@@ -159,7 +162,7 @@ class QuadrotorHover(Scene):
 
 
 def _body(pose: np.ndarray) -> np.ndarray:
-    """The drone's arm as a segment through its centre, along the body axis (cos theta, sin theta)."""
+    """Return the drone's arm as a segment through its centre, along the body axis (cos, sin theta)."""
     x, z, theta = pose[0], pose[1], pose[2]
     arm = ARM * np.array([np.cos(theta), np.sin(theta)])
     return np.array([[x, z] - arm, [x, z] + arm])
@@ -171,7 +174,7 @@ def _leaves(x: np.ndarray, view) -> bool:
 
 
 def quadrotor_hover() -> Interactive:
-    """The Chapter 9 interactive: ``lecture12.widgets.quadrotor_hover()``."""
+    """Build the Chapter 9 interactive: ``lecture12.widgets.quadrotor_hover()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(QuadrotorHover())

@@ -48,6 +48,7 @@ class RiccatiStepper(Scene):
     figsize = (7.2, 3.4)
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         gains, state = figure.subplots(1, 2, width_ratios=[1.35, 1.0])
         (self.P_line,) = gains.plot(
             [], [], "o-", color=plots.COLORS["state"], ms=4, label=r"$P_t$ (cost-to-go)"
@@ -93,12 +94,13 @@ class RiccatiStepper(Scene):
         self._limits = None
 
     def sweep_values(self, parameter: str, values: dict) -> list:
-        """A scrubber over "steps back" stops at the horizon: further steps would repeat t = 0."""
+        """List the sweep; one over "steps back" stops at the horizon (further steps would repeat t = 0)."""
         if parameter == "steps":
             return [steps for steps in value_grid(self.params["steps"]) if steps <= int(values["N"])]
         return super().sweep_values(parameter, values)
 
     def update(self, *, N: int, Q: float, R: float, Qf: float, A: float, steps: int) -> str:
+        """Set the artists for these values and return the status line."""
         K, P = riccati_recursion(A, B, Q, R, Qf, N)
         K_inf, P_inf, _ = dlqr(A, B, Q, R)
         k_t, p_t = K[:, 0, 0], P[:, 0, 0]
@@ -138,9 +140,11 @@ class RiccatiStepper(Scene):
         return text
 
     def _set_limits(self, gain_top: float, state_top: float) -> None:
-        """The value axes, in coarse steps (1, 1.5, 2, 3, 5, 7.5 x 10^k): a redraw of the background only
-        when a curve outgrows them. The time axes are fixed for every horizon (set in ``build``), so moving
-        N only blits."""
+        """Set the value axes in coarse steps (1, 1.5, 2, 3, 5, 7.5 x 10^k).
+
+        The background is redrawn only when a curve outgrows them. The time axes are fixed for every
+        horizon (set in ``build``), so moving N only blits.
+        """
         state_limit = 1.1 if state_top <= 1.05 else _nice_ceiling(1.05 * state_top)
         limits = (_nice_ceiling(1.1 * gain_top), state_limit)
         if limits == self._limits:
@@ -158,7 +162,7 @@ def _step(s: int, N: int, k_t: np.ndarray, p_t: np.ndarray) -> str:
 
 
 def _nice_ceiling(value: float) -> float:
-    """The smallest of 1, 1.5, 2, 3, 5, 7.5 times a power of ten that is >= value."""
+    """Return the smallest of 1, 1.5, 2, 3, 5, 7.5 times a power of ten that is >= value."""
     power = 10.0 ** math.floor(math.log10(value))
     for factor in (1.0, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0):
         if factor * power >= value - 1e-12:
@@ -167,7 +171,7 @@ def _nice_ceiling(value: float) -> float:
 
 
 def riccati_stepper() -> Interactive:
-    """The Chapter 8 interactive: ``lecture12.widgets.riccati_stepper()``."""
+    """Build the Chapter 8 interactive: ``lecture12.widgets.riccati_stepper()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(RiccatiStepper())

@@ -54,6 +54,7 @@ class Scene:
     pure: ClassVar[bool] = True
 
     def __init_subclass__(cls, **kwargs):
+        """Check that a scene's main parameter is one of its params."""
         super().__init_subclass__(**kwargs)
         if cls.params and cls.main_parameter not in cls.params:
             raise TypeError(f"{cls.__name__}.main_parameter {cls.main_parameter!r} is not one of its params")
@@ -108,12 +109,12 @@ class Scene:
         return plots.png_bytes(self.figure)
 
     def describe(self, values: dict[str, Any], status: str) -> str:
-        """The figure's text alternative: what it shows, for which values, and what the status line says."""
+        """Write the text alternative: what the figure shows, for which values, what the status line says."""
         shown = ", ".join(f"{p.label} = {p.format(values[name])}" for name, p in self.params.items())
         return f"{self.title}, {shown}: {status}"
 
     def sweep_values(self, parameter: str, values: dict[str, Any]) -> list:
-        """The values of ``parameter`` a scrubber shows when the others are at ``values``.
+        """List the values of ``parameter`` a scrubber shows when the others are at ``values``.
 
         ``sweep_frames`` values on the slider's step grid (both ends included), plus the current one, so the
         scrubber opens on exactly the frame the live widget shows.
@@ -125,8 +126,11 @@ class Scene:
         return grid
 
     def frames(self, values: dict[str, Any], parameter: str | None = None, sweep=None) -> list[Frame]:
-        """A :class:`Frame` for each value of one parameter (default: the scene's sweep), the others at
-        ``values``. The artists are left as ``values`` draws them."""
+        """Render a :class:`Frame` for each value of one parameter, the others at ``values``.
+
+        The parameter defaults to the main one and the values to its sweep. The artists are left as
+        ``values`` draws them.
+        """
         parameter = parameter or self.main_parameter
         if parameter not in self.params:
             raise ValueError(f"parameter: expected one of {sorted(self.params)}, got {parameter!r}")

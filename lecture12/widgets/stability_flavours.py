@@ -37,13 +37,13 @@ def damped_loop(damping: float):
 
 
 def loop_matrix(damping: float):
-    """The closed-loop matrix ``[[0, 1], [-1, -c]]`` of ``xddot = -x - c xdot``."""
+    """Return the closed-loop matrix ``[[0, 1], [-1, -c]]`` of ``xddot = -x - c xdot``."""
     plant = double_integrator()
     return closed_loop(plant.A, plant.B, damped_loop(damping).K)
 
 
 def release(damping: float):
-    """The run from the nudge ``X0`` with damping c."""
+    """Simulate the release from the nudge ``X0`` with damping c."""
     return simulate(double_integrator(), X0, T_FINAL, policy=damped_loop(damping), dt=DT, bound=BOUND)
 
 
@@ -55,6 +55,7 @@ class StabilityFlavours(Scene):
     params = {"damping": slider("Damping", 0.60, -0.5, 2.0, 0.05, readout=".2f")}
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         ax = figure.add_subplot()
         plots.trace_axes(ax, t_final=T_FINAL, ylim=VIEW, ylabel="x(t)", target=0.0)
         handles = []
@@ -68,6 +69,7 @@ class StabilityFlavours(Scene):
         self.dynamic(self.line)
 
     def update(self, *, damping: float) -> str:
+        """Set the artists for these values and return the status line."""
         run = release(damping)
         self.line.set_data(run.t, run.position)
         stability = classify(loop_matrix(damping))
@@ -87,7 +89,7 @@ class StabilityFlavours(Scene):
 
 
 def stability_flavours() -> Interactive:
-    """The Chapter 4 interactive: ``lecture12.widgets.stability_flavours()``."""
+    """Build the Chapter 4 interactive: ``lecture12.widgets.stability_flavours()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(StabilityFlavours())

@@ -50,6 +50,7 @@ class TrackingWind(Scene):
     figsize = (7.2, 3.6)
 
     def build(self, figure) -> None:
+        """Draw the axes, the static curves and the artists that ``update`` moves."""
         self.plant = double_integrator()
         self.reference = sine(amplitude=AMPLITUDE, omega=OMEGA)
         track, error = figure.subplots(2, 1, sharex=True, height_ratios=[3, 2])
@@ -79,7 +80,7 @@ class TrackingWind(Scene):
         self.dynamic(self.cart_line, self.cart, self.offset_line, self.error_line)
 
     def run(self, wind: float, feedforward: bool):
-        """The closed-loop run shown for these settings (the tests recompute it independently)."""
+        """Simulate the closed loop shown for these settings (the tests recompute it independently)."""
         return simulate(
             self.plant,
             X0,
@@ -91,6 +92,7 @@ class TrackingWind(Scene):
         )
 
     def update(self, *, wind: float, feedforward: bool) -> str:
+        """Set the artists for these values and return the status line."""
         trajectory = self.run(wind, feedforward)
         t = trajectory.t
         error = trajectory.position - self.reference.sample(t)[:, 0]
@@ -120,7 +122,7 @@ def _signed(value: float) -> str:
 
 
 def tracking_wind() -> Interactive:
-    """The Chapter 6 interactive: ``lecture12.widgets.tracking_wind()``."""
+    """Build the Chapter 6 interactive: ``lecture12.widgets.tracking_wind()``."""
     from lecture12.widgets.live import Interactive  # the live view needs ipywidgets; the scene does not
 
     return Interactive(TrackingWind())
