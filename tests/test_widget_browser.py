@@ -8,7 +8,6 @@ and the status line follows. Skipped when /usr/bin/chromium is missing, except u
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import browser
@@ -41,12 +40,7 @@ def _notebook(folder: Path) -> None:
 
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
-    if not browser.chromium_available():
-        message = f"{browser.CHROMIUM} is missing (apt-get install chromium)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message)
-        pytest.skip(message)
-    playwright_api = pytest.importorskip("playwright.sync_api")
+    playwright_api = browser.playwright_or_skip()
     folder = tmp_path_factory.mktemp("widgets")
     _notebook(folder)
     with browser.LabServer(folder) as server, playwright_api.sync_playwright() as p:
