@@ -207,10 +207,34 @@ def benchmark_notebook(path: Path, names) -> list[dict]:
                 layout.append(
                     {"label": label, "probe": "img", "cell": cell, "widget": name, "control": control}
                 )
+    if "riccati_stepper" in names:
+        # the same-run reference for issue 11: the horizon slider as it was, its time axis following N
+        cells.append(nbformat.v4.new_code_cell(FOLLOWING_LIMITS_CELL))
+        control = ("N", "slider", 0)
+        row = {"label": "riccati_stepper[N]/before", "probe": "img", "cell": len(cells) - 1}
+        layout.append({**row, "widget": "riccati_stepper", "control": control, "reference": True})
     notebook = nbformat.v4.new_notebook(cells=cells)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nbformat.write(notebook, path)
     return layout
+
+
+#: chapter 8's widget before issue 11's fix: every step of N moved the time axis, so the background was
+#: redrawn instead of blitted
+FOLLOWING_LIMITS_CELL = """\
+from lecture12.widgets.live import Interactive
+from lecture12.widgets.riccati_stepper import RiccatiStepper
+
+class TimeAxisFollowsN(RiccatiStepper):
+    def update(self, **values):
+        status = super().update(**values)
+        for ax in self.axes:
+            if ax.get_xlim() != (-0.5, values["N"] + 0.5):
+                ax.set_xlim(-0.5, values["N"] + 0.5)
+                self.invalidate()
+        return status
+
+Interactive(TimeAxisFollowsN())"""
 
 
 def image_bytes(img) -> bytes:
@@ -293,7 +317,7 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                         drag = browser.fast_drag(page, handle, presses=presses)
                         browser.wait_idle(page)
                         record["drag"] = drag
-                        if kind == "img":
+                        if kind == "img" and not row.get("reference"):
                             record["drag"]["final_figure_ok"] = final_figure_matches(
                                 cell, widget_name, control_name
                             )
