@@ -14,8 +14,9 @@ How a notebook becomes a deck:
   the kernel for the scrubber of the cell's own value (``value.scrubber_html(dpi=150)``): a range input
   over frames of the widget's main parameter, precomputed by the widget's own ``update``. That replaces
   the widget.
-- A cell tagged ``quiz`` is rendered statically (question and choices); its answer and explanation,
-  from :func:`lecture12.quiz.answer_notes`, go into the speaker notes. Any other widget output is
+- A cell tagged ``quiz`` is rendered statically by :func:`lecture12.quiz.static_html` (the questions and
+  their lettered choices); the answers and explanations, from :func:`lecture12.quiz.answer_notes`, go
+  into the speaker notes. Any other widget output is
   rendered statically from the widget state, so the deck needs no ipywidgets JavaScript.
 - Solution cells show the function's signature with each solution region hidden, unless
   ``show_solutions=True``. The notebook still runs in full, so the checker cells after them show their

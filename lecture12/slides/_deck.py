@@ -73,10 +73,15 @@ def prepare(
 
     cells = []
     for cell, model in zip(notebook.cells, chapter.cells, strict=True):
+        quiz_number = quiz_chapter if quiz_chapter is not None else chapter.number
         if model.index in executed.scrubbers:
             cell.outputs = [new_output("display_data", data={"text/html": executed.scrubbers[model.index]})]
+        elif model.role is Role.QUIZ:
+            from lecture12 import quiz
+
+            cell.outputs = [new_output("display_data", data={"text/html": quiz.static_html(quiz_number)})]
         elif cell.cell_type == "code":
-            cell.outputs = _static_outputs(cell.outputs, executed, quiz=model.role is Role.QUIZ)
+            cell.outputs = _static_outputs(cell.outputs, executed, quiz=False)
         if model.role is Role.SOLUTION and not show_solutions:
             _hide_solution(cell, model)
         if model.role is Role.INSTRUCTOR:
@@ -85,9 +90,7 @@ def prepare(
         if model.role is Role.QUIZ:
             from lecture12 import quiz
 
-            notes = new_markdown_cell(
-                quiz.answer_notes(quiz_chapter if quiz_chapter is not None else chapter.number)
-            )
+            notes = new_markdown_cell(quiz.answer_notes(quiz_number))
             notes.metadata["slideshow"] = {"slide_type": "notes"}
             cells.append(notes)
     notebook.cells = cells
