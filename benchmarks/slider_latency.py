@@ -6,10 +6,11 @@ so only medians and ratios to a same-run reference mean anything):
 1. Slider latency in real Chromium + JupyterLab (``--browser``): for every chapter widget in
    ``lecture12.widgets.FACTORIES`` that exists, the time from the ``keydown`` on its main slider to the frame
    that paints the updated figure (method: ``tests/browser.py``, "latency probe"). References on the same
-   page: the FLOOR (a slider wired to an HTML label: the bare round trip) and the USUAL PATTERN
-   (``ipywidgets.interact`` redrawing a same-size figure through the inline backend). Also a fast drag:
-   many key presses 16 ms apart; it reports how many figures were painted, when the last one was and
-   whether it shows the final value.
+   page: the FLOOR (an ipywidgets slider wired to an HTML label: the bare round trip), the same floor on
+   the course's labelled slider (``floor/labelled``, ``lecture12.widgets.controls``, which the widgets use)
+   and the USUAL PATTERN (``ipywidgets.interact`` redrawing a same-size figure through the inline
+   backend). Also a fast drag: many key presses 16 ms apart; it reports how many figures were painted,
+   when the last one was and whether it shows the final value.
 2. Kernel side (``--kernel``): ``update(**params)`` and ``render()`` time of every widget over its slider.
 3. Headless course (``--headless``): every ``notebooks/NN_*.ipynb`` executed with nbclient, against the
    floor of executing a notebook that only imports ``lecture12``.
@@ -163,6 +164,15 @@ floor_label = W.HTML("k = 0.80")
 floor_slider.observe(lambda change: setattr(floor_label, "value", f"k = {change['new']:.2f}"), names="value")
 W.VBox([floor_slider, floor_label])"""
 
+# the same floor on the course's labelled slider (lecture12.widgets.controls, what the widgets use)
+LABELLED_FLOOR_CELL = """\
+from lecture12.widgets.controls import Slider
+labelled_slider = Slider(value=0.8, min=0.1, max=5.0, step=0.1, description="labelled k")
+labelled_label = W.HTML("k = 0.80")
+show = lambda change: setattr(labelled_label, "value", f"k = {change['new']:.2f}")  # noqa: E731
+labelled_slider.observe(show, names="value")
+W.VBox([labelled_slider, labelled_label])"""
+
 INTERACT_CELL = f"""\
 t = np.linspace(0, 5, 251)
 def show(k=0.8):
@@ -188,11 +198,14 @@ def benchmark_notebook(path: Path, names) -> list[dict]:
             "import numpy as np\nfrom lecture12 import widgets"
         ),
         nbformat.v4.new_code_cell(FLOOR_CELL),
+        nbformat.v4.new_code_cell(LABELLED_FLOOR_CELL),
         nbformat.v4.new_code_cell(INTERACT_CELL),
     ]
+    floor = ("k", "slider", 0)
     layout = [
-        {"label": "floor", "probe": "text", "cell": 1, "widget": None, "control": ("k", "slider", 0)},
-        {"label": "interact", "probe": "newimg", "cell": 2, "widget": None, "control": ("k", "slider", 0)},
+        {"label": "floor", "probe": "text", "cell": 1, "widget": None, "control": floor},
+        {"label": "floor/labelled", "probe": "text", "cell": 2, "widget": None, "control": floor},
+        {"label": "interact", "probe": "newimg", "cell": 3, "widget": None, "control": floor},
     ]
     for name in names:
         controls = benchmark_controls(getattr(widgets, name)())
@@ -284,7 +297,7 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
                     output = cell.locator(watched).first.element_handle()
                     browser.install_probe(page, output, kind)
                     if control_kind == "slider":
-                        handle = cell.locator(".noUi-handle").nth(control_index)
+                        handle = cell.locator(browser.SLIDER_HANDLES).nth(control_index)
                         act = browser.slider_keys(page, handle)
                     elif control_kind == "toggle":
                         group = cell.locator(".widget-toggle-buttons").nth(control_index)
@@ -352,7 +365,7 @@ def final_figure_matches(cell, name: str, moved: str) -> bool:
 
     widget = getattr(widgets, name)()
     sliders = [n for n, param in widget.scene.params.items() if param.kind in SLIDER_KINDS]
-    handles = cell.locator(".noUi-handle")
+    handles = cell.locator(browser.SLIDER_HANDLES)
     page_values = {}
     for index, slider_name in enumerate(sliders):
         param = widget.scene.params[slider_name]

@@ -93,7 +93,7 @@ def check_notebook(page, server, path: Path) -> None:
     image = cell.locator("img.widget-image").first
     before_src = image.get_attribute("src")
     before_png = image.screenshot(path=str(ARTIFACTS / f"{path.stem}-demo-before.png"))
-    handle = cell.locator(".noUi-handle").first if kind == "slider" else None
+    handle = cell.locator(browser.SLIDER_HANDLES).first if kind == "slider" else None
     state = browser.slider_state(handle) if handle else None
     for _ in range(3 if kind == "slider" else 1):
         act()

@@ -89,7 +89,8 @@ def test_keyboard_alt_text_and_live_status(page, index):
     assert alt and text and alt.endswith(text.strip()), (alt, text)
 
     # Tab walks through the widget's controls in order; each shows a focus ring
-    controls = cell.locator(".noUi-handle, .widget-toggle-buttons button, .widget-checkbox input")
+    toggles = ".widget-toggle-buttons button, .widget-checkbox input"
+    controls = cell.locator(f"{browser.SLIDER_HANDLES}, {toggles}")
     count = controls.count()
     assert count >= 1
     widget = cell.locator(".lecture12-interactive").element_handle()
@@ -109,7 +110,7 @@ def test_keyboard_alt_text_and_live_status(page, index):
     first = controls.first
     first.focus()
     src = image.get_attribute("src")
-    if "noUi-handle" in (first.get_attribute("class") or ""):
+    if first.evaluate("(e, sliders) => e.matches(sliders)", browser.SLIDER_HANDLES):
         state = browser.slider_state(first)
         page.keyboard.press("ArrowLeft" if state["now"] >= state["max"] else "ArrowRight")
     else:

@@ -12,7 +12,7 @@ import pytest
 from widget_helpers import Counter, from_browser, make, pixels, settle, sliders
 
 from lecture12 import plots, widgets
-from lecture12.widgets import FACTORIES
+from lecture12.widgets import FACTORIES, controls
 from lecture12.widgets.live import control_for
 from lecture12.widgets.params import checkbox, choice, int_slider, log_slider, neighbours, slider
 
@@ -150,13 +150,13 @@ def test_png_bytes_is_lossless():
 
 def test_control_for_makes_each_kind_of_control_from_its_declaration():
     made = control_for(slider("Gain k", 0.8, 0.1, 5.0, 0.1, readout=".2f"))
-    assert isinstance(made, ipywidgets.FloatSlider)
+    assert isinstance(made, controls.Slider)  # labelled: ipywidgets' own slider has no accessible name
     assert (made.value, made.min, made.max, made.step) == (0.8, 0.1, 5.0, 0.1)
     assert made.description == "Gain k" and made.readout_format == ".2f"
     made = control_for(int_slider("horizon N", 10, 1, 30))
-    assert isinstance(made, ipywidgets.IntSlider) and (made.value, made.min, made.max) == (10, 1, 30)
+    assert isinstance(made, controls.IntSlider) and (made.value, made.min, made.max) == (10, 1, 30)
     made = control_for(log_slider("Q/R ratio", 2.0, -2.0, 2.0, 0.05))
-    assert isinstance(made, ipywidgets.FloatLogSlider)
+    assert isinstance(made, controls.LogSlider)
     assert (made.base, made.min, made.max) == (10.0, -2.0, 2.0) and made.value == pytest.approx(2.0)
     made = control_for(checkbox("feedback on", True))
     assert isinstance(made, ipywidgets.Checkbox) and made.value is True and made.description == "feedback on"

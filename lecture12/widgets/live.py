@@ -33,7 +33,7 @@ import anywidget
 import ipywidgets
 import traitlets
 
-from lecture12.widgets import export
+from lecture12.widgets import controls, export
 from lecture12.widgets.params import Param, neighbours, quantize
 from lecture12.widgets.scene import Frame, Scene
 
@@ -72,15 +72,16 @@ class BrowserAware:
             self.from_browser = False
 
 
-class _FloatSlider(BrowserAware, ipywidgets.FloatSlider):
+# the course's labelled sliders: ipywidgets' own have no accessible name (issue 12, WCAG 4.1.2)
+class _FloatSlider(BrowserAware, controls.Slider):
     pass
 
 
-class _IntSlider(BrowserAware, ipywidgets.IntSlider):
+class _IntSlider(BrowserAware, controls.IntSlider):
     pass
 
 
-class _FloatLogSlider(BrowserAware, ipywidgets.FloatLogSlider):
+class _FloatLogSlider(BrowserAware, controls.LogSlider):
     pass
 
 
@@ -101,6 +102,7 @@ def control_for(param: Param) -> ipywidgets.ValueWidget:
     style = {"description_width": "initial"}
     common = {"value": param.default, "description": param.label, "style": style}
     if param.kind in ("float", "int", "log"):
+        del common["style"]  # a labelled slider lays out its own label
         common.update(min=param.min, max=param.max, step=param.step)
         if param.readout:
             common["readout_format"] = param.readout
