@@ -67,8 +67,8 @@ class EigenvaluePlacement(Scene):
             discrete, color=plots.COLORS["second"], label="eigenvalues of Ad − Bd K"
         )
         self.dynamic(self.poles, self.ideal, self.sampled)
-        continuous.legend(loc="lower left", fontsize=8)
-        discrete.legend(loc="lower left", fontsize=8)
+        continuous.legend(loc="lower left", fontsize=plots.SMALL_FONT)
+        discrete.legend(loc="lower left", fontsize=plots.SMALL_FONT)
         self.axes = (continuous, discrete)
 
     def _sampled_plant(self, T: float):

@@ -44,7 +44,9 @@ class FeedbackCart(Scene):
         """Draw the axes, the static curves and the artists that ``update`` moves."""
         trace, track = figure.subplots(2, 1, gridspec_kw={"height_ratios": [4, 1]})
         plots.trace_axes(trace, t_final=T_FINAL, ylim=VIEW, ylabel="position x(t)", target=TARGET)
-        (self.other,) = trace.plot([], [], color="0.75", lw=1.5, label="with feedback flipped")
+        (self.other,) = trace.plot(
+            [], [], color=plots.COLORS["reference"], lw=1.5, label="with feedback flipped"
+        )
         (self.line,) = trace.plot([], [], color=plots.COLORS["state"], lw=2.2, label="cart position")
         plots.legend_above(trace)
         self.cart = plots.cart_track(track, xlim=VIEW, target=TARGET)

@@ -58,15 +58,19 @@ class IntegratorPulse(Scene):
         top.set_xlabel("")
         plots.trace_axes(bottom, t_final=T_FINAL, ylim=X_VIEW, ylabel="state")
         top.axvspan(PULSE.start, PULSE.stop, color="0.93", zorder=0)
-        top.text((PULSE.start + PULSE.stop) / 2, 1.05, "pulse", ha="center", va="bottom", fontsize=8)
+        top.text(
+            (PULSE.start + PULSE.stop) / 2, 1.05, "pulse", ha="center", va="bottom", fontsize=plots.SMALL_FONT
+        )
         bottom.axvspan(PULSE.start, PULSE.stop, color="0.93", zorder=0)
         (self.input_line,) = top.plot([], [], color=plots.COLORS["input"], lw=2, drawstyle="steps-post")
-        (self.other,) = bottom.plot([], [], color="0.75", lw=1.5, label="x(t), the other integrator")
+        (self.other,) = bottom.plot(
+            [], [], color=plots.COLORS["reference"], lw=1.5, label="x(t), the other integrator"
+        )
         (self.velocity,) = bottom.plot(
             [], [], color=plots.COLORS["second"], lw=1.3, ls="--", label="velocity ẋ(t), double only"
         )
         (self.position,) = bottom.plot([], [], color=plots.COLORS["state"], lw=2.2, label="position x(t)")
-        plots.legend_above(bottom, bbox_to_anchor=(0.0, 0.98), fontsize=8)
+        plots.legend_above(bottom, bbox_to_anchor=(0.0, 0.98))
         self.dynamic(self.input_line, self.other, self.velocity, self.position)
 
     def update(self, *, system: str) -> str:

@@ -82,7 +82,7 @@ class LQRTradeoff(Scene):
         )
         poles.plot(locus.real, locus.imag, ".", color="0.6", ms=3)
         self.pole_dots = plots.pole_markers(poles, color=plots.COLORS["state"])
-        poles.set_title("poles of A − BK*\n(grey: over the whole range)", fontsize=9)
+        poles.set_title("poles of A − BK*\n(grey: over the whole range)", fontsize=plots.SMALL_FONT)
         self.dynamic(self.position_line, self.effort_line, self.pole_dots)
 
     def update(self, *, ratio: float) -> str:

@@ -77,7 +77,9 @@ class PIDCart(Scene):
             [0.0, T_FINAL], [np.nan, np.nan], color=plots.COLORS["marginal"], ls=":", lw=1.5,
             label="wind / Kp (the P/PD offset)",
         )  # fmt: skip
-        (self.without_integral,) = ax.plot([], [], color="0.75", lw=1.5, label="same gains, Ki = 0")
+        (self.without_integral,) = ax.plot(
+            [], [], color=plots.COLORS["reference"], lw=1.5, label="same gains, Ki = 0"
+        )
         (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2, label="cart position")
         plots.legend_above(ax)
         self.dynamic(self.offset_line, self.without_integral, self.line)

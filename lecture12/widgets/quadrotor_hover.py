@@ -84,7 +84,9 @@ class QuadrotorHover(Scene):
 
         path.axhspan(PATH_VIEW[1][0] - 1, -HOVER_HEIGHT, color="#e9dcc9", zorder=0)
         path.axhline(-HOVER_HEIGHT, color="#8b6d4a", lw=1.5)
-        path.text(PATH_VIEW[0][0] + 0.08, -HOVER_HEIGHT - 0.17, "ground", fontsize=8, color="#6b4f2f")
+        path.text(
+            PATH_VIEW[0][0] + 0.08, -HOVER_HEIGHT - 0.17, "ground", fontsize=plots.SMALL_FONT, color="#6b4f2f"
+        )
         path.plot([0], [0], "+", color=plots.COLORS["target"], ms=12, mew=1.5)
         (self.path_nonlinear,) = path.plot([], [], color=plots.COLORS["state"], lw=2)
         (self.path_linear,) = path.plot([], [], "--", color=plots.COLORS["prediction"], lw=2)
@@ -96,7 +98,7 @@ class QuadrotorHover(Scene):
         path.set_aspect("equal", adjustable="box")
         path.set_xlabel("x [m]")
         path.set_ylabel("z [m] (0 = hover)")
-        figure.legend(loc="outside upper center", ncol=3, fontsize=8, frameon=False)
+        figure.legend(loc="outside upper center", ncol=3, fontsize=plots.SMALL_FONT, frameon=False)
         self.dynamic(
             self.theta_nonlinear,
             self.theta_linear,

@@ -61,13 +61,13 @@ class RiccatiStepper(Scene):
 
         state.axhline(0.0, color=plots.COLORS["target"], lw=0.8)
         (self.x_line,) = state.plot(
-            [], [], "o-", color=plots.COLORS["state"], ms=3, label=r"$u_t = -K_t\,x_t$"
+            [], [], "^-", color=plots.COLORS["state"], ms=3, label=r"$u_t = -K_t\,x_t$"
         )
         (self.x_steady,) = state.plot([], [], "--", color="0.5", lw=1.2, label=r"$u_t = -K_\infty x_t$")
         state.set_xlabel("time step t")
         state.set_ylabel(r"$x_t$ from $x_0 = 1$")
         # one legend above both plots: blitted lines would be drawn over a legend inside the axes
-        figure.legend(loc="outside upper center", ncol=6, fontsize=8, frameon=False)
+        figure.legend(loc="outside upper center", ncol=3, fontsize=plots.SMALL_FONT, frameon=False)
         # past the horizon: shaded, so a short N reads as short on the fixed time axis
         self.beyond = [
             ax.add_patch(

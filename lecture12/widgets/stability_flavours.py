@@ -29,6 +29,8 @@ REFERENCES = (
     (0.0, "c = 0: stable only", "marginal"),
     (2.0, "c = 2: exponentially stable", "input"),
 )
+#: and their line styles: the flavours differ by more than colour (issue 12)
+REFERENCE_STYLES = ("-.", ":", "--")
 
 
 def damped_loop(damping: float):
@@ -59,10 +61,10 @@ class StabilityFlavours(Scene):
         ax = figure.add_subplot()
         plots.trace_axes(ax, t_final=T_FINAL, ylim=VIEW, ylabel="x(t)", target=0.0)
         handles = []
-        for damping, label, color in REFERENCES:
+        for (damping, label, color), style in zip(REFERENCES, REFERENCE_STYLES, strict=True):
             reference = release(damping)
             handles += ax.plot(
-                reference.t, reference.position, color=plots.COLORS[color], lw=1.2, alpha=0.4, label=label
+                reference.t, reference.position, color=plots.COLORS[color], ls=style, lw=1.2, label=label
             )
         (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2.2, label="your damping")
         plots.legend_above(ax, handles=[*handles, self.line])

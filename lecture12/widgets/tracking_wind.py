@@ -75,7 +75,12 @@ class TrackingWind(Scene):
         # one legend above the plots: the blitted curves would be drawn over a legend inside the axes
         handles = [*track.get_lines()[:2], self.error_line, self.offset_line, window]
         track.legend(
-            handles=handles, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=5, fontsize=8, frameon=False
+            handles=handles,
+            loc="lower center",
+            bbox_to_anchor=(0.5, 1.0),
+            ncol=3,
+            fontsize=plots.SMALL_FONT,
+            frameon=False,
         )
         self.dynamic(self.cart_line, self.cart, self.offset_line, self.error_line)
 
