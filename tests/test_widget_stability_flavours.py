@@ -53,7 +53,9 @@ def test_stability_flavours_extremes():
 def test_stability_flavours_reference_curves_and_render():
     widget = make("stability_flavours")
     module = module_of(widget)
-    faint = [line for line in widget.figure.axes[0].get_lines() if line.get_alpha()]
+    # the reference curves: drawn before "your damping", in their own line styles (not faint any more)
+    faint = [line for line in widget.figure.axes[0].get_lines() if line.get_linestyle() in ("-.", ":", "--")]
+    faint = [line for line in faint if line.get_label() != "target"]
     assert [label for _, label, _ in module.REFERENCES] == [line.get_label() for line in faint]
     for line, (c, _, _) in zip(faint, module.REFERENCES, strict=True):
         t, x = line_xy(line)
