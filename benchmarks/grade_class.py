@@ -77,7 +77,7 @@ def build_class(folder: Path, students: int, seed: int = 12) -> dict[str, int]:
     return counts
 
 
-def _nbgrader(course: Path, *args: str) -> None:
+def _nbgrader(course: Path, *args: str, check: bool = True) -> None:
     path = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg", PATH=path)
     subprocess.run(
@@ -110,7 +110,8 @@ def nbgrader_run(class_dir: Path, work: Path, students: list[str], chapters: lis
                 notebooks += 1
     start = time.perf_counter()
     for number in chapters:
-        _nbgrader(course, "autograde", paths[number].stem, "--create", "--force")
+        # exits 1 when a submission broke its kernel (sys.exit, os._exit): those count as graded too
+        _nbgrader(course, "autograde", paths[number].stem, "--create", "--force", check=False)
     return time.perf_counter() - start, notebooks
 
 
