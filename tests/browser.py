@@ -235,6 +235,28 @@ def run_all_cells(page, *, timeout: float = 240.0) -> None:
     wait_idle(page, timeout=timeout)
 
 
+_UNEXECUTED = """() => window.jupyterapp.shell.currentWidget.content.widgets
+  .map((cell, index) => [cell, index])
+  .filter(([cell]) => cell.model.type === 'code' && !cell.model.executionCount)
+  .map(([, index]) => index)"""
+
+
+def wait_all_executed(page, *, timeout: float = 240.0) -> list[int]:
+    """Wait until every code cell has an execution count; return the indices of those that still have none.
+
+    After a cell fails, JupyterLab clears the ``[*]`` of the cells still queued behind it (even when Run All
+    goes on past a ``raises-exception`` cell), so an idle kernel with no ``[*]`` does not yet mean that they
+    have run: this waits for the counts themselves.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        missing = page.evaluate(_UNEXECUTED)
+        if not missing or time.monotonic() > deadline:
+            wait_idle(page, timeout=max(10.0, deadline - time.monotonic()))
+            return page.evaluate(_UNEXECUTED)
+        page.wait_for_timeout(200)
+
+
 def errors_on_page(page) -> list[str]:
     """Texts of error outputs and of stderr outputs that carry a traceback."""
     return page.evaluate(

@@ -52,6 +52,8 @@ def test_run_all_in_the_student_edition_reaches_every_cell(lab, number):
     try:
         browser.open_notebook(page, server, name)
         browser.run_all_cells(page)
+        # Run All stopping at a check cell would leave the cells after it without a count for good
+        browser.wait_all_executed(page, timeout=180)
         cells = page.evaluate(_CELLS)
         assert len(cells) == len(chapter.cells)
         code = [i for i, cell in enumerate(cells) if cell["type"] == "code"]
