@@ -160,6 +160,19 @@ needs_class = pytest.mark.skipif(
 )
 
 
+@needs_class
+def test_an_idle_server_is_culled():  # runs before the class hub below (same demo names)
+    with hub_helpers.Hub(1, cull_idle=10, extra=["--cull-every=5"]) as small:
+        small.start_server("student1")
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if not small.api("users/student1").get("servers"):
+                break
+            time.sleep(2)
+        assert not small.api("users/student1").get("servers"), "the idle server was not culled in 120 s"
+        assert "idle-culler" in small.hub_log() and "Culling server" in small.hub_log()
+
+
 @pytest.fixture(scope="module")
 def hub():
     if IS_ROOT and not hub_helpers.hub_env_ready() and os.environ.get("CI") == "true":
@@ -296,16 +309,3 @@ def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
     assert hub_helpers.still_running(before, uids) == []
     with pytest.raises(urllib.error.URLError):
         urllib.request.urlopen(hub.url, timeout=5)
-
-
-@needs_class
-def test_an_idle_server_is_culled():
-    with hub_helpers.Hub(1, cull_idle=10, extra=["--cull-every=5"]) as small:
-        small.start_server("student1")
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            if not small.api("users/student1").get("servers"):
-                break
-            time.sleep(2)
-        assert not small.api("users/student1").get("servers"), "the idle server was not culled in 120 s"
-        assert "idle-culler" in small.hub_log() and "Culling server" in small.hub_log()
