@@ -17,6 +17,7 @@ import socket
 import stat
 import subprocess
 import sys
+import time
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -157,6 +158,19 @@ needs_class = pytest.mark.skipif(
     not (IS_ROOT and hub_helpers.hub_env_ready()),
     reason="needs root (to make the students' Unix users) and `make hub-env` (the students' venv)",
 )
+
+
+@needs_class
+def test_an_idle_server_is_culled():  # runs before the class hub below (same demo names)
+    with hub_helpers.Hub(1, cull_idle=10, extra=["--cull-every=5"]) as small:
+        small.start_server("student1")
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if not small.api("users/student1").get("servers"):
+                break
+            time.sleep(2)
+        assert not small.api("users/student1").get("servers"), "the idle server was not culled in 120 s"
+        assert "idle-culler" in small.hub_log() and "Culling server" in small.hub_log()
 
 
 @pytest.fixture(scope="module")
