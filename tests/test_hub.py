@@ -238,7 +238,7 @@ def test_two_students_run_chapter_3_of_their_own_copy_through_the_proxy(hub):
                         "NotImplementedError" in e or "not implemented yet" in e
                         for e in browser.errors_on_page(page)
                     )  # the student edition's stubs are the only errors allowed
-                    output = page.locator(".jp-OutputArea-output:has(.noUi-handle)").first
+                    output = page.locator(f".jp-OutputArea-output:has({browser.SLIDER_HANDLES})").first
                     output.scroll_into_view_if_needed()
                     browser.install_probe(page, output.element_handle(), "img")
                     kind, act = browser.keyboard_actuator(page, output)
