@@ -81,7 +81,7 @@ def _nbgrader(course: Path, *args: str, check: bool = True) -> None:
     path = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg", PATH=path)
     subprocess.run(
-        [sys.executable, "-m", "nbgrader", *args], cwd=course, env=env, check=True, capture_output=True
+        [sys.executable, "-m", "nbgrader", *args], cwd=course, env=env, check=check, capture_output=True
     )
 
 
