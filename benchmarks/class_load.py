@@ -112,16 +112,20 @@ class Student:
             await self.kernel.execute(source)  # stubs of the exercises raise; a student's Run All goes on
             if self.slider is None and "widgets." in source:
                 new = {cid: s for cid, s in self.kernel.comms.items() if cid not in before}
+                # the demo's slider: the labelled slider (an anywidget with min/max/step), or ipywidgets'
                 sliders = [
                     c
                     for c, s in new.items()
                     if s.get("_model_name") in ("FloatSliderModel", "IntSliderModel")
+                    or (s.get("_model_name") == "AnyModel" and {"min", "max", "step", "value"} <= s.keys())
                 ]
-                # the figure: lecture12's FigureView (an anywidget whose `value` is the PNG data URL)
+                # the figure: lecture12's FigureView, an anywidget whose `value` is the PNG data URL (empty
+                # when the comm opens: the first image comes in an update) beside its `alt` and `status`
                 images = [
                     c
                     for c, s in new.items()
-                    if s.get("_model_name") in ("AnyModel", "ImageModel") and "value" in s
+                    if s.get("_model_name") == "ImageModel"
+                    or (s.get("_model_name") == "AnyModel" and {"value", "alt", "status"} <= s.keys())
                 ]
                 if sliders and images:
                     self.slider, self.image = sliders[0], images[0]
