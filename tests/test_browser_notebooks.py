@@ -7,12 +7,13 @@ Skipped when /usr/bin/chromium is missing, except under ``CI=true``, where that 
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
 import browser
 import pytest
+
+from lecture12.chapter import Role, read_chapter
 
 pytestmark = pytest.mark.browser
 
@@ -25,19 +26,13 @@ ARTIFACTS = ROOT / "test-artifacts"
 
 
 def demo_cells(path: Path) -> list[int]:
-    """Indices of the cells tagged ``demo``."""
-    cells = json.loads(path.read_text())["cells"]
-    return [i for i, cell in enumerate(cells) if "demo" in cell.get("metadata", {}).get("tags", [])]
+    """Indices of the chapter's demo cells, as the chapter model reads them."""
+    return [cell.index for cell in read_chapter(path).cells_with(Role.DEMO)]
 
 
 @pytest.fixture(scope="module")
 def lab():
-    if not browser.chromium_available():
-        message = f"{browser.CHROMIUM} is missing (apt-get install chromium)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message)
-        pytest.skip(message)
-    playwright_api = pytest.importorskip("playwright.sync_api")
+    playwright_api = browser.playwright_or_skip()
     with browser.LabServer(NOTEBOOK_DIR) as server, playwright_api.sync_playwright() as p:
         chromium = browser.launch_chromium(p)
         try:

@@ -221,9 +221,7 @@ def _open_chapter_3(chromium, hub, name: str):
 
 @needs_class
 def test_two_students_run_chapter_3_of_their_own_copy_through_the_proxy(hub):
-    if not browser.chromium_available():
-        pytest.fail(f"{browser.CHROMIUM} is missing") if os.environ.get("CI") == "true" else pytest.skip()
-    sync_api = pytest.importorskip("playwright.sync_api")
+    sync_api = browser.playwright_or_skip()
     artifacts = ROOT / "test-artifacts"
     artifacts.mkdir(exist_ok=True)
     with sync_api.sync_playwright() as p:

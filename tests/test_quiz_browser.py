@@ -7,7 +7,6 @@ Skipped when /usr/bin/chromium is missing, except under ``CI=true``, where that 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import browser
@@ -35,12 +34,7 @@ _FOCUSED = """() => {
 
 @pytest.fixture(scope="module")
 def quiz_page(tmp_path_factory):
-    if not browser.chromium_available():
-        message = f"{browser.CHROMIUM} is missing (apt-get install chromium)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message)
-        pytest.skip(message)
-    playwright_api = pytest.importorskip("playwright.sync_api")
+    playwright_api = browser.playwright_or_skip()
     folder = tmp_path_factory.mktemp("quiz-notebook")
     notebook = nbformat.v4.new_notebook(
         cells=[

@@ -5,7 +5,6 @@ Skipped when /usr/bin/chromium is missing, except under CI=true, where that is a
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import browser
@@ -21,12 +20,7 @@ ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
 
 @pytest.fixture(scope="module")
 def chromium():
-    if not browser.chromium_available():
-        message = f"{browser.CHROMIUM} is missing (apt-get install chromium)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{message}; CI must run the browser tests")
-        pytest.skip(message)
-    sync_api = pytest.importorskip("playwright.sync_api")
+    sync_api = browser.playwright_or_skip()
     with sync_api.sync_playwright() as playwright:
         chromium = browser.launch_chromium(playwright)
         yield chromium
