@@ -143,17 +143,21 @@ class Hub:
 
     # --- the REST API, as the scripts service ------------------------------------------------------
 
-    def api(self, path: str, method: str = "GET", body=None, *, token: str | None = None, timeout=30):
+    @staticmethod
+    def _json_request(url: str, token: str, method: str, body, timeout: float):
         data = json.dumps(body).encode() if body is not None else None
         request = urllib.request.Request(
-            f"{self.url}/hub/api/{path}",
+            url,
             data=data,
             method=method,
-            headers={"Authorization": f"token {token or self.token}", "Content-Type": "application/json"},
+            headers={"Authorization": f"token {token}", "Content-Type": "application/json"},
         )
         with urllib.request.urlopen(request, timeout=timeout) as response:
             text = response.read()
         return json.loads(text) if text else None
+
+    def api(self, path: str, method: str = "GET", body=None, *, token: str | None = None, timeout=30):
+        return self._json_request(f"{self.url}/hub/api/{path}", token or self.token, method, body, timeout)
 
     def start_server(self, name: str, timeout: float = 240.0) -> float:
         """Start ``name``'s server through the API and wait until it is ready; returns the seconds it took."""
@@ -181,16 +185,7 @@ class Hub:
         return reply["token"]
 
     def server_api(self, name: str, path: str, token: str, method: str = "GET", body=None):
-        data = json.dumps(body).encode() if body is not None else None
-        request = urllib.request.Request(
-            f"{self.url}/user/{name}/api/{path}",
-            data=data,
-            method=method,
-            headers={"Authorization": f"token {token}", "Content-Type": "application/json"},
-        )
-        with urllib.request.urlopen(request, timeout=60) as response:
-            text = response.read()
-        return json.loads(text) if text else None
+        return self._json_request(f"{self.url}/user/{name}/api/{path}", token, method, body, 60)
 
     # --- a browser-free login --------------------------------------------------------------------
 
@@ -214,13 +209,18 @@ class Hub:
 
 
 def _processes() -> dict[int, tuple[int, int, str]]:
-    """Every process: pid -> (parent pid, uid, command line)."""
+    """Every live process: pid -> (parent pid, uid, command line).
+
+    Zombies (state Z) are left out: they have exited, and only their exit status waits for a reaper.
+    """
     table = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
         try:
             fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            if fields[0] == "Z":
+                continue
             cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
             table[int(entry.name)] = (int(fields[1]), entry.stat().st_uid, cmdline)
         except (OSError, IndexError, ValueError):
