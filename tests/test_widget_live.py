@@ -98,6 +98,34 @@ def test_the_next_slider_step_is_rendered_ahead():
     assert widget.scene.line.get_ydata()[50] == pytest.approx(np.exp(-1.1 * 1.0), rel=1e-6)
 
 
+def test_a_warm_drag_runs_no_update_until_the_figure_is_read():
+    """Frames from the cache move the image only; reading the figure brings the artists to the controls."""
+    widget = widgets.p_gain()
+    grid = [round(0.5 + 0.1 * i, 10) for i in range(8)]
+
+    async def sweep():
+        for k in grid:  # the first sweep renders (live or ahead) and fills the cache
+            from_browser(widget.controls["k"], k)
+            await settle(widget)
+
+    asyncio.run(sweep())
+    count = Counter(widget)
+
+    async def drag_back():
+        for k in reversed(grid[:-1]):
+            from_browser(widget.controls["k"], k)
+            await settle(widget)
+            assert f"k = {k:.2f}" in widget.status_text  # the image and its status follow the hand
+
+    asyncio.run(drag_back())
+    assert count.updates == 0  # every step a cache hit: no simulation, no artist update
+    assert widget.figure is widget.scene.figure
+    assert count.updates == 1  # reading the figure synced the artists, once
+    assert widget.scene.line.get_ydata()[50] == pytest.approx(np.exp(-0.5 * 1.0), rel=1e-6)
+    np.testing.assert_array_equal(pixels(widget.render()), pixels(widget.png))
+    assert count.updates == 1
+
+
 def test_rendering_ahead_can_be_turned_off():
     widget = widgets.p_gain()
     widget.precompute = 0

@@ -17,6 +17,9 @@ Scheduling (what makes a slider feel instant; measured in ``benchmarks/slider_la
   event-loop turn while the kernel is idle, into a small cache keyed by the values. The next step of the
   hand is then a cache hit. This relies on the scene being pure; a scene that is not sets ``pure = False``.
   Nothing is rendered ahead without a browser (headless runs).
+- A frame from the cache moves the image, not the scene's artists. They are brought to the controls' values
+  only when code reads the figure (``scene``, ``figure``, ``render``), not after every drag step: on a hub
+  with a class dragging at once, that per-step ``update`` was a fifth of a kernel's work.
 """
 
 from __future__ import annotations
@@ -133,7 +136,7 @@ class Interactive:
     def __init__(self, scene: Scene):
         if not isinstance(scene, Scene):
             raise TypeError(f"scene: expected a lecture12.widgets.scene.Scene, got {type(scene).__name__}")
-        self.scene = scene
+        self._scene = scene
         #: the scene's pure ``update(**values) -> status``
         self.update = scene.update
         if not scene.pure:
@@ -166,14 +169,20 @@ class Interactive:
     # --- the scene, seen through the view ---------------------------------------------------------------
 
     @property
+    def scene(self) -> Scene:
+        """The scene, its artists as the controls say (brought up to date here, not after every drag step)."""
+        self._sync_artists()
+        return self._scene
+
+    @property
     def figure(self):
-        """The scene's matplotlib figure."""
+        """The scene's matplotlib figure, its artists as the controls say."""
         return self.scene.figure
 
     @property
     def main_parameter(self) -> str:
         """The parameter a slide deck's scrubber sweeps."""
-        return self.scene.main_parameter
+        return self._scene.main_parameter
 
     @property
     def values(self) -> dict[str, Any]:
@@ -191,12 +200,28 @@ class Interactive:
         return self.image.alt
 
     def render(self) -> bytes:
-        """Draw the scene as its artists stand and return the PNG."""
+        """Draw the scene for the controls' values and return the PNG."""
         return self.scene.render()
+
+    def _sync_artists(self) -> None:
+        """Bring the artists to the controls' values if a drag left them elsewhere.
+
+        A frame cache hit or a frame rendered ahead moves the image, not the artists, so no ``update`` runs
+        on each drag step; code that reads the figure (``scene``, ``figure``, ``render``) gets it here.
+        """
+        if self._figure_values is None or self._scheduled:
+            return
+        values = self.values
+        if self._figure_values != values:
+            try:
+                self.update(**values)
+                self._figure_values = values
+            except Exception:  # noqa: BLE001 - the live refresh shows the error
+                pass
 
     def invalidate(self) -> None:
         """Redraw the scene's background on the next render."""
-        self.scene.invalidate()
+        self._scene.invalidate()
 
     # --- refreshing -------------------------------------------------------------------------------------
 
@@ -239,8 +264,8 @@ class Interactive:
         """``update`` + ``render`` for ``values`` as (data URL, status, alt), cached under ``key``."""
         status = self.update(**values)
         self._figure_values = values
-        url = DATA_URL + b64encode(self.scene.render()).decode()
-        entry = (url, status, self.scene.describe(values, status))
+        url = DATA_URL + b64encode(self._scene.render()).decode()
+        entry = (url, status, self._scene.describe(values, status))
         if key is not None and self.cache_size > 0:
             self._cache[key] = entry
             self._cache.move_to_end(key)
@@ -266,7 +291,7 @@ class Interactive:
         self._wakeup = None
         if self._scheduled:
             self._refresh(use_cache=True)
-        if self._ahead_handle is None and (self._ahead or self._figure_values != self.values):
+        if self._ahead_handle is None and self._ahead:
             self._ahead_handle = loop.call_later(self.precompute_delay, self._render_ahead, loop)
 
     # --- rendering ahead --------------------------------------------------------------------------------
@@ -274,7 +299,7 @@ class Interactive:
     def _plan_ahead(self, control) -> None:
         """Queue the neighbouring steps of the control that moved, nearest first."""
         name = next((n for n, c in self.controls.items() if c is control), None)
-        steps = neighbours(self.scene.params[name], control.value, self.precompute) if name else []
+        steps = neighbours(self._scene.params[name], control.value, self.precompute) if name else []
         base = self.values
         self._ahead = [{**base, name: value} for value in steps]
 
@@ -295,13 +320,6 @@ class Interactive:
             break
         if self._ahead:
             self._ahead_handle = loop.call_soon(self._render_ahead, loop)
-        elif self._figure_values is not None and self._figure_values != self.values:
-            # leave the artists as the controls say, for code that inspects the figure afterwards
-            try:
-                self.update(**self.values)
-                self._figure_values = self.values
-            except Exception:  # noqa: BLE001 - already shown by the live refresh
-                pass
 
     def _repr_mimebundle_(self, **kwargs):
         return self.view._repr_mimebundle_(**kwargs)
@@ -310,17 +328,17 @@ class Interactive:
 
     def sweep_values(self, parameter: str | None = None) -> list:
         """List the values of a parameter a scrubber shows, the others at the controls' values."""
-        return self.scene.sweep_values(parameter or self.main_parameter, self.values)
+        return self._scene.sweep_values(parameter or self.main_parameter, self.values)
 
     def frames(self, parameter: str | None = None, values=None) -> list[Frame]:
         """``(value, png, status)`` for each value of one parameter, the others at the controls' values."""
-        frames = self.scene.frames(self.values, parameter, values)
+        frames = self._scene.frames(self.values, parameter, values)
         self._figure_values = self.values
         return frames
 
     def scrubber_html(self, parameter: str | None = None, values=None, *, dpi: float | None = None) -> str:
         """Render a self-contained HTML player over precomputed frames (see ``widgets.export``) at ``dpi``."""
-        page = export.scrubber_html(self.scene, self.values, parameter=parameter, sweep=values, dpi=dpi)
+        page = export.scrubber_html(self._scene, self.values, parameter=parameter, sweep=values, dpi=dpi)
         self._figure_values = self.values
         return page
 
