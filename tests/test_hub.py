@@ -13,6 +13,7 @@ import asyncio
 import json
 import os
 import pwd
+import re
 import socket
 import stat
 import subprocess
@@ -278,6 +279,8 @@ def test_one_students_kernel_cannot_touch_anothers_home(hub):
             await kernel.close()
 
     results = asyncio.run(attempts())
+    # the student's server sent on that websocket without Nagle's delay (lecture12.hub.wire reads the option)
+    assert re.search(r"lecture12: kernel \S+ websocket TCP_NODELAY=1", hub.hub_log()), hub.hub_log()[-2000:]
     assert results["whoami"]["stdout"].strip() == str(pwd.getpwnam("student1").pw_uid)
     for label in ("list", "read", "write"):
         assert results[label]["status"] == "error", label

@@ -1,0 +1,28 @@
+"""The kernel websocket of each student's server, with Nagle's algorithm off.
+
+jupyter_server does not set ``TCP_NODELAY`` on the kernel websocket, so a small message written right after
+a large one (a widget's status after its image) can sit in the kernel's socket until the proxy's delayed
+ACK comes back, about 40 ms on Linux. Tornado documents the cure (``WebSocketHandler.set_nodelay``); this
+is jupyter_server's own connection class with that one call, named by the hub's
+``--ServerApp.kernel_websocket_connection_class`` option (``lecture12.hub.config``).
+"""
+
+from __future__ import annotations
+
+import socket
+
+from jupyter_server.services.kernels.connection.channels import ZMQChannelsWebsocketConnection
+
+__all__ = ["NoDelayConnection"]
+
+
+class NoDelayConnection(ZMQChannelsWebsocketConnection):
+    """jupyter_server's kernel websocket connection, its socket sending each message at once."""
+
+    def connect(self):
+        """Turn Nagle's algorithm off on the websocket's socket, then connect to the kernel as usual."""
+        self.websocket_handler.set_nodelay(True)
+        stream = self.websocket_handler.ws_connection.stream
+        nodelay = stream.socket.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) if stream.socket else 0
+        self.log.info("lecture12: kernel %s websocket TCP_NODELAY=%d", self.kernel_id, bool(nodelay))
+        return super().connect()
