@@ -279,7 +279,7 @@ def test_one_students_kernel_cannot_touch_anothers_home(hub):
             await kernel.close()
 
     results = asyncio.run(attempts())
-    # the student's server sent on that websocket without Nagle's delay (lecture12.hub.wire reads the option)
+    # the student's server sent on that websocket without Nagle's delay (lecture12_wire reads the option)
     assert re.search(r"lecture12: kernel \S+ websocket TCP_NODELAY=1", hub.hub_log()), hub.hub_log()[-2000:]
     assert results["whoami"]["stdout"].strip() == str(pwd.getpwnam("student1").pw_uid)
     for label in ("list", "read", "write"):

@@ -113,3 +113,18 @@ def test_a_stale_diagram_fails_the_check(tmp_path):
     assert graph.main(["--check", "--developers", str(stale)]) == 1
     assert graph.main(["--write", "--developers", str(stale)]) == 0
     assert graph.main(["--check", "--developers", str(stale)]) == 0
+
+
+def test_the_students_server_wire_loads_no_course_code():
+    """Every student's server imports ``lecture12_wire``: it must not pull in the course and its numerics.
+
+    Importing anything inside ``lecture12`` runs the package's ``__init__`` (numpy, scipy, python-control,
+    matplotlib): about 75 MiB more in each student's server, which broke the hub's memory budget once.
+    """
+    import subprocess
+    import sys
+
+    heavy = ("lecture12", "numpy", "scipy", "control", "matplotlib")
+    probe = f"import sys, lecture12_wire; print(sorted(m for m in {heavy!r} if m in sys.modules))"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]", done.stdout

@@ -6,7 +6,7 @@ the current notebooks into it and commits only when something changed.
 
 Each student's server starts through :func:`main` (``python -m lecture12.hub.course``), run as the
 student: it calls nbgitpuller's ``GitPuller`` on ``~/lecture12`` and then becomes ``jupyterhub-singleuser``
-with the kernel websocket of :mod:`lecture12.hub.wire` (here and in the Kubernetes image alike).
+with the kernel websocket of :mod:`lecture12_wire` (here and in the Kubernetes image alike).
 On the first start that clones the edition; on a later start nbgitpuller merges the new commits with
 ``-Xours``, so a notebook the student changed keeps the student's version, a file they deleted comes back,
 and files the instructor added or changed but the student did not touch are updated. This is nbgitpuller's
@@ -26,8 +26,9 @@ __all__ = ["BRANCH", "COURSE_FOLDER", "main", "publish"]
 BRANCH = "main"
 #: the folder in each student's home that holds their copy
 COURSE_FOLDER = "lecture12"
-#: the kernel websocket connection of every student's server (see :mod:`lecture12.hub.wire`)
-WIRE = "lecture12.hub.wire.NoDelayConnection"
+#: the kernel websocket connection of every student's server (see :mod:`lecture12_wire`: outside the
+#: package, so the server does not import numpy, scipy, control and matplotlib)
+WIRE = "lecture12_wire.NoDelayConnection"
 _AUTHOR = ["-c", "user.name=lecture12 hub", "-c", "user.email=lecture12-hub@localhost"]
 
 
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"lecture12: could not update {target} from {repo}: {error}", file=sys.stderr)
     sys.stderr.flush()
     if not any(arg.startswith("--ServerApp.kernel_websocket_connection_class") for arg in argv):
-        argv = [f"--ServerApp.kernel_websocket_connection_class={WIRE}", *argv]  # Nagle off: hub.wire
+        argv = [f"--ServerApp.kernel_websocket_connection_class={WIRE}", *argv]  # Nagle off
     os.execv(sys.executable, [sys.executable, "-m", "jupyterhub.singleuser", *argv])
 
 

@@ -3,8 +3,14 @@
 jupyter_server does not set ``TCP_NODELAY`` on the kernel websocket, so a small message written right after
 a large one (a widget's status after its image) can sit in the kernel's socket until the proxy's delayed
 ACK comes back, about 40 ms on Linux. Tornado documents the cure (``WebSocketHandler.set_nodelay``); this
-is jupyter_server's own connection class with that one call, named by the hub's
-``--ServerApp.kernel_websocket_connection_class`` option (``lecture12.hub.config``).
+is jupyter_server's own connection class with that one call, named by the
+``--ServerApp.kernel_websocket_connection_class`` option that ``lecture12.hub.course`` gives every student's
+server.
+
+It is a package of its own, beside ``lecture12``, on purpose: importing anything inside ``lecture12`` runs
+``lecture12/__init__.py``, which loads numpy, scipy, python-control and matplotlib, about 75 MiB more in
+every student's server process (measured with ``benchmarks/class_load.py``). This imports only
+jupyter_server.
 """
 
 from __future__ import annotations
