@@ -3,9 +3,12 @@
 Each simulated student logs in through the proxy's login form (which spawns their server), gets a kernel in
 their own copy of a chapter (the student edition, pulled by nbgitpuller), runs every code cell of it over the
 kernel websocket, then drags the chapter's demo slider the way a hand does: a step every 50 ms for 2 s, then
-3 s of thought, for 60 s. A slider step is a comm ``update`` from the "browser" side, exactly what the
-ipywidgets front end sends; the round trip ends when the widget's new image (the ``Image`` model's update)
-arrives on the same websocket (``FigureView.value``, the PNG as a data URL).
+3 s of thought, for 60 s, the first burst at a random point of that 5 s cycle (seeded; ``--lockstep`` starts
+every student's bursts at once). The client is what JupyterLab 4 is on the wire: the kernel websocket's
+``v1.kernel.websocket.jupyter.org`` protocol, and ipywidgets' message throttle (at most one ``update`` of a
+model in flight until the kernel's idle for it; steps made meanwhile wait in a buffer, latest value wins).
+The round trip of a step ends when the widget's new image (``FigureView.value``, the PNG as a data URL)
+arrives for a message that carried that step or a later one.
 
 Measured, for N = 1, 5, 10, 20, 40 students at once (one hub, the same run):
 
@@ -26,6 +29,7 @@ import asyncio
 import json
 import os
 import pwd
+import random
 import statistics
 import sys
 import time
@@ -86,6 +90,23 @@ def cpu_seconds(uid: int) -> float:
     return total / TICK
 
 
+def cpu_by_kind(hub_pid: int, uids) -> dict[str, float]:
+    """CPU seconds so far of the students' kernels and servers, and of the hub with its proxy."""
+    totals = {"kernel": 0.0, "server": 0.0, "hub": 0.0}
+    for pid, command in hub_helpers.process_tree(hub_pid, uids).items():
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            owner = Path(f"/proc/{pid}").stat().st_uid
+        except (OSError, IndexError):
+            continue
+        seconds = (int(fields[11]) + int(fields[12])) / TICK
+        if owner in uids:
+            totals["kernel" if "ipykernel" in command else "server"] += seconds
+        else:
+            totals["hub"] += seconds  # JupyterHub, configurable-http-proxy, the idle culler, the launcher
+    return totals
+
+
 class Student:
     def __init__(self, hub, name: str):
         self.hub, self.name = hub, name
@@ -135,25 +156,56 @@ class Student:
         if self.slider is None:
             raise RuntimeError(f"{self.name}: no demo slider and image in {CHAPTER}")
 
-    async def drag(self, duration: float, step: float, burst: float, think: float) -> None:
+    async def drag(
+        self, duration: float, step: float, burst: float, think: float, offset: float = 0.0
+    ) -> None:
+        """Drag the slider by hand for ``duration`` s, first burst ``offset`` s in, as the front end sends it.
+
+        ipywidgets' front end keeps at most one ``update`` of a model in flight: a change made while one is
+        pending (until the kernel's ``status: idle`` for it) waits in a buffer, a later change replacing it
+        (latest value wins), and goes out on that idle. The hand does not wait: every step it makes counts,
+        sent or buffered, and its round trip ends when an image answers a message that carried it or a
+        later step (the image's parent is the ``comm_msg`` whose refresh drew it).
+        """
         low, high, increment, value = self.range
-        pending: list[float] = []  # send times of changes not yet answered by an image
+        hand: list[tuple[int, float]] = []  # (step number, time) of steps made and not yet answered
+        carried: dict[str, int] = {}  # msg_id of a sent update -> the last step it carried
+        in_flight = 0  # updates sent and not yet answered by their idle (ipywidgets' _pending_msgs)
+        buffered: float | None = None  # the value waiting for that idle (ipywidgets' _msg_buffer)
+        steps = 0
+        sends: list = []
+
+        def send(value_to_send: float) -> None:
+            nonlocal in_flight
+            in_flight += 1
+            sends.append(asyncio.ensure_future(self._send_update(value_to_send, steps, carried)))
 
         def listen(message):
-            if (
-                message["header"]["msg_type"] == "comm_msg"
+            nonlocal in_flight, buffered
+            kind = message["header"]["msg_type"]
+            parent = (message.get("parent_header") or {}).get("msg_id")
+            if kind == "status" and message["content"]["execution_state"] == "idle" and parent in carried:
+                in_flight = max(0, in_flight - 1)
+                if buffered is not None and in_flight < 1:
+                    value_to_send, buffered = buffered, None
+                    send(value_to_send)
+            elif (
+                kind == "comm_msg"
                 and message["content"]["comm_id"] == self.image
                 and message["content"]["data"].get("method") == "update"
                 and "value" in message["content"]["data"].get("state", {})
+                and parent in carried
             ):
                 now = time.monotonic()
-                self.latencies.extend(1000 * (now - sent) for sent in pending)
-                pending.clear()
+                answered = carried[parent]
+                while hand and hand[0][0] <= answered:
+                    self.latencies.append(1000 * (now - hand.pop(0)[1]))
 
         self.kernel.listeners.append(listen)
         reader = asyncio.create_task(self._read_forever())
         direction = 1
         end = time.monotonic() + duration
+        await asyncio.sleep(min(offset, duration))
         try:
             while time.monotonic() < end:
                 burst_end = min(end, time.monotonic() + burst)
@@ -161,15 +213,25 @@ class Student:
                     if not low <= value + direction * increment <= high:
                         direction = -direction
                     value = round(value + direction * increment, 10)
-                    pending.append(time.monotonic())
-                    await self.kernel.comm_update(self.slider, {"value": value})
+                    steps += 1
+                    hand.append((steps, time.monotonic()))
+                    if in_flight >= 1:
+                        buffered = value
+                    else:
+                        send(value)
                     await asyncio.sleep(step)
                 await asyncio.sleep(min(think, max(0.0, end - time.monotonic())))
             await asyncio.sleep(2.0)  # let the last burst's image arrive
         finally:
             reader.cancel()
             self.kernel.listeners.remove(listen)
-        self.unanswered = len(pending)
+            await asyncio.gather(*sends, return_exceptions=True)
+        self.unanswered = len(hand)
+
+    async def _send_update(self, value: float, step: int, carried: dict) -> None:
+        message = self.kernel.update_message(self.slider, {"value": value})
+        carried[message["header"]["msg_id"]] = step  # before it leaves: its idle may come back at once
+        await self.kernel.send(message)
 
     async def _read_forever(self):
         while True:
@@ -187,9 +249,22 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
     await asyncio.gather(*(s.run_chapter() for s in students))
     uids = [pwd.getpwnam(s.name).pw_uid for s in students]
     cpu_before = [cpu_seconds(uid) for uid in uids]
+    kinds_before, client_before = cpu_by_kind(hub.process.pid, set(uids)), time.process_time()
     drag_started = time.monotonic()
-    await asyncio.gather(*(s.drag(args.duration, args.step, args.burst, args.think) for s in students))
+    # a class does not drag in lockstep: each student's first burst starts at a random point of one
+    # burst + think cycle (seeded, so every run and every level uses the same phases); --lockstep starts all
+    # bursts at once, the worst case
+    phases = random.Random(args.seed)
+    cycle = args.burst + args.think
+    offsets = [0.0 if args.lockstep else phases.uniform(0, cycle) for _ in students]
+    await asyncio.gather(
+        *(
+            s.drag(args.duration, args.step, args.burst, args.think, o)
+            for s, o in zip(students, offsets, strict=True)
+        )
+    )
     elapsed = time.monotonic() - drag_started
+    kinds_after, client_after = cpu_by_kind(hub.process.pid, set(uids)), time.process_time()
     memory = [memory_mib(uid) for uid in uids]
     cpu = [100 * (cpu_seconds(uid) - before) / elapsed for uid, before in zip(uids, cpu_before, strict=True)]
     latencies = [ms for s in students for ms in s.latencies]
@@ -207,6 +282,14 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
         "rss_mib_per_student": statistics.median(m[0] for m in memory),
         "pss_mib_per_student": statistics.median(m[1] for m in memory),
         "unanswered": sum(s.unanswered for s in students),
+        # CPU per answered slider step, by kind of process (ms): where a step's work goes on this box
+        "cpu_ms_per_step": {
+            **{k: 1000 * (kinds_after[k] - kinds_before[k]) / max(1, len(latencies)) for k in kinds_after},
+            "client": 1000 * (client_after - client_before) / max(1, len(latencies)),
+        },
+        "box_cpu_percent": 100
+        * (sum(kinds_after.values()) - sum(kinds_before.values()) + client_after - client_before)
+        / elapsed,
         "load_average": os.getloadavg(),
     }
 
@@ -218,6 +301,16 @@ def main(argv=None) -> int:
     parser.add_argument("--step", type=float, default=0.05, help="seconds between slider steps in a burst")
     parser.add_argument("--burst", type=float, default=2.0)
     parser.add_argument("--think", type=float, default=3.0)
+    parser.add_argument("--seed", type=int, default=12, help="seed of the students' burst phases")
+    parser.add_argument(
+        "--lockstep", action="store_true", help="every student's bursts start at the same time"
+    )
+    parser.add_argument(
+        "--floor",
+        action="store_true",
+        help="instead of the chapter, a slider whose every change answers with one of two fixed images: the "
+        "same messages per step with no simulation or drawing (the floor of the server, kernel and proxy)",
+    )
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args(argv)
     if os.geteuid() != 0 or not hub_helpers.hub_env_ready():
@@ -225,7 +318,7 @@ def main(argv=None) -> int:
     edition = Path(hub_helpers.ROOT / "notebooks" / CHAPTER)
     from lecture12 import editions
 
-    cells = code_cells_from(editions, edition)
+    cells = FLOOR_CELLS if args.floor else code_cells_from(editions, edition)
     results = []
     with hub_helpers.Hub(max(args.students), cull_idle=0, startup_timeout=300) as hub:
         for count in args.students:
@@ -236,20 +329,54 @@ def main(argv=None) -> int:
     reference = results[0]
     print(
         "| students | steps | p50 ms | p95 ms | p50 / N=1 | p95 / N=1 | login -> kernel s (median, max) "
-        "| CPU % of a core / student | RSS MiB / student | PSS MiB / student | load avg (1 min) |"
+        "| CPU % of a core / student | CPU ms / step: kernel, server, hub+proxy, client | box CPU % "
+        "| RSS MiB / student | PSS MiB / student | load avg (1 min) |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
+        per_step = r["cpu_ms_per_step"]
         print(
             f"| {r['students']} | {r['steps']} | {r['p50_ms']:.0f} | {r['p95_ms']:.0f} "
             f"| {r['p50_ms'] / reference['p50_ms']:.1f}x | {r['p95_ms'] / reference['p95_ms']:.1f}x "
             f"| {r['login_to_kernel_s_median']:.1f}, {r['login_to_kernel_s_max']:.1f} "
-            f"| {r['cpu_percent_per_student']:.0f} | {r['rss_mib_per_student']:.0f} "
+            f"| {r['cpu_percent_per_student']:.0f} "
+            f"| {', '.join(f'{per_step[kind]:.1f}' for kind in ('kernel', 'server', 'hub', 'client'))} "
+            f"| {r['box_cpu_percent']:.0f} | {r['rss_mib_per_student']:.0f} "
             f"| {r['pss_mib_per_student']:.0f} | {r['load_average'][0]:.1f} |"
         )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
     return 0
+
+
+#: ``--floor``: the demo's controls and FigureView, each change answered at once with one of two real frames
+#: of the chapter's demo (the same size on the wire), drawn before the drag; no live view, no scene
+FLOOR_CELLS = [
+    """
+from lecture12 import widgets
+from lecture12.widgets.live import FigureView, control_for
+from lecture12.widgets.params import slider
+
+demo = widgets.pid_cart()
+frames = []
+for kp in (2.0, 2.1):
+    demo.controls["kp"].value = kp
+    frames.append((demo.image.value, demo.image.alt, demo.image.status))
+control = control_for(slider("Kp (stiffness)", 2.0, 0.5, 6.0, 0.1))
+figure = FigureView()
+figure.value, figure.alt, figure.status = frames[0]
+
+
+def answer(change):
+    with figure.hold_sync():
+        figure.value, figure.alt, figure.status = frames[round(change["new"] * 10) % 2]
+
+
+control.observe(answer, names="value")
+widgets_shown = (control, figure)
+widgets_shown
+"""
+]
 
 
 def code_cells_from(editions, path: Path) -> list[str]:

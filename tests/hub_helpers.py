@@ -7,8 +7,10 @@ Shared by ``tests/test_hub.py`` and ``benchmarks/class_load.py``. Nothing here i
   Ctrl-C does, then removes the Unix users the hub created.
 - :meth:`Hub.api` calls the hub's REST API with that token; :meth:`Hub.start_server` and
   :meth:`Hub.user_token` start a student's server and mint a token that can reach it.
-- :class:`Kernel` is a kernel in a student's server, driven over its websocket (Jupyter's JSON protocol,
-  binary frames for messages with buffers): ``execute`` runs code, ``comm_update`` moves a widget.
+- :class:`Kernel` is a kernel in a student's server, driven over its websocket with the protocol JupyterLab 4
+  speaks (``v1.kernel.websocket.jupyter.org``: binary frames, the server passes the kernel's message parts
+  through without re-encoding them), or the legacy JSON one: ``execute`` runs code, ``comm_update`` moves a
+  widget.
 """
 
 from __future__ import annotations
@@ -251,20 +253,28 @@ def still_running(processes: dict[int, str], uids=()) -> list[str]:
     return sorted(set(left))
 
 
+V1 = "v1.kernel.websocket.jupyter.org"  # what JupyterLab 4 asks for
+
+
 class Kernel:
     """A kernel in a student's server, over its websocket (tornado's client; no extra package)."""
 
-    def __init__(self, hub: Hub, name: str, token: str, kernel_id: str):
+    def __init__(self, hub: Hub, name: str, token: str, kernel_id: str, *, protocol: str = V1):
+        if protocol not in (V1, "legacy"):
+            raise ValueError(f"protocol: expected {V1!r} or 'legacy', got {protocol!r}")
         self.hub, self.name, self.token, self.kernel_id = hub, name, token, kernel_id
+        self.protocol = protocol
         self.session = uuid.uuid4().hex
         self.comms: dict[str, dict] = {}  # comm_id -> state from comm_open
         self.listeners: list = []
         self.ws = None
 
     @classmethod
-    async def start(cls, hub: Hub, name: str, token: str, *, cwd: str = "lecture12") -> Kernel:
+    async def start(
+        cls, hub: Hub, name: str, token: str, *, cwd: str = "lecture12", protocol: str = V1
+    ) -> Kernel:
         model = hub.server_api(name, "kernels", token, method="POST", body={"name": "python3", "path": cwd})
-        kernel = cls(hub, name, token, model["id"])
+        kernel = cls(hub, name, token, model["id"], protocol=protocol)
         await kernel.connect()
         return kernel
 
@@ -277,7 +287,27 @@ class Kernel:
             f"?session_id={self.session}"
         )
         request = HTTPRequest(url, headers={"Authorization": f"token {self.token}"}, request_timeout=120)
-        self.ws = await websocket_connect(request, max_message_size=64 * 2**20)
+        subprotocols = [V1] if self.protocol == V1 else None
+        self.ws = await websocket_connect(request, max_message_size=64 * 2**20, subprotocols=subprotocols)
+        if self.protocol == V1 and self.ws.selected_subprotocol != V1:
+            raise ConnectionError(
+                f"{self.name}'s server did not accept {V1} (got {self.ws.selected_subprotocol!r})"
+            )
+
+    async def send(self, message: dict) -> None:
+        """Send one message in the connection's protocol."""
+        if self.protocol != V1:
+            await self.ws.write_message(json.dumps(message))
+            return
+        # v1: n (uint64 LE), n offsets (uint64 LE), the channel, then header, parent, metadata, content
+        parts = [message["channel"].encode()] + [
+            json.dumps(message[key]).encode() for key in ("header", "parent_header", "metadata", "content")
+        ]
+        offsets = [8 * (1 + len(parts) + 1)]
+        for part in parts:
+            offsets.append(offsets[-1] + len(part))
+        head = struct.pack(f"<{len(offsets) + 1}Q", len(offsets), *offsets)
+        await self.ws.write_message(head + b"".join(parts), binary=True)
 
     def _message(self, msg_type: str, content: dict, channel: str = "shell") -> dict:
         return {
@@ -296,10 +326,18 @@ class Kernel:
             "buffers": [],
         }
 
-    @staticmethod
-    def _decode(frame) -> dict:
+    def _decode(self, frame) -> dict:
         if isinstance(frame, str):
             return json.loads(frame)
+        if self.protocol == V1:
+            count = struct.unpack("<Q", frame[:8])[0]
+            offsets = struct.unpack(f"<{count}Q", frame[8 : 8 * (count + 1)])
+            parts = [frame[offsets[i] : offsets[i + 1]] for i in range(count - 1)]
+            message = {"channel": parts[0].decode()}
+            for key, part in zip(("header", "parent_header", "metadata", "content"), parts[1:5], strict=True):
+                message[key] = json.loads(part)
+            message["buffers"] = parts[5:]
+            return message
         # Jupyter's binary websocket frame: n, n offsets (uint32, big-endian), the JSON message, buffers
         count = struct.unpack("!I", frame[:4])[0]
         offsets = struct.unpack(f"!{count}I", frame[4 : 4 + 4 * count])
@@ -326,7 +364,7 @@ class Kernel:
     async def execute(self, code: str, timeout: float = 300.0) -> dict:
         """Run ``code``; returns ``{'status', 'stdout', 'error'}`` once the kernel is idle again."""
         request = self._message("execute_request", {"code": code, "silent": False, "store_history": True})
-        await self.ws.write_message(json.dumps(request))
+        await self.send(request)
         msg_id = request["header"]["msg_id"]
         stdout, error, status, idle = [], None, None, False
         deadline = time.monotonic() + timeout
@@ -345,10 +383,14 @@ class Kernel:
                 idle = True
         return {"status": status, "stdout": "".join(stdout), "error": error}
 
+    def update_message(self, comm_id: str, state: dict) -> dict:
+        """The ``comm_msg`` a widget front end sends to set ``state`` (its ``header.msg_id`` is known now)."""
+        content = {"comm_id": comm_id, "data": {"method": "update", "state": state, "buffer_paths": []}}
+        return self._message("comm_msg", content)
+
     async def comm_update(self, comm_id: str, state: dict) -> None:
         """Set widget state from the "browser" side, as a slider drag does."""
-        content = {"comm_id": comm_id, "data": {"method": "update", "state": state, "buffer_paths": []}}
-        await self.ws.write_message(json.dumps(self._message("comm_msg", content)))
+        await self.send(self.update_message(comm_id, state))
 
     async def close(self) -> None:
         if self.ws is not None:
