@@ -269,7 +269,7 @@ def same_pixels(a: bytes, b: bytes) -> bool:
     return first.shape == second.shape and float(np.abs(first - second).mean()) < 0.5
 
 
-def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
+def browser_latency(names, steps: int, rounds: int, artifacts: Path, *, nodelay: bool = True) -> dict:
     from playwright.sync_api import sync_playwright
 
     import lecture12.widgets as widgets
@@ -277,7 +277,7 @@ def browser_latency(names, steps: int, rounds: int, artifacts: Path) -> dict:
     results: dict[str, dict] = {}
     with tempfile.TemporaryDirectory() as tmp:
         layout = benchmark_notebook(Path(tmp) / "bench.ipynb", names)
-        with browser.LabServer(tmp) as server, sync_playwright() as p:
+        with browser.LabServer(tmp, nodelay=nodelay) as server, sync_playwright() as p:
             chromium = browser.launch_chromium(p)
             page = chromium.new_page(viewport={"width": 1280, "height": 1000})
             browser.open_notebook(page, server, "bench.ipynb")
@@ -490,6 +490,11 @@ def main(argv=None) -> int:
     parser.add_argument("--browser", action="store_true", help="slider latency in Chromium")
     parser.add_argument("--kernel", action="store_true", help="kernel-side update + render time")
     parser.add_argument("--headless", action="store_true", help="execute the course with nbclient")
+    parser.add_argument(
+        "--nagle",
+        action="store_true",
+        help="jupyter_server's own kernel websocket (Nagle on), not the one of `lecture12 lab` (TCP_NODELAY)",
+    )
     parser.add_argument("--steps", type=int, default=15, help="slider steps per widget per round")
     parser.add_argument("--rounds", type=int, default=2, help="rounds over all widgets (interleaved)")
     parser.add_argument("--repeats", type=int, default=1, help="headless executions per notebook")
@@ -511,7 +516,9 @@ def main(argv=None) -> int:
         if not browser.chromium_available():
             print(f"{browser.CHROMIUM} is missing; skipping the browser measurement", file=sys.stderr)
         else:
-            results["browser"] = browser_latency(names, args.steps, args.rounds, args.artifacts)
+            results["browser"] = browser_latency(
+                names, args.steps, args.rounds, args.artifacts, nodelay=not args.nagle
+            )
     if args.headless:
         results["headless"] = headless_course(args.repeats, args.notebooks)
     text = report(results)

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from lecture12.chapter import notebook_dir
-from lecture12.environment import kernel_environment
+from lecture12.environment import NO_DELAY_SERVER_OPTION, kernel_environment
 
 __all__ = ["NOTEBOOKS", "build_parser", "kernel_environment", "main"]
 
@@ -25,7 +25,14 @@ def _notebook_dir(path: str | None) -> Path:
 
 def _lab(args: argparse.Namespace) -> int:
     folder = _notebook_dir(args.notebooks)
-    command = [sys.executable, "-m", "jupyter", "lab", f"--ServerApp.root_dir={folder}"]
+    command = [
+        sys.executable,
+        "-m",
+        "jupyter",
+        "lab",
+        f"--ServerApp.root_dir={folder}",
+        NO_DELAY_SERVER_OPTION,
+    ]
     if args.no_browser:
         command += ["--no-browser", f"--ip={args.ip}"]
     if args.port:

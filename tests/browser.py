@@ -25,6 +25,8 @@ import time
 import urllib.request
 from pathlib import Path
 
+from lecture12.environment import NO_DELAY_SERVER_OPTION
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
     "--no-sandbox",
@@ -72,11 +74,12 @@ def free_port() -> int:
 class LabServer:
     """``jupyter lab`` serving a temporary copy of ``notebook_dir``; use as a context manager."""
 
-    def __init__(self, notebook_dir: Path | str, *, startup_timeout: float = 90.0):
+    def __init__(self, notebook_dir: Path | str, *, startup_timeout: float = 90.0, nodelay: bool = True):
         self.source = Path(notebook_dir)
         if not self.source.is_dir():
             raise ValueError(f"notebook_dir: expected a directory, got {str(notebook_dir)!r}")
         self.startup_timeout = startup_timeout
+        self.nodelay = nodelay  # the kernel websocket of `lecture12 lab` (False: jupyter_server's own)
         self.port = free_port()
         self.token = secrets.token_hex(16)
         self.process: subprocess.Popen | None = None
@@ -131,6 +134,7 @@ class LabServer:
                 f"--LabApp.user_settings_dir={settings}",
                 "--LabApp.expose_app_in_browser=True",
                 f"--ServerApp.root_dir={self.root}",
+                *([NO_DELAY_SERVER_OPTION] if self.nodelay else []),
                 *(["--allow-root"] if hasattr(os, "geteuid") and os.geteuid() == 0 else []),
             ],
             env=env,

@@ -21,14 +21,13 @@ import sys
 import tempfile
 from pathlib import Path
 
+from lecture12.environment import NO_DELAY_SERVER_OPTION
+
 __all__ = ["BRANCH", "COURSE_FOLDER", "main", "publish"]
 
 BRANCH = "main"
 #: the folder in each student's home that holds their copy
 COURSE_FOLDER = "lecture12"
-#: the kernel websocket connection of every student's server (see :mod:`lecture12_wire`: outside the
-#: package, so the server does not import numpy, scipy, control and matplotlib)
-WIRE = "lecture12_wire.NoDelayConnection"
 _AUTHOR = ["-c", "user.name=lecture12 hub", "-c", "user.email=lecture12-hub@localhost"]
 
 
@@ -101,8 +100,9 @@ def main(argv: list[str] | None = None) -> None:
         except Exception as error:  # noqa: BLE001 - never keep a student out of their server over a pull
             print(f"lecture12: could not update {target} from {repo}: {error}", file=sys.stderr)
     sys.stderr.flush()
-    if not any(arg.startswith("--ServerApp.kernel_websocket_connection_class") for arg in argv):
-        argv = [f"--ServerApp.kernel_websocket_connection_class={WIRE}", *argv]  # Nagle off
+    option = NO_DELAY_SERVER_OPTION.split("=", 1)[0]
+    if not any(arg.startswith(option) for arg in argv):
+        argv = [NO_DELAY_SERVER_OPTION, *argv]  # Nagle off, see lecture12_wire
     os.execv(sys.executable, [sys.executable, "-m", "jupyterhub.singleuser", *argv])
 
 
