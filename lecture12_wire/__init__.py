@@ -1,11 +1,10 @@
-"""The kernel websocket of each student's server, with Nagle's algorithm off.
+"""The course's kernel websocket, with Nagle's algorithm off.
 
 jupyter_server does not set ``TCP_NODELAY`` on the kernel websocket, so a small message written right after
-a large one (a widget's status after its image) can sit in the kernel's socket until the proxy's delayed
+a large one (a widget's status after its image) can sit in the server's socket until the peer's delayed
 ACK comes back, about 40 ms on Linux. Tornado documents the cure (``WebSocketHandler.set_nodelay``); this
-is jupyter_server's own connection class with that one call, named by the
-``--ServerApp.kernel_websocket_connection_class`` option that ``lecture12.hub.course`` gives every student's
-server.
+is jupyter_server's own connection class with that one call. ``lecture12 lab`` and every student's server
+on the hub (``lecture12.hub.course``) name it with ``lecture12.environment.NO_DELAY_SERVER_OPTION``.
 
 It is a package of its own, beside ``lecture12``, on purpose: importing anything inside ``lecture12`` runs
 ``lecture12/__init__.py``, which loads numpy, scipy, python-control and matplotlib, about 75 MiB more in
