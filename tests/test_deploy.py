@@ -11,8 +11,10 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -144,6 +146,29 @@ def test_binder_installs_the_course_from_this_repository():
     assert re.fullmatch(r"python-3\.\d+\n", (ROOT / "binder" / "runtime.txt").read_text())
     post_build = ROOT / "binder" / "postBuild"
     assert os.access(post_build, os.X_OK) and "lecture12 student" in post_build.read_text()
+
+
+def test_binders_server_uses_the_courses_kernel_websocket(tmp_path):
+    """postBuild, run as repo2docker runs it, leaves a server config with lecture12_wire's class in it."""
+    from traitlets.config.loader import PyFileConfigLoader
+
+    from lecture12.environment import NO_DELAY_SERVER_OPTION
+
+    home, work = tmp_path / "home", tmp_path / "repo"
+    home.mkdir()
+    work.mkdir()
+    env = {
+        **os.environ,
+        "HOME": str(home),
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+    }
+    subprocess.run(["bash", str(ROOT / "binder" / "postBuild")], cwd=work, env=env, check=True, timeout=600)
+    assert (work / "student-edition" / "03_pid.ipynb").exists()
+    config = PyFileConfigLoader("jupyter_server_config.py", path=str(home / ".jupyter")).load_config()
+    expected = NO_DELAY_SERVER_OPTION.split("=", 1)[1]
+    assert config.ServerApp.kernel_websocket_connection_class == expected
+    module, name = expected.rsplit(".", 1)
+    assert getattr(importlib.import_module(module), name).__name__ == name
 
 
 if __name__ == "__main__":  # python tests/test_deploy.py CHART_DIR: refresh deploy/z2jh-values-keys.txt
