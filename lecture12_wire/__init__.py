@@ -27,7 +27,10 @@ class NoDelayConnection(ZMQChannelsWebsocketConnection):
     def connect(self):
         """Turn Nagle's algorithm off on the websocket's socket, then connect to the kernel as usual."""
         self.websocket_handler.set_nodelay(True)
-        stream = self.websocket_handler.ws_connection.stream
-        nodelay = stream.socket.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) if stream.socket else 0
-        self.log.info("lecture12: kernel %s websocket TCP_NODELAY=%d", self.kernel_id, bool(nodelay))
+        try:  # report what the socket says; a socket the client already closed must not stop the connect
+            sock = self.websocket_handler.ws_connection.stream.socket
+            nodelay = bool(sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY)) if sock else False
+            self.log.info("lecture12: kernel %s websocket TCP_NODELAY=%d", self.kernel_id, nodelay)
+        except (AttributeError, OSError) as error:
+            self.log.warning("lecture12: kernel %s websocket TCP_NODELAY unknown: %s", self.kernel_id, error)
         return super().connect()
