@@ -79,32 +79,27 @@ def memory_mib(uid: int) -> tuple[float, float]:
     return rss / 1024, pss / 1024
 
 
-def cpu_seconds(uid: int) -> float:
-    total = 0
-    for pid in user_processes(uid):
-        try:
-            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-            total += int(fields[11]) + int(fields[12]) + int(fields[13]) + int(fields[14])
-        except (OSError, IndexError):
-            pass
-    return total / TICK
+def cpu_snapshot(hub_pid: int, uids) -> tuple[dict[int, float], dict[str, float]]:
+    """CPU seconds so far, from one pass over ``/proc``: per student, and by kind of process.
 
-
-def cpu_by_kind(hub_pid: int, uids) -> dict[str, float]:
-    """CPU seconds so far of the students' kernels and servers, and of the hub with its proxy."""
-    totals = {"kernel": 0.0, "server": 0.0, "hub": 0.0}
+    Per student (by uid): every process of theirs, with the time of children they reaped. By kind: the
+    students' kernels and servers, and the hub with its proxy (its own process tree), each without.
+    """
+    per_uid = dict.fromkeys(uids, 0.0)
+    kinds = {"kernel": 0.0, "server": 0.0, "hub": 0.0}
     for pid, command in hub_helpers.process_tree(hub_pid, uids).items():
         try:
             fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
             owner = Path(f"/proc/{pid}").stat().st_uid
         except (OSError, IndexError):
             continue
-        seconds = (int(fields[11]) + int(fields[12])) / TICK
-        if owner in uids:
-            totals["kernel" if "ipykernel" in command else "server"] += seconds
+        own = (int(fields[11]) + int(fields[12])) / TICK
+        if owner in per_uid:
+            per_uid[owner] += own + (int(fields[13]) + int(fields[14])) / TICK
+            kinds["kernel" if "ipykernel" in command else "server"] += own
         else:
-            totals["hub"] += seconds  # JupyterHub, configurable-http-proxy, the idle culler, the launcher
-    return totals
+            kinds["hub"] += own  # JupyterHub, configurable-http-proxy, the idle culler, the launcher
+    return per_uid, kinds
 
 
 class Student:
@@ -248,8 +243,7 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
     logins = await asyncio.gather(*(s.login_to_kernel(cells) for s in students))
     await asyncio.gather(*(s.run_chapter() for s in students))
     uids = [pwd.getpwnam(s.name).pw_uid for s in students]
-    cpu_before = [cpu_seconds(uid) for uid in uids]
-    kinds_before, client_before = cpu_by_kind(hub.process.pid, set(uids)), time.process_time()
+    (cpu_before, kinds_before), client_before = cpu_snapshot(hub.process.pid, uids), time.process_time()
     drag_started = time.monotonic()
     # a class does not drag in lockstep: each student's first burst starts at a random point of one
     # burst + think cycle (seeded, so every run and every level uses the same phases); --lockstep starts all
@@ -264,9 +258,9 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
         )
     )
     elapsed = time.monotonic() - drag_started
-    kinds_after, client_after = cpu_by_kind(hub.process.pid, set(uids)), time.process_time()
+    (cpu_after, kinds_after), client_after = cpu_snapshot(hub.process.pid, uids), time.process_time()
     memory = [memory_mib(uid) for uid in uids]
-    cpu = [100 * (cpu_seconds(uid) - before) / elapsed for uid, before in zip(uids, cpu_before, strict=True)]
+    cpu = [100 * (cpu_after[uid] - cpu_before[uid]) / elapsed for uid in uids]
     latencies = [ms for s in students for ms in s.latencies]
     for student in students:
         await student.kernel.close()
