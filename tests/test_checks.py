@@ -809,6 +809,46 @@ def test_effort_result_reports_peaks_below_the_limit():
         assert float(peak) <= float(u_max)
 
 
+def the_hints_boundary(u_max):
+    # the hint's R ~ 1/u_max^2, literally: K[0, 0] = sqrt(Q11 / R) = u_max, so the peak sits on the limit
+    return np.diag([1.0, 0.0]), np.array([[1.0 / u_max**2]])
+
+
+def test_effort_accepts_the_boundary_its_hint_describes():
+    import lecture12 as l12
+
+    plant = l12.double_integrator()
+    K, _, _ = l12.lqr(plant.A, plant.B, *the_hints_boundary(0.5))
+    run = l12.simulate(plant, [1.0, 0.0], 60.0, policy=K, dt=0.01)
+    assert np.abs(run.u).max() == pytest.approx(0.5, rel=1e-12)  # on the limit, up to round-off
+    text = repr(checks.check_effort_limited_lqr(the_hints_boundary))
+    assert "u_max = 0.5: K = [0.5, 1. ], peak |u| = 0.5, |x| <= 0.02 from t = 8.4 s on" in text
+    for variant in (np.eye(2), np.diag([1.0, 0.0])):
+        assert "passed" in repr(checks.check_effort_limited_lqr(lambda u, Q=variant: (Q, 1.0 / u**2)))
+
+
+def test_effort_still_refuses_a_peak_just_over_the_limit():
+    with pytest.raises(CheckFailed, match=r"peak \|u\| = 1\.001 exceeds u_max = 1\.0 by 0\.10%"):
+        checks.check_effort_limited_lqr(lambda u: (np.diag([1.0, 0.0]), np.array([[1 / (1.001 * u) ** 2]])))
+
+
+def test_effort_prompt_states_the_band_the_checker_uses():
+    import nbformat
+
+    from lecture12.chapter import course_notebooks
+
+    cells = nbformat.read(course_notebooks()[7], as_version=4).cells
+    (prompt,) = [c.source for c in cells if c.id == "2586588b"]
+    assert (
+        "$|x(t)| \\le 0.02$" in prompt and "$t = 25$ s" in prompt and "within 2% of the target" not in prompt
+    )
+    # a run that reaches the band |x| <= 0.02 only after 25 s is refused, in the prompt's own terms
+    with pytest.raises(
+        CheckFailed, match=r"\|x\| stays within 0\.02 of the target 0 only from t = 26\.7 s on"
+    ):
+        checks.check_effort_limited_lqr(lambda u: (np.diag([1.0, 0.0]), np.array([[(10 / u) ** 2]])))
+
+
 # --- how failures are shown -------------------------------------------------------------------------
 
 

@@ -19,6 +19,8 @@ from ._core import CheckFailed, CheckResult, as_array, as_pair, call, close, exe
 _EFFORT_LIMITS = (1.0, 0.5, 0.2, 0.1, 3.0)
 SETTLE_BAND = 0.02
 SETTLE_LIMIT = 25.0
+#: a peak at u_max up to round-off meets the limit: R = 1/u_max^2 with Q = diag(1, 0) puts it there exactly
+PEAK_RTOL = 1e-9
 _RUN_TIME = 60.0
 
 
@@ -75,30 +77,34 @@ def check_effort_limited_lqr(effort_limited_lqr: Callable) -> CheckResult:
         peak = float(np.abs(run.u).max())
         settle = settling_time(run.t, run.x[:, 0])
         gains = f"K = {fmt(K[0], 3)}"
-        if peak > u_max:
+        if peak > u_max * (1 + PEAK_RTOL):
             raise CheckFailed(
-                f"for u_max = {u_max} your weights give {gains}, whose peak |u| = {peak:.3g} exceeds u_max "
-                f"(the first push is K[0, 0] x0 = {K[0, 0]:.3g}). Make control dearer: raise R relative to Q "
-                "as u_max shrinks."
+                f"for u_max = {u_max} your weights give {gains}, whose peak |u| = {peak:.4g} exceeds "
+                f"u_max = {u_max} by {peak / u_max - 1:.2%} (the first push is K[0, 0] x0 = {K[0, 0]:.4g}). "
+                "Make control dearer: raise R relative to Q as u_max shrinks."
             )
         if settle > SETTLE_LIMIT:
-            took = "never" if np.isinf(settle) else f"only after {settle:.1f} s"
+            took = (
+                f"never stays within {SETTLE_BAND:g} of the target 0 in {_RUN_TIME:g} s"
+                if np.isinf(settle)
+                else f"stays within {SETTLE_BAND:g} of the target 0 only from t = {settle:.1f} s on"
+            )
             raise CheckFailed(
                 f"for u_max = {u_max} your weights give {gains}: the peak |u| = {peak:.3g} is within "
-                "the limit, "
-                f"but the cart settles within {SETTLE_BAND:.0%} {took} (limit {SETTLE_LIMIT:g} s). "
-                "Your control is "
-                "too timid: lower R (or raise Q) toward the effort limit."
+                f"the limit, but |x| {took} (limit {SETTLE_LIMIT:g} s). Your control is too timid: "
+                "lower R (or raise Q) toward the effort limit."
             )
         verified.append(
-            f"u_max = {u_max}: {gains}, peak |u| = {peak:.3g}, settled within 2% at t = {settle:.1f} s"
+            f"u_max = {u_max}: {gains}, peak |u| = {peak:.3g}, "
+            f"|x| <= {SETTLE_BAND:g} from t = {settle:.1f} s on"
         )
     return CheckResult(
         "effort_limited_lqr",
         (
             "LQR (lecture12.lqr) with your Q, R from x0 = [1, 0] on the double integrator, for "
             f"{len(_EFFORT_LIMITS)} "
-            "limits: the peak |u| stays below u_max and the cart settles in under 25 s",
+            "limits: the peak |u| does not exceed u_max (up to round-off) and |x| <= "
+            f"{SETTLE_BAND:g} for good before t = {SETTLE_LIMIT:g} s",
             *verified,
         ),
     )
