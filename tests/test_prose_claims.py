@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import lecture12 as l12
 from lecture12 import widgets
+from lecture12.widgets.params import value_grid
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
@@ -267,3 +268,13 @@ def test_ch9_tilts():
     assert f"about ${sink * 100:.0f}$ cm" in text
     assert "falls and hits the ground" in hover.update(tilt=120.0)
     assert "recovers" in hover.update(tilt=110.0) and "From $120°$ on" in text
+
+
+def test_ch9_the_demo_has_no_saturation_to_show():
+    text = cell(9, "cac0a0fb")
+    hover = widgets.quadrotor_hover()
+    tilts = value_grid(hover.scene.params["tilt"])
+    assert tilts[0] == 0.0 and tilts[-1] == 150.0 and len(tilts) == 31
+    assert not [tilt for tilt in tilts if "negative thrust" in hover.update(tilt=tilt)]
+    assert "over the slider's whole range the LQR never even\nasks for negative thrust" in text
+    assert "thrust trace" not in text
