@@ -9,6 +9,7 @@ import pytest
 
 import lecture12 as l12
 from lecture12 import quiz, widgets
+from lecture12.widgets.params import value_grid
 
 DOUBLE = l12.double_integrator()
 
@@ -17,24 +18,38 @@ def _question(chapter: int, number: int) -> quiz.Question:
     return quiz.load(chapter).questions[number - 1]
 
 
+def curve(widget, label: str) -> tuple[np.ndarray, np.ndarray]:
+    """The data of the line with this legend label, as the widget last drew it."""
+    for axes in widget.figure.axes:
+        for line in axes.get_lines():
+            if line.get_label() == label:
+                t, y = line.get_data()
+                return np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    raise KeyError(label)
+
+
 def lqr_preview_command() -> str:
     K, _, _ = l12.lqr(DOUBLE.A, DOUBLE.B, np.eye(2), 1.0)
     K_shown = np.round(K, 2)  # the question quotes the gain to two decimals
-    u = float(-(K_shown @ np.array([0.5, -0.3]))[0])
-    assert u == pytest.approx(float(-(K @ np.array([0.5, -0.3]))[0]), abs=0.005)
+    u = float(-(K_shown @ np.array([-0.6, 0.2]))[0])
+    assert u == pytest.approx(float(-(K @ np.array([-0.6, 0.2]))[0]), abs=0.005)
     return f"u = {u:+.2f}"
 
 
 def zoh_input_matrix() -> str:
-    B = l12.discretize(DOUBLE, 0.1).B[:, 0]
+    B = l12.discretize(DOUBLE, 0.2).B[:, 0]
     return f"B_d = [{B[0]:.3g}, {B[1]:.3g}]"
 
 
-def pulse_position_at_6s() -> str:
+def pulse_position_at_4s() -> str:
     run = l12.simulate(DOUBLE, [0.0, 0.0], 6.0, disturbance=l12.pulse(1.0, 1.0, 2.0), dt=0.001)
-    status = widgets.integrator_pulse().update(system="double")
+    pulse = widgets.integrator_pulse()
+    status = pulse.update(system="double")
     assert f"x(6 s) = {run.position[-1]:.2f}" in status
-    return f"At {run.position[-1]:.2f}"
+    t, x = curve(pulse, "position x(t)")
+    drawn = float(np.interp(4.0, t, x))  # the solid curve the question asks the student to read
+    assert drawn == pytest.approx(float(np.interp(4.0, run.t, run.position)), abs=0.01)
+    return f"At {drawn:.2f}"
 
 
 def p_loop_at_2_5s() -> str:
@@ -91,16 +106,25 @@ def riccati_step() -> str:
 
 
 def hover_thrust_entry() -> str:
-    drone = l12.PlanarQuadrotor(mass=0.5, inertia=0.01, gravity=9.81)
+    drone = l12.PlanarQuadrotor(mass=0.8, inertia=0.02, gravity=9.81)
     _, B = l12.linearize(drone.f, *drone.hover)
-    return f"B = {B[4, 0]:.2f}"
+    assert B[5, 1] == pytest.approx(50.0) and B[3, 0] == pytest.approx(0.0, abs=1e-9)
+    return f"B[4, 0] = {B[4, 0]:.2f}"
+
+
+def riccati_limit_q2() -> str:
+    K_inf, P_inf, _ = l12.dlqr(1, 1, 2, 1)
+    K_long, P_long = l12.riccati_recursion(1, 1, 2, 1, 0, N=60)
+    assert P_long[0, 0, 0] == pytest.approx(P_inf[0, 0]) == pytest.approx(1 + np.sqrt(3))
+    assert K_long[0, 0, 0] == pytest.approx(K_inf[0, 0])
+    return f"P = {P_inf[0, 0]:.2f} and K = {K_inf[0, 0]:.2f}"
 
 
 #: (chapter, question number) -> the text the right choice, and only it, contains
 NUMBERS = {
     (0, 3): lqr_preview_command,
     (1, 2): zoh_input_matrix,
-    (1, 3): pulse_position_at_6s,
+    (1, 3): pulse_position_at_4s,
     (2, 2): p_loop_at_2_5s,
     (3, 2): pid_step_by_hand,
     (3, 4): pd_offset_kp4,
@@ -110,6 +134,7 @@ NUMBERS = {
     (6, 2): iss_offset,
     (7, 2): lqr_gain_q4,
     (8, 2): riccati_step,
+    (8, 3): riccati_limit_q2,
     (9, 2): hover_thrust_entry,
 }
 
@@ -140,54 +165,109 @@ def _right(chapter: int, number: int) -> str:
     return question.choices[question.answer]
 
 
-def test_feedback_off_the_cart_leaves_the_view_within_a_few_seconds():
-    status = widgets.feedback_cart().update(disturbance=0.4, feedback=False)
-    left = float(status.split("left the view at t = ")[1].split(" s")[0])
-    assert left < 4.0 and "leaves the view within a few seconds" in _right(0, 4)
+def _left_the_view(status: str) -> float:
+    return float(status.split("left the view at t = ")[1].split(" s")[0])
 
 
-def test_doubling_k_halves_the_time_constant():
+def test_a_quarter_of_the_push_doubles_the_time_to_leave_the_view():
+    cart = widgets.feedback_cart()
+    default = _left_the_view(cart.update(disturbance=0.4, feedback=False))
+    quarter = _left_the_view(cart.update(disturbance=0.1, feedback=False))
+    assert (
+        quarter == pytest.approx(2 * default, abs=0.15) and quarter < 8.0
+    )  # t = sqrt(2 gap / d), in the run
+    assert f"at t = {default:.1f} s" in _question(0, 4).question
+    assert f"At about {quarter:.0f} s, twice as late" in _right(0, 4)
+
+
+def test_halving_k_doubles_the_time_constant():
     gain = widgets.p_gain()
     before = float(gain.update(k=0.8).split("every ")[1].split(" s")[0])
-    after = float(gain.update(k=1.6).split("every ")[1].split(" s")[0])
-    assert after == pytest.approx(before / 2, abs=0.01)
-    assert f"to {1 / 1.6:.3f} s" in _right(2, 3)
+    after = float(gain.update(k=0.4).split("every ")[1].split(" s")[0])
+    assert after == pytest.approx(2 * before, abs=0.01) and after < 5.0  # still inside the plot
+    question = _question(2, 3)
+    assert f"to {after:.2f} s" in _right(2, 3)
+    assert f"from {before:.2f} s to {after:.2f} s" in question.feedback[question.answer]
 
 
-def test_ki_past_kp_kd_is_unstable_in_the_pid_demo():
-    status = widgets.pid_cart().update(kp=2.0, kd=0.5, ki=2.0, wind=0.4)
-    assert status.startswith("unstable") and "leaves the view" in status
-    assert "unstable" in _right(3, 3)
+def _verdict(status: str) -> str:
+    return status.split(";")[0].split(":")[0]
 
 
-def test_zero_damping_conserves_the_energy():
-    status = widgets.stability_flavours().update(damping=0.0)
-    assert "went 0.5 → 0.5" in status and "stays at 0.5" in _right(4, 4)
+def test_a_stiffer_spring_moves_the_routh_edge_in_the_pid_demo():
+    cart = widgets.pid_cart()
+    assert _verdict(cart.update(kp=2.0, kd=0.5, ki=1.5, wind=0.4)) == "unstable"
+    status = cart.update(kp=4.0, kd=0.5, ki=1.5, wind=0.4)
+    assert _verdict(status) == "exponentially stable" and "leaves the view" not in status
+    assert "unstable at Ki = 1.5" in _question(3, 3).question
+    assert "settles onto the target" in _right(3, 3) and "Kp Kd = 2 exceeds Ki = 1.5" in _right(3, 3)
 
 
-def test_the_undamped_sampled_loop_is_unstable():
-    status = widgets.eigenvalue_placement().update(Kp=1.0, Kd=0.0, T=0.1)
-    z = float(status.split("largest |z| = ")[1].split(" ")[0])
-    assert 1.0 < z < 1.01 and "the digital loop is unstable" in status
-    assert "|z| just above 1" in _right(5, 4)
+def test_slightly_negative_damping_grows_the_energy_slowly():
+    flavours = widgets.stability_flavours()
+    status = flavours.update(damping=-0.05)
+    energy = float(status.split("→ ")[1].split(" ")[0])
+    assert status.startswith("unstable") and energy > 0.5 and "leaves the view" not in status
+    assert "leaves the view at t =" in flavours.update(damping=-0.5)
+    question = _question(4, 4)
+    assert _right(4, 4).startswith("It grows, slowly") and "stays in view for the 20 s" in _right(4, 4)
+    assert f"from 0.5 to about {energy:.1f} by $t = 20$ s" in question.feedback[question.answer]
 
 
-def test_without_feedforward_the_error_is_a_sine_of_amplitude_0_2():
-    status = widgets.tracking_wind().update(wind=0.0, feedforward=False)
-    assert "peak 0.200" in status and "amplitude about 0.2" in _right(6, 4)
+def test_the_undamped_sampled_loop_is_unstable_at_the_fastest_sampling():
+    placement = widgets.eigenvalue_placement()
+    assert placement.scene.params["T"].min == pytest.approx(0.02)
+    status = placement.update(Kp=1.0, Kd=0.0, T=0.02)
+    assert "largest |z| = 1.000 > 1" in status and "the digital loop is unstable" in status
+    for T in (0.02, 0.1, 0.3):
+        sampled = l12.discretize(DOUBLE, T)
+        z = np.abs(np.linalg.eigvals(l12.closed_loop(sampled.A, sampled.B, [[1.0, 0.0]])))
+        np.testing.assert_allclose(z, np.sqrt(1 + T**2 / 2), rtol=1e-9)
+    assert "|z| = √(1 + T²/2) > 1" in _right(5, 4)
 
 
-def test_the_default_lqr_ratio_peaks_at_root_2():
-    status = widgets.lqr_tradeoff().update(ratio=2.0)
-    assert f"peak |u| = {np.sqrt(2):.2f}" in status and "1.41" in _right(7, 4)
+def test_without_feedforward_the_lag_and_the_wind_offset_add():
+    tracking = widgets.tracking_wind()
+    calm = tracking.update(wind=0.0, feedforward=False)
+    assert "peak 0.200" in calm and "a lagging sine of amplitude 0.2" in _question(6, 4).question
+    windy = tracking.update(wind=1.5, feedforward=False)
+    mean = float(windy.split("mean ")[1].split(" ")[0])
+    peak = float(windy.split("peak ")[1].split(",")[0])
+    assert mean == pytest.approx(l12.iss_offset(1.5, 4.0), abs=0.005) and peak - mean == pytest.approx(
+        0.2, abs=0.01
+    )
+    assert "amplitude about 0.2 around a mean of about 0.375" in _right(6, 4)
+    question = _question(6, 4)
+    assert f"a mean of {mean:.3f} and a peak of {peak:.3f}" in question.feedback[question.answer]
 
 
-def test_with_no_terminal_cost_the_last_gain_is_zero():
-    status = widgets.riccati_stepper().update(N=10, Q=1.0, R=1.0, Qf=0.0, A=1.0, steps=1)
-    assert "K = 0," in status and _right(8, 4).startswith("0.00")
+def test_the_lqr_peak_grows_like_the_root_of_the_ratio():
+    trade = widgets.lqr_tradeoff()
+    assert f"peak |u| = {np.sqrt(2):.2f}" in trade.update(ratio=2.0) and "1.41" in _question(7, 4).question
+    assert 10.0 in value_grid(trade.scene.params["ratio"])
+    status = trade.update(ratio=10.0)
+    assert f"peak |u| = {np.sqrt(10):.2f}" in status and _right(7, 4).startswith(f"About {np.sqrt(10):.2f}")
 
 
-def test_a_60_degree_tilt_sinks_the_real_drone():
-    status = widgets.quadrotor_hover().update(tilt=60.0)
-    sink = float(status.split("the real drone sinks ")[1].split(" m")[0])
-    assert sink > 0.1 and "recovers" in status and "sinks noticeably" in _right(9, 4)
+def test_a_terminal_cost_above_the_limit_makes_p_fall():
+    stepper = widgets.riccati_stepper()
+    status = stepper.update(N=10, Q=1.0, R=1.0, Qf=3.0, A=1.0, steps=1)
+    assert "K = 0.75, P = 1.75" in status and "ARE limit: K = 0.618, P = 1.618" in status
+    assert _right(8, 4).startswith("K = 0.75, P = 1.75: P falls below Q_f = 3")
+
+
+def test_a_90_degree_tilt_sinks_the_real_drone_twice_as_far():
+    hover = widgets.quadrotor_hover()
+    sink = {}
+    for tilt in (60.0, 90.0):
+        status = hover.update(tilt=tilt)
+        assert "recovers" in status
+        sink[tilt] = float(status.split("the real drone sinks ")[1].split(" m")[0])
+    assert round(sink[60.0] * 100) == 25 and "about 25 cm" in _question(9, 4).question
+    assert 0.5 < sink[90.0] and sink[90.0] > 2 * sink[60.0]
+    assert "falls and hits the ground" in hover.update(tilt=120.0)
+    assert _right(9, 4).startswith(
+        "It sinks over half a metre, more than twice as far as at 60°, and then recovers"
+    )
+    question = _question(9, 4)
+    assert f"about {sink[90.0]:.2f} m ({sink[60.0]:.2f} m at 60°)" in question.feedback[question.answer]
