@@ -124,14 +124,33 @@ def test_ch3_settling_times_at_kd_2_and_4(pid):
     assert f"$K_d = 4$ is overdamped and takes {times[4.0]:.1f} s" in text
     assert times[4.0] > times[2.0]
     assert (times[2.0], times[4.0]) == pytest.approx((4.2, 7.0), abs=0.05)
+    # the band: 2% of the distance travelled, -1 to the offset; and the stricter 2% of the final value
+    _, x = curve(pid, "cart position")
+    assert (
+        f"2% of the 1.2 travelled (from $-1$ to the offset {x[-1]:.2f}), $|x - 0.20| \\le {0.02 * 1.2:.3f}$"
+        in text
+    )
+    strict = {}
+    for kd in (2.0, 4.0):
+        pid.update(kp=2.0, kd=kd, ki=0.0, wind=0.4)
+        t, x = curve(pid, "cart position")
+        strict[kd] = settling_time(t, x, start=0.0)  # the band 0.02 |final - 0| = 0.02 * 0.20
+    assert (
+        f"$|x - 0.20| \\le {0.02 * 0.2:.3f}$, is stricter: {strict[2.0]:.1f} s and {strict[4.0]:.1f} s"
+        in text
+    )
 
 
 def test_ch3_offset_and_integral(pid):
     text = cell(3, "b4bd5fb2")
     assert "wind/K_p = 0.20" in pid.update(kp=2.0, kd=2.0, ki=0.0, wind=0.4)
     assert "wind$/K_p$ = 0.40/2.0 = 0.20" in text
-    assert "the integral erased the offset" in pid.update(kp=2.0, kd=2.0, ki=0.4, wind=0.4)
-    assert "Exactly on the target" in text
+    status = pid.update(kp=2.0, kd=2.0, ki=0.4, wind=0.4)
+    assert "the integral erased the offset" in status
+    left = number_after(status, "|x(20 s)| =")
+    assert 0 < left and f"$|x(20\\text{{ s}})| = {left:.3f}$" in text and "Exactly on the target" not in text
+    assert "provided the loop with the integrator is stable" in cell(3, "cc5ddb46")
+    assert "$K_i = 2 > K_pK_d = 1$" in cell(3, "cc5ddb46")
 
 
 def test_ch3_integral_overshoot(pid):
@@ -285,3 +304,27 @@ def test_ch8_the_lab_lists_the_gains_by_their_time_index():
     K, P = l12.riccati_recursion(1, 1, 1, 1, 1, N=2)
     assert f"`K[1]` $= {K[1, 0, 0]:.1f}$, `K[0]` $= {K[0, 0, 0]:.1f}$" in text
     assert f"`P[2]` $= {P[2, 0, 0]:g}$, `P[1]` $= {P[1, 0, 0]:.1f}$, `P[0]` $= {P[0, 0, 0]:.1f}$" in text
+
+
+def test_ch5_just_past_the_routh_edge_the_trace_leaves_the_view_slowly(pid):
+    text = cell(5, "c5routhwidget")
+    slow = pid.update(kp=2.0, kd=0.5, ki=1.05, wind=0.4)
+    assert slow.startswith("unstable") and "leaves the view" not in slow
+    assert (
+        "at $K_i = 1.05$\nthe status already says unstable while the trace stays in view for all 20 s" in text
+    )
+    left = number_after(pid.update(kp=2.0, kd=0.5, ki=1.1, wind=0.4), "leaves the view at t =")
+    assert f"from $K_i = 1.1$ on it leaves\nthe view (at $t = {left:.1f}$ s)" in text
+    for ki in np.arange(1.15, 2.0001, 0.05):  # "from 1.1 on": every larger slider value leaves the view too
+        assert "leaves the view" in pid.update(kp=2.0, kd=0.5, ki=float(ki), wind=0.4)
+
+
+def test_ch4_every_positive_damping_is_exponential_at_rate_c_over_2():
+    text = cell(4, "0c798975")
+    assert "at the rate $c/2$ for\n$0 < c < 2$ (the eigenvalues are $-c/2 \\pm i\\sqrt{1 - c^2/4}$)" in text
+    cart = l12.double_integrator()
+    for c in (0.05, 0.6, 1.9):
+        eigenvalues = np.linalg.eigvals(l12.closed_loop(cart.A, cart.B, [[1.0, c]]))
+        np.testing.assert_allclose(sorted(eigenvalues.imag), [-np.sqrt(1 - c**2 / 4), np.sqrt(1 - c**2 / 4)])
+        np.testing.assert_allclose(eigenvalues.real, -c / 2)
+        assert l12.classify(l12.closed_loop(cart.A, cart.B, [[1.0, c]])) == "exponentially stable"
