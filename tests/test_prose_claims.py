@@ -321,10 +321,57 @@ def test_ch5_just_past_the_routh_edge_the_trace_leaves_the_view_slowly(pid):
 
 def test_ch4_every_positive_damping_is_exponential_at_rate_c_over_2():
     text = cell(4, "0c798975")
-    assert "at the rate $c/2$ for\n$0 < c < 2$ (the eigenvalues are $-c/2 \\pm i\\sqrt{1 - c^2/4}$)" in text
+    assert "at the rate $c/2$\nfor $0 < c < 2$ (the eigenvalues are $-c/2 \\pm i\\sqrt{1 - c^2/4}$)" in text
     cart = l12.double_integrator()
     for c in (0.05, 0.6, 1.9):
         eigenvalues = np.linalg.eigvals(l12.closed_loop(cart.A, cart.B, [[1.0, c]]))
         np.testing.assert_allclose(sorted(eigenvalues.imag), [-np.sqrt(1 - c**2 / 4), np.sqrt(1 - c**2 / 4)])
         np.testing.assert_allclose(eigenvalues.real, -c / 2)
         assert l12.classify(l12.closed_loop(cart.A, cart.B, [[1.0, c]])) == "exponentially stable"
+
+
+def test_ch7_detectability_ties_the_stabilizing_root_to_the_optimum():
+    import scipy.linalg
+
+    text = cell(7, "73ff63b0")
+    P = scipy.linalg.solve_continuous_are(np.array([[1.0]]), np.array([[1.0]]), np.zeros((1, 1)), np.eye(1))
+    K = P  # R^-1 B' P with B = R = 1
+    assert P[0, 0] == pytest.approx(2.0) and 1.0 - K[0, 0] == pytest.approx(-1.0)
+    for root in (0.0, P[0, 0]):  # A'P + PA + Q - PBR^-1B'P = 2P - P^2: P = 0 (u = 0, cost 0) solves it too
+        assert 2 * root - root**2 == pytest.approx(0.0)
+    assert "$2P - P^2 = 0$ has the stabilizing root $P = 2$, so $K = 2$ and\n$A - BK = -1$" in text
+
+
+def test_ch8_whether_p_grows_depends_on_qf_against_the_limit():
+    text = cell(8, "bacd70b1")
+    stepper = widgets.riccati_stepper()
+    limit = number_after(
+        stepper.update(N=10, Q=1.0, R=1.0, Qf=5.0, A=1.0, steps=1), "ARE limit: K = 0.618, P ="
+    )
+    assert f"$P_\\infty \\approx {limit:.3f}$" in text
+    falls = number_after(stepper.update(N=10, Q=1.0, R=1.0, Qf=5.0, A=1.0, steps=1), "P =")
+    assert f"$Q_f = 5$ gives $P_{{N-1}} = 1 + 5/6 \\approx {falls:.2f}$" in text and falls < 5.0
+    for Qf, grows in ((0.0, True), (1.0, True), (5.0, False)):
+        _, P = l12.riccati_recursion(1, 1, 1, 1, Qf, N=12)
+        steps = np.diff(P[::-1, 0, 0])  # P_N, P_{N-1}, ..., P_0: going back in time
+        assert np.all(steps > -1e-12) if grows else np.all(steps < 1e-12), (Qf, steps)
+        assert abs(P[0, 0, 0] - limit) < 1e-3
+
+
+#: where the course corrects the lecture's slides: (chapter, cell) -> a phrase of what the slides say
+SLIDES_CORRECTED = {
+    (1, "34b2b9f2"): '"a 4-vector for a 2-D drone"',
+    (3, "b4bd5fb2"): "settles *below* the target",
+    (4, "2ef345cf"): '"equivalent for linear systems"',
+    (4, "0c798975"): "four curves",
+    (5, "5f45680b"): "marginal stability",
+    (7, "73ff63b0"): "derived for Apollo",
+    (8, "b56f8292"): '"the algebraic Riccati equation from Chapter 7"',
+}
+
+
+@pytest.mark.parametrize("where", SLIDES_CORRECTED, ids=[f"ch{c}-{i}" for c, i in SLIDES_CORRECTED])
+def test_each_correction_of_the_slides_is_said_where_it_is_made(where):
+    text = " ".join(cell(*where).split())
+    note = text.split("The slides say", 1)[1].split(".", 1)[0] if "The slides say" in text else ""
+    assert " ".join(SLIDES_CORRECTED[where].split()) in note and "strictly," in note, text
