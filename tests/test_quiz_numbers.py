@@ -223,6 +223,8 @@ def test_the_undamped_sampled_loop_is_unstable_at_the_fastest_sampling():
         sampled = l12.discretize(DOUBLE, T)
         z = np.abs(np.linalg.eigvals(l12.closed_loop(sampled.A, sampled.B, [[1.0, 0.0]])))
         np.testing.assert_allclose(z, np.sqrt(1 + T**2 / 2), rtol=1e-9)
+        shown = float(placement.update(Kp=1.0, Kd=0.0, T=T).split("largest |z| = ")[1].split(" ")[0])
+        assert shown == pytest.approx(np.sqrt(1 + T**2 / 2), abs=5e-4)  # the widget's loop is this one
     assert "|z| = √(1 + T²/2) > 1" in _right(5, 4)
 
 
