@@ -375,3 +375,22 @@ def test_each_correction_of_the_slides_is_said_where_it_is_made(where):
     text = " ".join(cell(*where).split())
     note = text.split("The slides say", 1)[1].split(".", 1)[0] if "The slides say" in text else ""
     assert " ".join(SLIDES_CORRECTED[where].split()) in note and "strictly," in note, text
+
+
+def test_ch3_the_default_wind_blows_the_cart_above_the_target(pid):
+    assert "for the\n   default wind of $+0.40$ is above" in cell(3, "b4bd5fb2")
+    assert pid.scene.params["wind"].default == pytest.approx(0.4)
+    pid.update(kp=2.0, kd=2.0, ki=0.0, wind=0.4)
+    assert curve(pid, "cart position")[1][-1] == pytest.approx(0.2, abs=1e-3)  # above the target 0
+
+
+def test_ch5_the_edge_runs_last_20_s(pid):
+    pid.update(kp=2.0, kd=0.5, ki=1.05, wind=0.4)
+    assert curve(pid, "cart position")[0][-1] == pytest.approx(20.0) and "all 20 s" in cell(
+        5, "c5routhwidget"
+    )
+
+
+def test_ch1_the_planar_drone_state_has_six_entries():
+    x_e, u_e = l12.PlanarQuadrotor().hover
+    assert x_e.shape == (6,) and u_e.shape == (2,) and "has six entries" in cell(1, "34b2b9f2")

@@ -178,6 +178,9 @@ def test_a_quarter_of_the_push_doubles_the_time_to_leave_the_view():
     )  # t = sqrt(2 gap / d), in the run
     assert f"at t = {default:.1f} s" in _question(0, 4).question
     assert f"At about {quarter:.0f} s, twice as late" in _right(0, 4)
+    run_length = curve(cart, "cart position")[0][-1]
+    (four_times,) = [c for c in _question(0, 4).choices if c.startswith("At about 14 s")]
+    assert run_length == pytest.approx(8.0) and 14 > run_length and "within the 8 s run" in four_times
 
 
 def test_halving_k_doubles_the_time_constant():
