@@ -300,7 +300,7 @@ def test_ch9_the_demo_has_no_saturation_to_show():
 
 
 def test_ch8_the_lab_lists_the_gains_by_their_time_index():
-    text = cell(8, "0b7ab117")
+    text = " ".join(cell(8, "0b7ab117").split())  # the line breaks of the prose do not matter
     K, P = l12.riccati_recursion(1, 1, 1, 1, 1, N=2)
     assert f"`K[1]` $= {K[1, 0, 0]:.1f}$, `K[0]` $= {K[0, 0, 0]:.1f}$" in text
     assert f"`P[2]` $= {P[2, 0, 0]:g}$, `P[1]` $= {P[1, 0, 0]:.1f}$, `P[0]` $= {P[0, 0, 0]:.1f}$" in text
