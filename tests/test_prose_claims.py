@@ -343,12 +343,14 @@ def test_ch7_detectability_ties_the_stabilizing_root_to_the_optimum():
 
 
 def test_ch8_whether_p_grows_depends_on_qf_against_the_limit():
-    text = cell(8, "bacd70b1")
+    text = " ".join(cell(8, "bacd70b1").split())
     stepper = widgets.riccati_stepper()
     limit = number_after(
         stepper.update(N=10, Q=1.0, R=1.0, Qf=5.0, A=1.0, steps=1), "ARE limit: K = 0.618, P ="
     )
     assert f"$P_\\infty \\approx {limit:.3f}$" in text
+    _, P = l12.riccati_recursion(1, 1, 1, 1, 1, N=2)
+    assert f"$P$ grew, $1 \\to {P[1, 0, 0]:.1f} \\to {P[0, 0, 0]:.1f}$" in text and P[2, 0, 0] == 1.0
     falls = number_after(stepper.update(N=10, Q=1.0, R=1.0, Qf=5.0, A=1.0, steps=1), "P =")
     assert f"$Q_f = 5$ gives $P_{{N-1}} = 1 + 5/6 \\approx {falls:.2f}$" in text and falls < 5.0
     for Qf, grows in ((0.0, True), (1.0, True), (5.0, False)):
