@@ -3,15 +3,24 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
+COURSE_STAMP = $(VENV)/.installed-course
 OUT    ?= dist
 
 .PHONY: lab test lint unit install node chromium student slides grade clean graph hub hub-env
 
+# `make lab`: the course and what it needs at run time, nothing else (a student's Lab shows the course, not
+# our test tools: no nbgrader panel, no playwright). `make test` and `make install` add the test tools.
+$(COURSE_STAMP): pyproject.toml
+	[ -x $(BIN)/python ] || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+	$(BIN)/python -m pip install -e .
+	touch $(COURSE_STAMP)
+
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
+	[ -x $(BIN)/python ] || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip
 	$(BIN)/python -m pip install -e '.[test]'
-	touch $(STAMP)
+	touch $(STAMP) $(COURSE_STAMP)
 
 # Node tools pinned in package-lock.json (configurable-http-proxy for the hub, axe-core for the accessibility
 # tests), installed into ./node_modules. Needs node and npm; as root they come from Debian when missing.
@@ -29,7 +38,7 @@ node: $(NODE_STAMP)
 
 install: $(STAMP) $(NODE_STAMP)
 
-lab: $(STAMP)
+lab: $(COURSE_STAMP)
 	$(BIN)/lecture12 lab $(if $(NO_BROWSER),--no-browser)
 
 # Debian's Chromium for the browser tests; needs root and apt. Without it those tests skip (fail under CI).
@@ -73,14 +82,14 @@ lint: $(STAMP)
 test: $(STAMP) $(NODE_STAMP) chromium lint $(if $(filter 0,$(shell id -u)),hub-env)
 	$(BIN)/python -m pytest
 
-student: $(STAMP)
+student: $(COURSE_STAMP)
 	$(BIN)/lecture12 student $(OUT)/student
 
-slides: $(STAMP)
+slides: $(COURSE_STAMP)
 	$(BIN)/lecture12 slides $(OUT)/slides
 
 # Grade a class: make grade SUBMISSIONS=path/to/submissions OUT=path/to/grades
-grade: $(STAMP)
+grade: $(COURSE_STAMP)
 	@if [ -z "$(SUBMISSIONS)" ]; then echo "usage: make grade SUBMISSIONS=DIR OUT=OUTDIR"; exit 2; fi
 	$(BIN)/lecture12 grade $(SUBMISSIONS) --out $(OUT)
 

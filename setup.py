@@ -1,29 +1,46 @@
-"""Build hook: ship the top-level ``notebooks/`` inside the wheel as ``lecture12/notebooks/`` (package data).
+"""Build hook: ship the *student edition* of ``notebooks/`` in the wheel, as ``lecture12/student_edition/``.
 
-The notebooks stay at the top of the repository (where the course and its tests look for them); a regular,
-non-editable install (``pip install .``, a wheel, the Docker image, Binder) finds them in the package.
+The instructor notebooks (with their ``### BEGIN SOLUTION`` regions) stay at the top of the repository and
+are never copied into the package: whatever a student's environment installs (``pip install .``, a wheel,
+the hub's venv, the Docker image, Binder) carries only the edition that ``lecture12 student`` writes, made
+here at build time by :mod:`lecture12.editions` from this source tree (its imports are in
+``build-system.requires``), so that ``lecture12 lab`` opens it with no checkout in sight.
 Everything else about the build is in ``pyproject.toml``.
 """
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 from setuptools import setup
 from setuptools.command.build_py import build_py
 
-NOTEBOOKS = Path(__file__).resolve().parent / "notebooks"
+ROOT = Path(__file__).resolve().parent
+NOTEBOOKS = ROOT / "notebooks"
+WRITE_EDITION = "import sys; from lecture12.editions import write_student_edition as w; w(*sys.argv[1:])"
 
 
-class BuildPyWithNotebooks(build_py):
-    """``build_py`` that also copies ``notebooks/*.ipynb`` into the built package."""
+class BuildPyWithStudentEdition(build_py):
+    """``build_py`` that also writes the student edition of ``notebooks/`` into the built package."""
 
     def run(self):
         super().run()
-        if self.editable_mode:  # an editable install reads the checkout's notebooks/ directly
+        if self.editable_mode:  # an editable install is a checkout: it reads notebooks/ directly
             return
-        target = Path(self.build_lib) / "lecture12" / "notebooks"
-        self.mkpath(str(target))
-        for notebook in sorted(NOTEBOOKS.glob("*.ipynb")):
-            self.copy_file(str(notebook), str(target / notebook.name))
+        target = Path(self.build_lib) / "lecture12" / "student_edition"
+        if target.exists():
+            self.spawn(["rm", "-rf", str(target)])
+        env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1"}
+        done = subprocess.run(
+            [sys.executable, "-c", WRITE_EDITION, str(NOTEBOOKS), str(target)],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        if done.returncode:
+            raise SystemExit(f"lecture12: could not write the student edition:\n{done.stderr[-3000:]}")
 
 
-setup(cmdclass={"build_py": BuildPyWithNotebooks})
+setup(cmdclass={"build_py": BuildPyWithStudentEdition})

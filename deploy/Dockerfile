@@ -1,6 +1,8 @@
 # The single-user image for Zero to JupyterHub: the lecture12 course with its student edition baked in.
 # Build from the repository root:
 #   docker build -f deploy/Dockerfile -t REGISTRY/lecture12-singleuser:0.1.0 .
+# The installed package carries the student edition only (setup.py); the instructor notebooks are read from
+# the build context to publish the edition, and deleted with it.
 # Each student's pod starts `python -m lecture12.hub.course`: nbgitpuller brings the baked edition into
 # ~/lecture12 on the student's volume (first start: a copy; a newer image: merged, the student's edits kept),
 # then it becomes jupyterhub-singleuser. Not built here (no Docker daemon): see README, "Kubernetes".
@@ -23,7 +25,7 @@ RUN apt-get update \
 
 COPY . /tmp/lecture12
 RUN pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt \
- && lecture12 hub --publish --state /srv/lecture12 \
+ && lecture12 --notebooks /tmp/lecture12/notebooks hub --publish --state /srv/lecture12 \
  && rm -rf /tmp/lecture12
 
 USER 1000

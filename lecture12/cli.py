@@ -8,23 +8,46 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lecture12.chapter import notebook_dir
+from lecture12.chapter import notebook_dir, student_edition_dir
 from lecture12.environment import NO_DELAY_SERVER_OPTION, kernel_environment
 
-__all__ = ["NOTEBOOKS", "build_parser", "kernel_environment", "main"]
+__all__ = ["LAB_NOTEBOOKS", "NOTEBOOKS", "build_parser", "kernel_environment", "main"]
 
+#: the instructor notebooks, with solutions: a checkout's ``notebooks/`` (never installed with the package)
 NOTEBOOKS = notebook_dir()
+#: what ``lecture12 lab`` opens: the student edition a wheel ships, else (a checkout) the instructor notebooks
+LAB_NOTEBOOKS = student_edition_dir() or NOTEBOOKS
 
 
-def _notebook_dir(path: str | None) -> Path:
-    folder = Path(path) if path else NOTEBOOKS
-    if not folder.is_dir():
-        raise SystemExit(f"lecture12: notebook folder {str(folder)!r} does not exist (pass --notebooks DIR)")
-    return folder
+def _notebook_dir(path: str | None, command: str = "lecture12") -> Path:
+    """Find the instructor notebooks: ``--notebooks DIR``, else the checkout's; exit clearly if missing."""
+    if path:
+        folder = Path(path)
+        if not folder.is_dir():
+            raise SystemExit(f"{command}: --notebooks: folder {str(folder)!r} does not exist")
+        return folder
+    if not NOTEBOOKS.is_dir():
+        raise SystemExit(
+            f"{command}: needs the instructor notebooks (with solutions), which are not installed with the "
+            f"package (students get only the student edition). Expected a checkout of the repository with "
+            f"them at {str(NOTEBOOKS)!r}; run from a clone, or pass --notebooks DIR (before the command)."
+        )
+    return NOTEBOOKS
+
+
+def _lab_dir(path: str | None) -> Path:
+    if path:
+        return _notebook_dir(path, "lecture12 lab")
+    if not LAB_NOTEBOOKS.is_dir():
+        raise SystemExit(
+            f"lecture12 lab: no course notebooks: the package ships no student edition and there is no "
+            f"checkout at {str(LAB_NOTEBOOKS)!r}; reinstall the package from a wheel, or pass --notebooks DIR"
+        )
+    return LAB_NOTEBOOKS
 
 
 def _lab(args: argparse.Namespace) -> int:
-    folder = _notebook_dir(args.notebooks)
+    folder = _lab_dir(args.notebooks)
     command = [
         sys.executable,
         "-m",
@@ -50,7 +73,7 @@ def _slides(args: argparse.Namespace) -> int:
 
     try:
         decks = slides.build(
-            _notebook_dir(args.notebooks),
+            _notebook_dir(args.notebooks, "lecture12 slides"),
             Path(args.outdir),
             chapters=args.chapters,
             show_solutions=args.show_solutions,
@@ -66,7 +89,9 @@ def _slides(args: argparse.Namespace) -> int:
 def _student(args: argparse.Namespace) -> int:
     from lecture12 import editions
 
-    written = editions.write_student_edition(_notebook_dir(args.notebooks), Path(args.outdir))
+    written = editions.write_student_edition(
+        _notebook_dir(args.notebooks, "lecture12 student"), Path(args.outdir)
+    )
     print(f"wrote {len(written)} student notebooks to {args.outdir}")
     return 0
 
@@ -78,7 +103,7 @@ def _hub(args: argparse.Namespace) -> int:
         if args.remove_users or args.publish:
             state = Path(args.state) if args.state else launch.default_state()
             if args.publish:
-                commit = course.publish(_notebook_dir(args.notebooks), state / "course.git")
+                commit = course.publish(_notebook_dir(args.notebooks, "lecture12 hub"), state / "course.git")
                 print(f"published {commit}" if commit else "the student edition is unchanged")
                 print(
                     "students get it when their server next starts (or when they follow the nbgitpuller link)"
@@ -89,7 +114,7 @@ def _hub(args: argparse.Namespace) -> int:
                 )
             return 0
         settings = launch.settings_from(
-            notebooks=_notebook_dir(args.notebooks),
+            notebooks=_notebook_dir(args.notebooks, "lecture12 hub"),
             ip=args.ip,
             port=args.port,
             roster=Path(args.roster) if args.roster else None,
@@ -129,7 +154,7 @@ def _grade(args: argparse.Namespace) -> int:
         rows = grade.grade(
             args.submissions,
             args.out,
-            notebooks=args.notebooks,
+            notebooks=_notebook_dir(args.notebooks, "lecture12 grade"),
             timeout=args.timeout,
             memory=args.memory,
             jobs=args.jobs,
@@ -150,7 +175,14 @@ def build_parser() -> argparse.ArgumentParser:
             "Open it in JupyterLab, build the instructor slide decks, or write the student edition."
         ),
     )
-    parser.add_argument("--notebooks", metavar="DIR", help="the course notebooks (default: the bundled ones)")
+    parser.add_argument(
+        "--notebooks",
+        metavar="DIR",
+        help=(
+            "the instructor notebooks (default: the checkout's notebooks/); for `lab`, the notebooks to open "
+            "(default: the student edition the package ships, or a checkout's notebooks/)"
+        ),
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     lab = sub.add_parser("lab", help="open the course in JupyterLab")

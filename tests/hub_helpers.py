@@ -21,6 +21,7 @@ import os
 import pwd
 import re
 import secrets
+import shutil
 import signal
 import socket
 import struct
@@ -83,12 +84,17 @@ class Hub:
         token_file = tmp / "token"
         token_file.write_text(self.token)
         token_file.chmod(0o600)
+        # the instructor notebooks in a folder only root can read: the hub refuses a readable clone
+        self.notebooks = tmp / "instructor" / "notebooks"
+        shutil.copytree(ROOT / "notebooks", self.notebooks)
+        (tmp / "instructor").chmod(0o700)
         self.stdout_path = tmp / "stdout.txt"
         self.stderr_path = tmp / "stderr.txt"
         command = [
             sys.executable,
             "-m",
             "lecture12.cli",
+            f"--notebooks={self.notebooks}",
             "hub",
             f"--demo={self.students}",
             f"--port={self.port}",

@@ -29,10 +29,10 @@ def test_lab_starts_jupyterlab_on_the_notebooks(monkeypatch):
     assert cli.main(["lab", "--no-browser", "--port", "8899"]) == 0
     (command,) = calls
     assert command[:4] == [sys.executable, "-m", "jupyter", "lab"]
-    assert f"--ServerApp.root_dir={cli.NOTEBOOKS}" in command
+    assert f"--ServerApp.root_dir={cli.LAB_NOTEBOOKS}" in command
     assert "--no-browser" in command and "--port=8899" in command and "--ip=127.0.0.1" in command
     assert NO_DELAY_SERVER_OPTION in command  # the kernel websocket without Nagle's delay (lecture12_wire)
-    assert command[-1] == str(cli.NOTEBOOKS / "00_you_know_the_physics.ipynb")
+    assert command[-1] == str(cli.LAB_NOTEBOOKS / "00_you_know_the_physics.ipynb")
 
 
 @pytest.mark.parametrize(("uid", "allowed"), [(0, True), (1000, False)])
@@ -54,6 +54,22 @@ def test_lab_kernels_get_one_blas_thread_unless_chosen(monkeypatch):
 def test_missing_notebook_folder_is_a_clear_error(tmp_path):
     with pytest.raises(SystemExit, match="does not exist"):
         cli.main(["--notebooks", str(tmp_path / "nope"), "lab"])
+
+
+@pytest.mark.parametrize(
+    "command", [["student", "OUT"], ["slides", "OUT"], ["grade", "SUBS", "--out", "OUT"], ["hub", "--demo=1"]]
+)
+def test_instructor_commands_without_the_instructor_notebooks_say_where_they_expect_them(
+    monkeypatch, tmp_path, command
+):
+    """An installed package carries no instructor notebook: outside a checkout these commands explain."""
+    monkeypatch.setattr(cli, "NOTEBOOKS", tmp_path / "checkout" / "notebooks")
+    with pytest.raises(SystemExit) as refused:
+        cli.main(command)
+    message = str(refused.value)
+    assert message.startswith(f"lecture12 {command[0]}: needs the instructor notebooks")
+    assert str(tmp_path / "checkout" / "notebooks") in message and "--notebooks DIR" in message
+    assert not (tmp_path / "OUT").exists()
 
 
 def test_console_script_is_installed_or_module_runs():

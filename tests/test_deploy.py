@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -95,7 +96,9 @@ def test_the_dockerfile_installs_the_package_with_those_pins_and_bakes_the_editi
     base = re.search(r"^FROM (\S+)", text, re.M)[1]
     assert re.fullmatch(r"python:\d+\.\d+\.\d+-slim-\w+", base), f"base image not pinned to a release: {base}"
     assert "pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt" in text
-    assert "lecture12 hub --publish --state /srv/lecture12" in text  # the student edition, as a git repo
+    # the student edition, as a git repo, from the build context's instructor notebooks (deleted after)
+    assert "lecture12 --notebooks /tmp/lecture12/notebooks hub --publish --state /srv/lecture12" in text
+    assert "rm -rf /tmp/lecture12" in text
     assert "LECTURE12_COURSE_REPO=/srv/lecture12/course.git" in text
     assert 'CMD ["python", "-m", "lecture12.hub.course"]' in text
 
@@ -148,22 +151,42 @@ def test_binder_installs_the_course_from_this_repository():
     assert os.access(post_build, os.X_OK) and "lecture12 student" in post_build.read_text()
 
 
-def test_binders_server_uses_the_courses_kernel_websocket(tmp_path):
-    """postBuild, run as repo2docker runs it, leaves a server config with lecture12_wire's class in it."""
+def test_binder_leaves_the_student_edition_and_no_solution_and_the_courses_websocket(tmp_path):
+    """postBuild, run as repo2docker runs it (cwd = REPO_DIR, a copy of the repository with its git
+    history), leaves the student edition, no line of a solution, and a server config with lecture12_wire."""
     from traitlets.config.loader import PyFileConfigLoader
 
+    from lecture12.chapter import course_notebooks, read_chapter
     from lecture12.environment import NO_DELAY_SERVER_OPTION
 
     home, work = tmp_path / "home", tmp_path / "repo"
     home.mkdir()
-    work.mkdir()
+    junk = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
+    shutil.copytree(ROOT, work, ignore=junk)
+    subprocess.run(["git", "init", "-q", str(work)], check=True)
     env = {
         **os.environ,
         "HOME": str(home),
         "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
     }
-    subprocess.run(["bash", str(ROOT / "binder" / "postBuild")], cwd=work, env=env, check=True, timeout=600)
+    post_build = ["bash", str(ROOT / "binder" / "postBuild")]
+    refused = subprocess.run(post_build, cwd=work, env=env, capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 1 and "REPO_DIR" in refused.stderr  # never wipes a checkout by mistake
+    assert (work / "notebooks").is_dir()
+    env["REPO_DIR"] = str(work)
+    subprocess.run(post_build, cwd=work, env=env, check=True, timeout=600)
+    assert sorted(p.name for p in work.iterdir()) == ["README.md", "student-edition"]
     assert (work / "student-edition" / "03_pid.ipynb").exists()
+    solutions = {
+        line.strip()
+        for path in course_notebooks(ROOT / "notebooks").values()
+        for cell in read_chapter(path).cells
+        for region in cell.regions
+        for line in cell.source.splitlines()[region.start + 1 : region.end]
+        if len(line.strip()) > 12
+    }
+    left = {p.read_text(errors="replace") for p in work.rglob("*") if p.is_file()}
+    assert solutions and not [line for line in solutions if any(line in text for text in left)]
     config = PyFileConfigLoader("jupyter_server_config.py", path=str(home / ".jupyter")).load_config()
     expected = NO_DELAY_SERVER_OPTION.split("=", 1)[1]
     assert config.ServerApp.kernel_websocket_connection_class == expected

@@ -1,8 +1,9 @@
 """A regular install carries the course: build the wheel, install it into a fresh venv, use it from elsewhere.
 
-The notebooks live at the top of the repository; the wheel ships them as package data (``setup.py``). This
-is what the Docker image, Binder and a PyPI release rely on. The venv gets its dependencies from the package
-index as any user's would (pip's cache makes that quick here).
+The instructor notebooks live at the top of the repository; the wheel ships only their student edition, made
+at build time (``setup.py``), and no solution. This is what the Docker image, Binder, the hub's venv and a
+PyPI release rely on. The instructor commands take the notebooks from a checkout or ``--notebooks DIR``.
+The venv gets its dependencies from the package index as any user's would (pip's cache makes that quick).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ def _run(command, **kwargs):
     return done
 
 
-def test_a_wheel_in_a_fresh_venv_writes_the_student_edition_and_a_deck(tmp_path):
+def test_a_wheel_ships_the_student_edition_and_its_instructor_commands_ask_for_the_notebooks(tmp_path):
     # from a clean copy: a stale build/ in the checkout could otherwise hide a missing file
     source = tmp_path / "source"
     junk = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
@@ -33,10 +34,15 @@ def test_a_wheel_in_a_fresh_venv_writes_the_student_edition_and_a_deck(tmp_path)
     _run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(dist), str(source)])
     (wheel,) = (tmp_path / "dist").glob("lecture12-*.whl")
     with zipfile.ZipFile(wheel) as archive:
-        shipped = sorted(Path(n).name for n in archive.namelist() if n.startswith("lecture12/notebooks/"))
-        wire = "lecture12_wire/__init__.py" in archive.namelist()  # every student server's websocket class
+        names = archive.namelist()
+        shipped = sorted(Path(n).name for n in names if n.startswith("lecture12/student_edition/"))
+        wire = "lecture12_wire/__init__.py" in names  # every student server's websocket class
+        notebooks = [n for n in names if n.endswith(".ipynb")]
+        with_solutions = [n for n in notebooks if b"BEGIN SOLUTION" in archive.read(n)]
     assert shipped == NOTEBOOKS
     assert wire
+    assert with_solutions == []  # no instructor notebook, no solution region in any notebook of the wheel
+    assert [Path(n).name for n in notebooks] == shipped
 
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", str(venv)])
@@ -49,17 +55,28 @@ def test_a_wheel_in_a_fresh_venv_writes_the_student_edition_and_a_deck(tmp_path)
         [
             str(venv / "bin" / "python"),
             "-c",
-            "import lecture12, lecture12.cli as c; print(lecture12.__file__, c.NOTEBOOKS)",
+            "import lecture12, lecture12.cli as c; print(lecture12.__file__, c.LAB_NOTEBOOKS)",
         ],
         cwd=elsewhere,
         env=env,
     ).stdout
-    assert str(venv) in located and str(ROOT) not in located
+    assert str(venv) in located and str(ROOT) not in located and "student_edition" in located
 
     lecture12 = str(venv / "bin" / "lecture12")
-    done = _run([lecture12, "student", "OUT"], cwd=elsewhere, env=env)
+    for command in (["student", "OUT"], ["slides", "DECKS"], ["grade", "SUBS", "--out", "G"]):
+        refused = subprocess.run(
+            [lecture12, *command], cwd=elsewhere, env=env, capture_output=True, text=True
+        )
+        assert refused.returncode != 0 and "Traceback" not in refused.stderr, refused.stderr
+        assert f"lecture12 {command[0]}: needs the instructor notebooks" in refused.stderr
+        assert "--notebooks DIR" in refused.stderr
+    instructor = ["--notebooks", str(ROOT / "notebooks")]
+    done = _run([lecture12, *instructor, "student", "OUT"], cwd=elsewhere, env=env)
     assert f"wrote {len(NOTEBOOKS)} student notebooks" in done.stdout
     assert sorted(p.name for p in (elsewhere / "OUT").glob("*.ipynb")) == NOTEBOOKS
-    _run([lecture12, "slides", "DECKS", "--chapters", "0"], cwd=elsewhere, env=env, timeout=600)
+    packaged = Path(located.split()[-1])  # what `lecture12 lab` opens: the same edition, byte for byte
+    for name in NOTEBOOKS:
+        assert (packaged / name).read_bytes() == (elsewhere / "OUT" / name).read_bytes(), name
+    _run([lecture12, *instructor, "slides", "DECKS", "--chapters", "0"], cwd=elsewhere, env=env, timeout=600)
     decks = list((elsewhere / "DECKS").rglob("00_*.html"))
     assert decks and (elsewhere / "DECKS" / "index.html").exists()

@@ -22,7 +22,15 @@ hidden.
 """
 
 from lecture12.chapter._model import INSTRUCTOR_ONLY, TAG_ROLES, Cell, Chapter, Exercise, Role
-from lecture12.chapter._read import NBGRADER_SCHEMA, SLIDE_TYPES, course_notebooks, notebook_dir, read_chapter
+from lecture12.chapter._read import (
+    NBGRADER_SCHEMA,
+    SLIDE_TYPES,
+    STUDENT_EDITION,
+    course_notebooks,
+    notebook_dir,
+    read_chapter,
+    student_edition_dir,
+)
 from lecture12.chapter._source import (
     BEGIN,
     END,
@@ -41,6 +49,7 @@ __all__ = [
     "MARKER",
     "NBGRADER_SCHEMA",
     "SLIDE_TYPES",
+    "STUDENT_EDITION",
     "TAG_ROLES",
     "Cell",
     "Chapter",
@@ -54,4 +63,5 @@ __all__ = [
     "read_chapter",
     "replace_regions",
     "solution_regions",
+    "student_edition_dir",
 ]

@@ -21,15 +21,28 @@ NBGRADER_SCHEMA = 3
 _NOTEBOOK_NAME = re.compile(r"^(?P<number>\d{1,3})_(?P<slug>[\w\-]+)\.ipynb$")
 
 
-def notebook_dir() -> Path:
-    """Return the folder of the course's chapter notebooks.
+#: where a wheel ships the student edition (built from the chapter notebooks by ``setup.py``)
+STUDENT_EDITION = "student_edition"
 
-    A wheel (``pip install .``, the Docker image, Binder) carries them as package data in
-    ``lecture12/notebooks/`` (see ``setup.py``); a checkout or an editable install has them at the top level.
+
+def notebook_dir() -> Path:
+    """Return the folder of the instructor's chapter notebooks: the repository checkout's ``notebooks/``.
+
+    The instructor notebooks (with their solutions) are never installed with the package: a wheel (``pip
+    install .``, the hub's venv, the Docker image, Binder) carries only the student edition
+    (:func:`student_edition_dir`). The folder returned may therefore not exist; :func:`course_notebooks`
+    then says where it looked and how to point at the notebooks (``--notebooks DIR``).
     """
-    package = Path(__file__).resolve().parents[1]
-    packaged = package / "notebooks"
-    return packaged if packaged.is_dir() else package.parent / "notebooks"
+    return Path(__file__).resolve().parents[2] / "notebooks"
+
+
+def student_edition_dir() -> Path | None:
+    """Return the student edition that a wheel ships (``lecture12/student_edition/``), or None.
+
+    None in a checkout or an editable install, which read the instructor notebooks (:func:`notebook_dir`).
+    """
+    packaged = Path(__file__).resolve().parents[1] / STUDENT_EDITION
+    return packaged if packaged.is_dir() else None
 
 
 def course_notebooks(directory=None) -> dict[int, Path]:
@@ -38,8 +51,8 @@ def course_notebooks(directory=None) -> dict[int, Path]:
     Parameters
     ----------
     directory : path, optional
-        The folder; default :func:`notebook_dir`. A ``NN_index.ipynb`` landing page is not a chapter when
-        another notebook has the same number.
+        The folder; default :func:`notebook_dir` (the instructor notebooks of a checkout). A
+        ``NN_index.ipynb`` landing page is not a chapter when another notebook has the same number.
 
     Raises
     ------
@@ -47,6 +60,12 @@ def course_notebooks(directory=None) -> dict[int, Path]:
         If the folder is missing, holds no chapter notebook, or two notebooks claim one chapter.
     """
     folder = Path(directory) if directory is not None else notebook_dir()
+    if directory is None and not folder.is_dir():
+        raise ValueError(
+            f"notebook_dir: the instructor notebooks are not installed with the package (students get only "
+            f"the student edition); expected them in a checkout of the repository at {str(folder)!r}: run "
+            "from a clone, or pass the folder (--notebooks DIR)"
+        )
     if not folder.is_dir():
         raise ValueError(f"notebook_dir: expected a folder of chapter notebooks, got {str(folder)!r}")
     found: dict[int, list[Path]] = {}

@@ -14,7 +14,7 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
-from lecture12.hub import accounts, course
+from lecture12.hub import accounts, course, exposure
 from lecture12.hub.config import Secrets, render_config
 
 __all__ = ["HUB_HOME", "HubError", "HubSettings", "find_proxy", "render_config", "run_hub", "settings_from"]
@@ -255,6 +255,18 @@ def check_student_python(python: Path) -> None:
         )
 
 
+def check_private(settings: HubSettings) -> None:
+    """As root: refuse to start while a student's uid can read the instructor material or the hub's state.
+
+    See :mod:`lecture12.hub.exposure`: the notebooks the hub was started from (and the git repository
+    holding them), and everything in the state folder but the students' course repository.
+    """
+    roots = [*exposure.instructor_roots(settings.notebooks), *exposure.private_roots(settings.state_dir)]
+    found = exposure.find_exposure(roots, students=settings.students)
+    if found is not None:
+        raise HubError(found.advice())
+
+
 def _marked(hub_id: str) -> list[int]:
     """Find the processes whose environment carries the hub's marker (the hub's, and their children)."""
     needle = f"LECTURE12_HUB_ID={hub_id}".encode()
@@ -304,12 +316,13 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
             f"--port: {settings.ip}:{settings.port} is already in use (another hub or server?); "
             "pass a free --port, or stop what is listening there"
         )
-    if settings.isolated:
-        check_student_python(settings.python)
     settings.state_dir.mkdir(parents=True, exist_ok=True)
     settings.state_dir.chmod(0o711)  # students reach course.git through it, but cannot list it
     settings.hub_state.mkdir(mode=0o700, exist_ok=True)
     settings.hub_state.chmod(0o700)
+    if settings.isolated:
+        check_private(settings)
+        check_student_python(settings.python)
     commit = course.publish(settings.notebooks, settings.course_repo)
     print(
         f"student edition: {'published ' + commit[:10] if commit else 'unchanged'} in {settings.course_repo}",
