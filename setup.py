@@ -31,7 +31,9 @@ class BuildPyWithStudentEdition(build_py):
         target = Path(self.build_lib) / "lecture12" / "student_edition"
         if target.exists():
             self.spawn(["rm", "-rf", str(target)])
-        env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1"}
+        # pip's isolated build environment reaches its requirements through PYTHONPATH: keep it, source first
+        path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+        env = {**os.environ, "PYTHONPATH": path, "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1"}
         done = subprocess.run(
             [sys.executable, "-c", WRITE_EDITION, str(NOTEBOOKS), str(target)],
             cwd=ROOT,

@@ -6,7 +6,12 @@ displays; ``answer_notes`` gives the slide builder the speaker notes (every answ
 and ``static_html`` the slide's picture of the quiz (the questions and lettered choices, no answers).
 
 The widget shows all of a chapter's questions at once, each with its own Check button, under a running
-score. The question and the feedback are ``ipywidgets.HTMLMath``, which in JupyterLab 4 hands its content
+score that counts the first try (clicking through the choices until one is right earns nothing) beside how
+many were answered right in the end. Every Check is appended to the notebook folder's
+``quiz-records.jsonl`` (:mod:`lecture12.quizrecords`). These are self-checks: the answers are in the package
+the kernel imports, so a determined student can read them, and the records count for no grade.
+
+The question and the feedback are ``ipywidgets.HTMLMath``, which in JupyterLab 4 hands its content
 to the notebook's MathJax, so ``$...$`` renders there as in markdown cells. For keyboard and screen-reader
 users: every choice is a native radio input inside its label (the label text is its accessible name), the
 Check buttons are named after their question, every control is reached with Tab and operated with Space
@@ -16,6 +21,7 @@ polite ARIA live region, so a screen reader announces them.
 
 from __future__ import annotations
 
+import getpass
 import html
 import re
 from dataclasses import dataclass
@@ -25,7 +31,7 @@ import anywidget
 import ipywidgets
 import traitlets
 
-from lecture12 import _validate
+from lecture12 import _validate, quizrecords
 from lecture12._quizbank import (
     CHAPTERS,
     KINDS,
@@ -169,7 +175,7 @@ def static_html(chapter: int, *, directory: str | Path | None = None) -> str:
     return f"<div class='lecture12-quiz'>{''.join(blocks)}</div>"
 
 
-def show(chapter: int, *, directory: str | Path | None = None) -> Quiz:
+def show(chapter: int, *, directory: str | Path | None = None, records: str | Path | None = None) -> Quiz:
     """Build the quiz widget of a chapter: leave ``quiz.show(N)`` last in a cell to display it.
 
     Parameters
@@ -178,12 +184,15 @@ def show(chapter: int, *, directory: str | Path | None = None) -> Quiz:
         The chapter, 0 to 9.
     directory : str or Path, optional
         Where the quiz files are; by default the package's ``quizzes`` folder.
+    records : str or Path, optional
+        The JSON Lines file each Check is appended to; by default ``quiz-records.jsonl`` in the current
+        folder (a notebook's kernel runs in the notebook's folder).
 
     Returns
     -------
     Quiz
     """
-    return Quiz(load(chapter, directory=directory))
+    return Quiz(load(chapter, directory=directory), records=records)
 
 
 class Announcer(anywidget.AnyWidget):
@@ -223,13 +232,18 @@ class QuestionView(ipywidgets.VBox):
     check, reveal : ipywidgets.Button
     solved : bool
         Checked right without "Show answer" first.
+    first_try : bool or None
+        Whether the first Check (with a choice picked) was right; None before it. "Show answer" before
+        any Check makes it False.
     """
 
-    def __init__(self, question: Question, on_verdict=None):
+    def __init__(self, question: Question, on_verdict=None, on_answer=None):
         self.question = question
         self.solved = False
         self.revealed = False
+        self.first_try: bool | None = None
         self._on_verdict = on_verdict
+        self._on_answer = on_answer
         self.prompt = ipywidgets.HTMLMath(value=f"<b>{question.number}.</b> {_html(question.question)}")
         self.choices = ipywidgets.RadioButtons(
             options=[(question.label(i), i) for i in range(len(question.choices))],
@@ -265,6 +279,11 @@ class QuestionView(ipywidgets.VBox):
             self._say("info", NO_SELECTION, "")
             return
         result = grade(self.question, self.choices.value)
+        first = self.first_try is None
+        if first:
+            self.first_try = result.correct
+        if self._on_answer is not None:
+            self._on_answer(self.question, result, first)
         if result.correct:
             self.solved = self.solved or not self.revealed
             self.reveal.layout.display = "none"
@@ -280,6 +299,8 @@ class QuestionView(ipywidgets.VBox):
 
     def _on_reveal(self, _button=None) -> None:
         self.revealed = True
+        if self.first_try is None:
+            self.first_try = False
         answer = self.question.answer
         self._say("info", f"The answer is {LETTERS[answer]}.", self.question.feedback[answer])
 
@@ -298,34 +319,65 @@ class Quiz(ipywidgets.VBox):
     questions : list of QuestionView
         One per question, in order.
     score : ipywidgets.HTML
-        "Score: k of n", k the questions answered right without "Show answer".
+        "Score: first try k of n; m of n answered", k the questions whose first Check was right, m those
+        answered right in the end without "Show answer".
     announcer : Announcer
         The live region that repeats each verdict and the score for screen readers.
+    records : Path
+        The JSON Lines file every Check is appended to (:mod:`lecture12.quizrecords`).
     """
 
-    def __init__(self, bank: ChapterQuiz):
+    def __init__(self, bank: ChapterQuiz, *, records: str | Path | None = None):
         self.bank = bank
+        self.records = Path(records) if records is not None else Path.cwd() / quizrecords.RECORDS_FILE
         self.announcer = Announcer()
         self.score = ipywidgets.HTML()
-        self.questions = [QuestionView(question, self._on_verdict) for question in bank.questions]
+        self.saved = ipywidgets.HTML(layout=ipywidgets.Layout(display="none"))
+        self.questions = [
+            QuestionView(question, self._on_verdict, self._on_answer) for question in bank.questions
+        ]
         header = ipywidgets.HTMLMath(
             value=f"<b>Quiz, chapter {bank.chapter}: {_html(bank.title)}.</b> "
             f"{len(bank.questions)} questions; pick an answer, then press its Check button."
         )
         style = ipywidgets.HTML(value=_STYLE, layout=ipywidgets.Layout(display="none"))
-        super().__init__([style, header, self.score, *self.questions, self.announcer])
+        super().__init__([style, header, self.score, *self.questions, self.saved, self.announcer])
         self.add_class("lecture12-quiz")
         self._update_score()
 
     @property
     def right(self) -> int:
-        """How many questions were answered right without "Show answer"."""
+        """How many questions were answered right in the end, without "Show answer"."""
         return sum(view.solved for view in self.questions)
 
+    @property
+    def first_try(self) -> int:
+        """How many questions were answered right on the first Check."""
+        return sum(bool(view.first_try) for view in self.questions)
+
     def _update_score(self) -> str:
-        text = f"Score: {self.right} of {len(self.questions)}"
-        self.score.value = f"<b>{text}</b> (right without “Show answer”)"
+        total = len(self.questions)
+        answered = f"all {total}" if self.right == total else f"{self.right} of {total}"
+        text = f"Score: first try {self.first_try} of {total}; {answered} answered"
+        self.score.value = f"<b>{text}</b> (right in the end without “Show answer”)"
         return text
+
+    def _on_answer(self, question: Question, result: Feedback, first: bool) -> None:
+        order = shuffle_order(self.bank.chapter, question.number)
+        record = quizrecords.QuizRecord(
+            student=getpass.getuser(),
+            chapter=self.bank.chapter,
+            question=question.number - 1,
+            choice=order[result.choice],
+            correct=result.correct,
+            first=first,
+            time=quizrecords.utc_now(),
+        )
+        try:
+            quizrecords.append_record(self.records, record)
+        except OSError as error:  # a read-only folder: the quiz still works, and says what was not kept
+            self.saved.value = f"<i>Your answers are not being saved ({_html(str(error))}).</i>"
+            self.saved.layout.display = None
 
     def _on_verdict(self, message: str) -> None:
         self.announcer.message = f"{message} {self._update_score()}."

@@ -2,6 +2,7 @@
 
 import html
 import json
+import re
 import shutil
 
 import ipywidgets
@@ -13,6 +14,12 @@ CHAPTERS = list(quiz.CHAPTERS)
 BANK = {chapter: quiz.load(chapter) for chapter in CHAPTERS}
 QUESTIONS = [question for bank in BANK.values() for question in bank.questions]
 IDS = [f"ch{q.chapter}q{q.number}" for q in QUESTIONS]
+
+
+@pytest.fixture(autouse=True)
+def _records_in_tmp(tmp_path, monkeypatch):
+    """A quiz appends its records to the current folder: keep every test's in its own temp folder."""
+    monkeypatch.chdir(tmp_path)
 
 
 def feedback_shows(view, text: str) -> bool:
@@ -342,7 +349,7 @@ def test_widget_shows_every_question_with_nothing_selected_and_a_score():
     widget = quiz.show(5)
     assert isinstance(widget, ipywidgets.VBox)
     assert len(widget.questions) == len(BANK[5].questions)
-    assert "Score: 0 of" in widget.score.value
+    assert f"Score: first try 0 of {len(widget.questions)}; 0 of" in widget.score.value
     for view in widget.questions:
         assert isinstance(view.prompt, ipywidgets.HTMLMath)
         assert isinstance(view.feedback, ipywidgets.HTMLMath)
@@ -386,7 +393,8 @@ def test_verdicts_and_score_go_to_a_polite_live_region():
     assert "$" not in widget.announcer.message and "\\" not in widget.announcer.message
     pick(view, view.question.answer)
     assert widget.announcer.message.startswith("Question 2: Right!")
-    assert widget.announcer.message.endswith(f"Score: 1 of {len(widget.questions)}.")
+    total = len(widget.questions)
+    assert widget.announcer.message.endswith(f"Score: first try 0 of {total}; 1 of {total} answered.")
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
@@ -396,7 +404,9 @@ def test_right_answers_are_accepted_and_the_score_runs(chapter):
         shown = pick(view, view.question.answer)
         assert "Right!" in shown and "Not quite" not in shown
         assert feedback_shows(view, view.question.feedback[view.question.answer])
-        assert f"Score: {done} of {len(widget.questions)}" in widget.score.value
+        total = len(widget.questions)
+        answered = f"all {total}" if done == total else f"{done} of {total}"
+        assert f"Score: first try {done} of {total}; {answered} answered" in widget.score.value
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
@@ -413,7 +423,7 @@ def test_each_wrong_answer_gets_its_own_feedback(chapter):
                 assert not feedback_shows(view, question.feedback[j]), "only the chosen choice's feedback"
             assert view.reveal.layout.display is None, "Show answer is offered after a wrong try"
         assert len(set(shown.values())) == 3
-    assert "Score: 0 of" in widget.score.value
+    assert "Score: first try 0 of" in widget.score.value
 
 
 def test_check_without_a_selection_asks_for_one():
@@ -437,7 +447,7 @@ def test_show_answer_reveals_it_does_not_score_and_a_new_pick_clears_the_old_ver
     view.check.click()
     assert "Right!" in view.feedback.value
     assert view.reveal.layout.display == "none"
-    assert "Score: 0 of" in widget.score.value, "a revealed answer does not count"
+    assert f"Score: first try 0 of {len(widget.questions)}; 0 of" in widget.score.value, "a revealed answer"
 
 
 def test_html_special_characters_are_escaped_for_the_feedback_area(quiz_dir):
@@ -447,3 +457,79 @@ def test_html_special_characters_are_escaped_for_the_feedback_area(quiz_dir):
     shown = quiz.shuffle_order(3, 1).index(0)
     pick(view, shown)
     assert r"$a &lt; b$ &amp; $c &gt; d$" in view.feedback.value
+
+
+# --- first try, and the records ------------------------------------------------------------------------
+
+
+def test_clicking_through_the_choices_scores_the_first_try_only_and_every_choice_keeps_its_feedback():
+    """Issue 19 item 17: a wrong pick, then the right one: that question's first try stays 0."""
+    widget = quiz.show(3)
+    total = len(widget.questions)
+    for view in widget.questions:
+        question = view.question
+        for i in [*(set(range(4)) - {question.answer}), question.answer]:  # every choice, the right one last
+            pick(view, i)
+            assert feedback_shows(view, question.feedback[i])
+        assert view.first_try is False and view.solved
+    assert widget.first_try == 0 and widget.right == total
+    assert f"Score: first try 0 of {total}; all {total} answered" in widget.score.value
+    fresh = quiz.show(3)
+    pick(fresh.questions[0], fresh.questions[0].question.answer)
+    pick(fresh.questions[1], (fresh.questions[1].question.answer + 1) % 4)
+    pick(fresh.questions[1], fresh.questions[1].question.answer)
+    assert f"Score: first try 1 of {total}; 2 of {total} answered" in fresh.score.value
+
+
+def test_every_check_is_recorded_in_author_order_with_the_first_answer_marked(tmp_path):
+    import getpass
+    from datetime import datetime, timezone
+
+    from lecture12.quizrecords import RECORDS_FILE, read_records
+
+    start = datetime.now(timezone.utc)
+    widget = quiz.show(6)
+    view = widget.questions[2]
+    wrong = (view.question.answer + 1) % 4
+    pick(view, wrong)
+    pick(view, view.question.answer)
+    view.check.click()  # the same right answer again: recorded, not first
+    records = read_records(tmp_path / RECORDS_FILE)
+    order = quiz.shuffle_order(6, 3)  # displayed index k shows the file's choice order[k]
+    raw = json.loads((quiz.QUIZ_DIR / "chapter_06.json").read_text())["questions"][2]
+    assert [(r.question, r.choice, r.correct, r.first) for r in records] == [
+        (2, order[wrong], False, True),
+        (2, order[view.question.answer], True, False),
+        (2, order[view.question.answer], True, False),
+    ]
+    assert raw["answer"] == order[view.question.answer]  # the author's index, not the shuffled one
+    assert {(r.student, r.chapter) for r in records} == {(getpass.getuser(), 6)}
+    times = [datetime.strptime(r.time, "%Y-%m-%dT%H:%M:%S.%fZ").replace(tzinfo=timezone.utc) for r in records]
+    assert start <= times[0] <= times[1] <= times[2] <= datetime.now(timezone.utc)
+
+
+def test_a_folder_that_cannot_keep_records_leaves_the_quiz_working(tmp_path):
+    widget = quiz.show(2, records=tmp_path / "missing" / "records.jsonl")
+    view = widget.questions[0]
+    assert "Right!" in pick(view, view.question.answer)
+    assert "not being saved" in widget.saved.value and widget.saved.layout.display is None
+
+
+def test_a_bad_records_line_is_named(tmp_path):
+    from lecture12.quizrecords import QuizRecordError, read_records
+
+    good = '{"student": "ada", "chapter": 3, "question": 0, "choice": 1, "correct": true, "first": true, '
+    good += '"time": "2026-12-17T13:05:09.123456Z"}'
+    path = tmp_path / "records.jsonl"
+    for bad, message in [
+        ("{nope", "not JSON"),
+        (good.replace('"first": true', '"first": 1'), "first must be bool"),
+        (good.replace('"chapter": 3', '"chapter": true'), "chapter must be int"),
+        (good.replace("13:05:09.123456Z", "13:05:09"), "time must be UTC"),
+        (good.replace('"choice": 1, ', ""), "missing fields ['choice']"),
+    ]:
+        path.write_text(f"{good}\n\n{bad}\n")
+        with pytest.raises(QuizRecordError, match=rf"records.jsonl:3: .*{re.escape(message)}"):
+            read_records(path)
+    path.write_text(good + "\n")
+    assert read_records(path)[0].student == "ada"

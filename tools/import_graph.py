@@ -29,7 +29,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("slides", "editions", "grade", "hub"),
     ("chapter",),
     ("widgets", "checks", "quiz"),
-    ("plots", "_quizbank"),
+    ("plots", "_quizbank", "quizrecords"),
     ("__init__",),
     ("simulate", "_stepping"),
     ("laws", "stability", "linearize", "controllers", "signals"),
