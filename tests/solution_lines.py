@@ -10,6 +10,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import nbformat
+
 from lecture12.chapter import course_notebooks, read_chapter
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,8 +27,6 @@ def solution_lines(notebooks: Path = NOTEBOOKS) -> dict[str, str]:
     found = {}
     for path in course_notebooks(notebooks).values():
         chapter = read_chapter(path)
-        import nbformat
-
         shown = {
             line.strip()
             for cell in editions.student_notebook(nbformat.read(path, as_version=4), name=path.name).cells
@@ -40,3 +40,34 @@ def solution_lines(notebooks: Path = NOTEBOOKS) -> dict[str, str]:
                     if len(text) >= MIN_LENGTH and not _TRIVIAL.match(text) and text not in shown:
                         found.setdefault(text, f"{path.name}, cell {cell.index}")
     return found
+
+
+#: Reference-solution lines that are also lines of the package's own code, which every student's kernel
+#: imports: the laws the course teaches and then uses (a student may call ``l12.laws.riccati_recursion``
+#: anyway), the checkers' own reference (chapter 3's PID loop, the self-check's yardstick), and idioms.
+#: They cannot be kept from a student whose kernel runs the package, so the search leaves them out; this
+#: pin says exactly which, and a test fails when the set changes either way.
+IN_THE_PACKAGE = {
+    "Ad = np.array([[1.0, dt], [0.0, 1.0]])": "checks/_pid.py (the checker's reference loop)",
+    "x = np.array([x0, v0], dtype=float)": "checks/_pid.py (the checker's reference loop)",
+    "integral = 0.0": "checks/_pid.py (the checker's reference loop)",
+    "for _ in range(steps):": "checks/_pid.py (the checker's reference loop)",
+    "integral += x[0] * dt": "checks/_pid.py (the checker's reference loop)",
+    "return np.array(positions), np.array(controls)": "checks/_pid.py (the checker's reference loop)",
+    "return A - B @ K": "stability.py (closed_loop, public)",
+    "if discrete:": "plots.py, checks/_stability.py (an idiom)",
+    "return -kp * (x - x_d) - kd * (xdot - xdot_d) + xddot_d": "laws.py (the tracking law, public)",
+    "n, m = B.shape": "laws.py, stability.py, ... (an idiom)",
+    "for t in range(N - 1, -1, -1):": "laws.py (riccati_recursion, public), checks/_lqr.py",
+}
+
+
+def package_coincidences(lines: dict[str, str]) -> set[str]:
+    """The solution lines that occur in the package's Python source."""
+    sources = [p.read_text() for p in (ROOT / "lecture12").rglob("*.py")]
+    return {line for line in lines if any(line in text for text in sources)}
+
+
+def secret_lines() -> dict[str, str]:
+    """The reference-solution lines no student may read: all of them but :data:`IN_THE_PACKAGE`."""
+    return {line: where for line, where in solution_lines().items() if line not in IN_THE_PACKAGE}

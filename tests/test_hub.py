@@ -289,6 +289,45 @@ def test_one_students_kernel_cannot_touch_anothers_home(hub):
 
 
 @needs_class
+def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub):
+    """Issue 18 §1: as each student's uid, search every file (and git object) that user can read where this
+    hub's installation and operation put files: the students' venv and node tools (``make hub-env``), the
+    hub's state, the students' homes, /home, /srv, and what appeared in /tmp since the hub started. The
+    clone the hub is started from is refused while readable (tests/test_hub_exposure.py)."""
+    import solution_lines
+    import student_reach
+
+    secrets = solution_lines.secret_lines()
+    assert len(secrets) >= 25  # the ten chapters' solutions, not an empty search
+    for name in hub.names:
+        hub.start_server(name)
+    started = hub.state.stat().st_mtime - 5
+    fresh = [p for p in Path("/tmp").iterdir() if p.lstat().st_mtime >= started and p != hub.state.parent]
+    roots = [hub_helpers.HUB_HOME, hub.state, hub.homes, Path("/home"), Path("/srv"), *fresh]
+    for name in hub.names:
+        result = student_reach.search_as(name, roots, secrets)
+        assert result["found"] == [], f"{name} can read: {result['found']}"
+        assert result["files"] > 10_000 and result["gits"] >= 1, result  # the venv and their course clone
+    own = hub.homes / hub.names[0] / course.COURSE_FOLDER / "03_pid.ipynb"
+    assert own.exists() and "NotImplementedError" in own.read_text()  # the edition they do have
+
+
+@needs_class
+def test_the_students_venv_holds_the_course_and_not_our_tools():
+    """Issue 18 §1: a student's Lab shows the course: no nbgrader (its instructor panel), no test tools,
+    and no instructor notebook in the package."""
+    probe = (
+        "import importlib.util as u, lecture12, pathlib; "
+        "print([m for m in ('nbgrader', 'playwright', 'pytest', 'nbval', 'hypothesis') if u.find_spec(m)]); "
+        "print(sorted(p.name for p in pathlib.Path(lecture12.__file__).parent.rglob('*.ipynb'))[:2])"
+    )
+    done = subprocess.run([str(hub_helpers.HUB_PYTHON), "-c", probe], capture_output=True, text=True, cwd="/")
+    tools, notebooks = done.stdout.splitlines()
+    assert tools == "[]", tools
+    assert notebooks == "['00_you_know_the_physics.ipynb', '01_state_space.ipynb']"  # the student edition
+
+
+@needs_class
 def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
     hub.start_server("student1")  # at least one student server and kernel to clean up
     token = hub.user_token("student1")

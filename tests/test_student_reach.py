@@ -1,0 +1,76 @@
+"""Issue 18 §1: nothing in a student's environment gives a reference solution away.
+
+The search (``tests/student_reach.py``) runs as a student's uid (``nobody`` here) over the file tree of
+``deploy/Dockerfile``'s install step, reproduced without Docker: ``pip install '.[hub]' -c
+deploy/constraints.txt`` into a fresh world-readable venv, then ``lecture12 hub --publish`` into its
+``/srv/lecture12``. The hub's own environment is searched in ``tests/test_hub.py``. What counts as a
+reference-solution line is in ``tests/solution_lines.py``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import pytest
+import solution_lines
+import student_reach
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_lines_shared_with_the_package_are_exactly_the_pinned_ones():
+    """A new solution line that the package also holds is not left out of the search silently."""
+    lines = solution_lines.solution_lines()
+    assert len(lines) >= 30
+    assert solution_lines.package_coincidences(lines) == set(solution_lines.IN_THE_PACKAGE)
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="searching as a student's uid needs root")
+def test_the_images_install_step_leaves_no_solution_in_a_students_reach():
+    base = Path(tempfile.mkdtemp(prefix="lecture12-image-"))
+    try:
+        base.chmod(0o755)
+        source = base / "context"  # the build context, as `COPY . /tmp/lecture12` makes it
+        junk = shutil.ignore_patterns(
+            ".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*"
+        )
+        shutil.copytree(ROOT, source, ignore=junk)
+        venv, srv = base / "venv", base / "srv" / "lecture12"
+        subprocess.run(["/usr/bin/python3", "-m", "venv", str(venv)], check=True)
+        pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet"]
+        env = {**os.environ, "PIP_DISABLE_PIP_VERSION_CHECK": "1"}
+        env.pop("PYTHONPATH", None)
+        subprocess.run(
+            [*pip, f"{source}[hub]", "-c", str(source / "deploy" / "constraints.txt")],
+            check=True,
+            env=env,
+            timeout=1200,
+        )
+        lecture12 = str(venv / "bin" / "lecture12")
+        publish = [lecture12, "--notebooks", str(source / "notebooks"), "hub", "--publish", f"--state={srv}"]
+        subprocess.run(publish, check=True, env=env, cwd=base, timeout=300, capture_output=True)
+        shutil.rmtree(source)  # `rm -rf /tmp/lecture12`
+        subprocess.run(["chmod", "-R", "a+rX", str(base)], check=True)  # the image's files are world-readable
+
+        tools = subprocess.run(
+            [
+                str(venv / "bin" / "python"),
+                "-c",
+                "import importlib.util as u; "
+                "print([m for m in ('nbgrader', 'playwright', 'pytest') if u.find_spec(m)])",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        assert tools.stdout.strip() == "[]"  # the image holds the course, not our tools
+        secrets = solution_lines.secret_lines()
+        result = student_reach.search_as("nobody", [base], secrets)
+        assert result["found"] == [], result["found"]
+        assert result["files"] > 10_000 and result["gits"] == 1, result  # the venv and course.git searched
+    finally:
+        shutil.rmtree(base)
