@@ -53,7 +53,8 @@ chromium:
 # The class's environment for `lecture12 hub`: students' servers run as their own Unix users, who cannot
 # enter root's home (where pyenv's python lives). So: a venv from the system's python3 under HUB_HOME, with
 # the course installed from this checkout (not editable: the files are copied, world-readable), and the
-# pinned node tools. Rebuilt when the package, the notebooks or the pins change.
+# pinned node tools. The quiz bank goes in without its key (the hub's quiz service checks the answers).
+# Rebuilt when the package, the notebooks or the pins change.
 HUB_HOME   ?= /opt/lecture12-hub
 HUB_PYTHON ?= /usr/bin/python3
 HUB_STAMP   = $(HUB_HOME)/.installed
@@ -63,7 +64,7 @@ $(HUB_STAMP): pyproject.toml setup.py package.json package-lock.json $(shell fin
 	umask 022; [ -x $(HUB_HOME)/venv/bin/python ] || $(HUB_PYTHON) -m venv $(HUB_HOME)/venv
 	umask 022; $(HUB_HOME)/venv/bin/python -m pip install --quiet --upgrade pip
 	rm -rf build  # a stale build/ would put deleted files in the install
-	umask 022; $(HUB_HOME)/venv/bin/python -m pip install --quiet '.[hub]'
+	umask 022; LECTURE12_QUIZ_KEY=service $(HUB_HOME)/venv/bin/python -m pip install --quiet '.[hub]'
 	umask 022; cp package.json package-lock.json $(HUB_HOME)/ && npm ci --prefix $(HUB_HOME) --no-audit --no-fund --loglevel=error
 	chmod -R a+rX $(HUB_HOME)/venv $(HUB_HOME)/node_modules
 	touch $(HUB_STAMP)

@@ -5,9 +5,12 @@ are never copied into the package: whatever a student's environment installs (``
 the hub's venv, the Docker image, Binder) carries only the edition that ``lecture12 student`` writes, made
 here at build time by :mod:`lecture12.editions` from this source tree (its imports are in
 ``build-system.requires``), so that ``lecture12 lab`` opens it with no checkout in sight.
+With ``LECTURE12_QUIZ_KEY=service`` in the environment (``make hub-env``: the hub's students) the quiz
+bank goes in without its key (no answers, no per-choice feedback); the hub's quiz service checks answers.
 Everything else about the build is in ``pyproject.toml``.
 """
 
+import json
 import os
 import subprocess
 import sys
@@ -43,6 +46,15 @@ class BuildPyWithStudentEdition(build_py):
         )
         if done.returncode:
             raise SystemExit(f"lecture12: could not write the student edition:\n{done.stderr[-3000:]}")
+        key = os.environ.get("LECTURE12_QUIZ_KEY", "ship")
+        if key not in ("ship", "service"):
+            raise SystemExit(f"LECTURE12_QUIZ_KEY: expected 'ship' or 'service', got {key!r}")
+        if key == "service":
+            sys.path.insert(0, str(ROOT))
+            from lecture12._quizbank import strip_key
+
+            for path in sorted((Path(self.build_lib) / "lecture12" / "quizzes").glob("chapter_*.json")):
+                path.write_text(json.dumps(strip_key(json.loads(path.read_text())), indent=1) + "\n")
 
 
 setup(cmdclass={"build_py": BuildPyWithStudentEdition})

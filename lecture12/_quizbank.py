@@ -49,6 +49,9 @@ QUIZ_DIR = Path(__file__).with_name("quizzes")
 _FIELDS = ("chapter", "title", "questions")
 _QUESTION_FIELDS = ("kind", "question", "choices", "answer")
 _CHOICE_FIELDS = ("text", "feedback")
+#: a bank without its key (what a hub's students get): no answer, no per-choice feedback
+_KEYLESS_QUESTION_FIELDS = ("kind", "question", "choices")
+_KEYLESS_CHOICE_FIELDS = ("text",)
 
 
 class QuizDataError(ValueError):
@@ -71,10 +74,11 @@ class Question:
         The question; may contain inline LaTeX between ``$`` signs.
     choices : tuple of str
         The four choices, plain Unicode text, in displayed order.
-    feedback : tuple of str
-        ``feedback[i]`` explains why ``choices[i]`` is right or wrong; may contain LaTeX.
-    answer : int
-        The displayed index of the right choice.
+    feedback : tuple of str or None
+        ``feedback[i]`` explains why ``choices[i]`` is right or wrong; may contain LaTeX. None in a bank
+        without its key (:func:`strip_key`): a service checks the answer.
+    answer : int or None
+        The displayed index of the right choice; None in a bank without its key.
     """
 
     chapter: int
@@ -82,8 +86,8 @@ class Question:
     kind: str
     question: str
     choices: tuple[str, ...]
-    feedback: tuple[str, ...]
-    answer: int
+    feedback: tuple[str, ...] | None
+    answer: int | None
 
     def label(self, index: int) -> str:
         """Return the choice as shown to the student: ``"B. <text>"``."""
@@ -216,7 +220,14 @@ def _parse(data, chapter: int, source: str) -> ChapterQuiz:
 
 def _question(data, chapter: int, index: int, source: str) -> Question:
     where = f"questions[{index}]"
-    _fields(data, _QUESTION_FIELDS, source, where)
+    # a bank without its key (strip_key) has neither an answer nor any feedback; anything else is complete
+    keyless = (
+        isinstance(data, dict)
+        and "answer" not in data
+        and isinstance(data.get("choices"), list)
+        and not any(isinstance(c, dict) and "feedback" in c for c in data["choices"])
+    )
+    _fields(data, _KEYLESS_QUESTION_FIELDS if keyless else _QUESTION_FIELDS, source, where)
     kind = data["kind"]
     if kind not in KINDS:
         raise QuizDataError(f"{source}: field '{where}.kind' must be one of {', '.join(KINDS)}, got {kind!r}")
@@ -232,9 +243,10 @@ def _question(data, chapter: int, index: int, source: str) -> Question:
         at = f"{where}.choices[{i}]"
         if not isinstance(choice, dict):
             raise QuizDataError(f"{source}: field '{at}' must be an object with text and feedback")
-        _fields(choice, _CHOICE_FIELDS, source, at)
+        _fields(choice, _KEYLESS_CHOICE_FIELDS if keyless else _CHOICE_FIELDS, source, at)
         texts.append(_text(choice["text"], source, f"{at}.text"))
-        feedback.append(_text(choice["feedback"], source, f"{at}.feedback"))
+        if not keyless:
+            feedback.append(_text(choice["feedback"], source, f"{at}.feedback"))
         if "$" in texts[-1] or "\\" in texts[-1]:
             raise QuizDataError(
                 f"{source}: field '{at}.text' must be plain Unicode (radio labels do not render LaTeX)"
@@ -248,14 +260,16 @@ def _question(data, chapter: int, index: int, source: str) -> Question:
                     f"'{where}.choices[{first}].{name}'; "
                     f"each choice needs its own {name}"
                 )
+    number = index + 1
+    order = shuffle_order(chapter, number)
+    if keyless:
+        return Question(chapter, number, kind, question, tuple(texts[k] for k in order), None, None)
     answer = data["answer"]
     if not _is_int(answer) or not 0 <= answer < N_CHOICES:
         raise QuizDataError(
             f"{source}: field '{where}.answer' must be the index of the right choice, 0..{N_CHOICES - 1}, "
             f"got {answer!r}"
         )
-    number = index + 1
-    order = shuffle_order(chapter, number)
     return Question(
         chapter=chapter,
         number=number,
@@ -265,6 +279,32 @@ def _question(data, chapter: int, index: int, source: str) -> Question:
         feedback=tuple(feedback[k] for k in order),
         answer=order.index(answer),
     )
+
+
+def strip_key(data: dict) -> dict:
+    """Return a quiz file's decoded JSON without its key: no ``answer``, no per-choice ``feedback``.
+
+    What a hub's students get (``setup.py`` with ``LECTURE12_QUIZ_KEY=service``): the questions and the
+    choices, in the file's order; the hub's quiz service holds the full file and checks each answer.
+
+    Examples
+    --------
+    >>> full = json.loads((QUIZ_DIR / "chapter_03.json").read_text())
+    >>> sorted(strip_key(full)["questions"][0]), sorted(strip_key(full)["questions"][0]["choices"][0])
+    (['choices', 'kind', 'question'], ['text'])
+    """
+    return {
+        "chapter": data["chapter"],
+        "title": data["title"],
+        "questions": [
+            {
+                "kind": q["kind"],
+                "question": q["question"],
+                "choices": [{"text": c["text"]} for c in q["choices"]],
+            }
+            for q in data["questions"]
+        ],
+    }
 
 
 def _is_int(value) -> bool:

@@ -23,7 +23,11 @@ from __future__ import annotations
 
 import getpass
 import html
+import json
+import os
 import re
+import urllib.error
+import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,6 +65,8 @@ __all__ = [
     "Question",
     "Quiz",
     "QuizDataError",
+    "QuizServiceError",
+    "ask_service",
     "answer_notes",
     "grade",
     "load",
@@ -71,6 +77,44 @@ __all__ = [
 
 #: What "Check" says when nothing is selected.
 NO_SELECTION = "Pick an answer first."
+#: Where a bank without its key is checked: the hub's quiz service (:mod:`lecture12.hub.quizservice`)
+QUIZ_URL_ENV = "LECTURE12_QUIZ_URL"
+
+
+class QuizServiceError(RuntimeError):
+    """The hub's quiz service could not be reached or refused the request; the message says why."""
+
+
+def ask_service(action: str, body: dict) -> dict:
+    """Post ``body`` to the hub's quiz service (``check`` or ``reveal``) with this server's hub token.
+
+    Raises
+    ------
+    QuizServiceError
+        If this kernel has no service to ask (``LECTURE12_QUIZ_URL`` or ``JUPYTERHUB_API_TOKEN`` unset)
+        or the service cannot be reached or refuses.
+    """
+    url, token = os.environ.get(QUIZ_URL_ENV), os.environ.get("JUPYTERHUB_API_TOKEN")
+    if not url or not token:
+        raise QuizServiceError(
+            f"this quiz bank has no answers: the hub's quiz service checks them, and this kernel has no "
+            f"{QUIZ_URL_ENV} and JUPYTERHUB_API_TOKEN to reach it"
+        )
+    request = urllib.request.Request(
+        url.rstrip("/") + "/" + action,
+        data=json.dumps(body).encode(),
+        headers={"Authorization": f"token {token}", "Content-Type": "application/json"},
+        method="POST",
+    )
+    try:
+        with urllib.request.urlopen(request, timeout=20) as response:
+            return json.loads(response.read())
+    except urllib.error.HTTPError as error:
+        raise QuizServiceError(
+            f"the hub's quiz service refused ({error.code}): {error.read()[:300]!r}"
+        ) from None
+    except (OSError, ValueError) as error:
+        raise QuizServiceError(f"the hub's quiz service could not be reached: {error}") from None
 
 
 @dataclass(frozen=True)
@@ -117,6 +161,11 @@ def grade(question: Question, choice_index: int) -> Feedback:
     index = _validate.integer(choice_index, "choice_index", minimum=0)
     if index >= len(question.choices):
         raise ValueError(f"choice_index must be between 0 and {len(question.choices) - 1}, got {index}")
+    if question.answer is None:  # a bank without its key: the hub's service checks (and records) it
+        order = shuffle_order(question.chapter, question.number)
+        body = {"chapter": question.chapter, "question": question.number - 1, "choice": order[index]}
+        verdict = ask_service("check", body)
+        return Feedback(choice=index, correct=bool(verdict["correct"]), explanation=str(verdict["feedback"]))
     return Feedback(choice=index, correct=index == question.answer, explanation=question.feedback[index])
 
 
@@ -278,7 +327,11 @@ class QuestionView(ipywidgets.VBox):
         if self.choices.value is None:
             self._say("info", NO_SELECTION, "")
             return
-        result = grade(self.question, self.choices.value)
+        try:
+            result = grade(self.question, self.choices.value)
+        except QuizServiceError as error:
+            self._say("info", "This answer could not be checked.", str(error))
+            return
         first = self.first_try is None
         if first:
             self.first_try = result.correct
@@ -301,8 +354,20 @@ class QuestionView(ipywidgets.VBox):
         self.revealed = True
         if self.first_try is None:
             self.first_try = False
-        answer = self.question.answer
-        self._say("info", f"The answer is {LETTERS[answer]}.", self.question.feedback[answer])
+        answer, explanation = self.question.answer, None
+        if answer is None:  # a bank without its key: ask the hub's service
+            try:
+                told = ask_service(
+                    "reveal", {"chapter": self.question.chapter, "question": self.question.number - 1}
+                )
+            except QuizServiceError as error:
+                self._say("info", "The answer could not be fetched.", str(error))
+                return
+            answer = shuffle_order(self.question.chapter, self.question.number).index(told["answer"])
+            explanation = str(told["feedback"])
+        else:
+            explanation = self.question.feedback[answer]
+        self._say("info", f"The answer is {LETTERS[answer]}.", explanation)
 
     def _on_select(self, _change) -> None:
         # Feedback always describes the choice currently selected, so a new pick clears the old verdict.

@@ -71,3 +71,16 @@ def package_coincidences(lines: dict[str, str]) -> set[str]:
 def secret_lines() -> dict[str, str]:
     """The reference-solution lines no student may read: all of them but :data:`IN_THE_PACKAGE`."""
     return {line: where for line, where in solution_lines().items() if line not in IN_THE_PACKAGE}
+
+
+def quiz_key() -> dict[str, str]:
+    """The quiz bank's key as text a student could search for: every choice's feedback (it says whether
+    the choice is right), ``{feedback: "chapter N, question i"}``."""
+    import json
+
+    key = {}
+    for path in sorted((ROOT / "lecture12" / "quizzes").glob("chapter_*.json")):
+        for i, question in enumerate(json.loads(path.read_text())["questions"]):
+            for choice in question["choices"]:
+                key[choice["feedback"]] = f"{path.name}, question {i}"
+    return key

@@ -10,6 +10,7 @@ is refused; Ctrl-C leaves no process behind. The Unix users are removed afterwar
 from __future__ import annotations
 
 import asyncio
+import html
 import json
 import os
 import pwd
@@ -289,6 +290,71 @@ def test_one_students_kernel_cannot_touch_anothers_home(hub):
 
 
 @needs_class
+def test_quizzes_are_checked_by_the_hubs_service_and_recorded_under_the_hubs_user_name(hub):
+    """Issue 18 §1 / issue 20 §3: the students' bank has no key; the hub's quiz service checks a Check
+    from the student's kernel (its server token), keeps every choice's feedback, and records it with the
+    hub's user name, first try first; a kernel cannot claim another name, and a token without the scope
+    is refused."""
+    from lecture12.quizrecords import read_records
+
+    hub.start_server("student1")
+    token = hub.user_token("student1")
+    bank = json.loads((ROOT / "lecture12" / "quizzes" / "chapter_03.json").read_text())["questions"][0]
+    wrong_choice = (bank["answer"] + 1) % 4
+    code = (
+        "from lecture12 import quiz\n"
+        "w = quiz.show(3)\n"
+        "v = w.questions[0]\n"
+        "print(v.question.answer, v.question.feedback)\n"
+        "order = quiz.shuffle_order(3, 1)\n"
+        f"v.choices.value = order.index({wrong_choice}); v.check.click(); print(v.feedback.value)\n"
+        f"v.choices.value = order.index({bank['answer']}); v.check.click(); print(v.feedback.value)\n"
+        "print(w.score.value)\n"
+        "import json, os, urllib.request\n"
+        "r = urllib.request.Request(os.environ['LECTURE12_QUIZ_URL'] + 'check', method='POST',\n"
+        "    data=json.dumps({'chapter': 3, 'question': 1, 'choice': 0, 'student': 'student2'}).encode(),\n"
+        "    headers={'Authorization': 'token ' + os.environ['JUPYTERHUB_API_TOKEN']})\n"
+        "print(json.load(urllib.request.urlopen(r))['first'])\n"
+        "r.headers['Authorization'] = 'token nonsense'\n"
+        "try: urllib.request.urlopen(r)\n"
+        "except Exception as e: print('refused', getattr(e, 'code', e))\n"
+    )
+
+    async def run():
+        kernel = await hub_helpers.Kernel.start(hub, "student1", token)
+        try:
+            return await kernel.execute(code)
+        finally:
+            await kernel.close()
+
+    result = asyncio.run(run())
+    assert result["status"] == "ok", result
+    lines = result["stdout"].splitlines()
+    assert lines[0] == "None None"  # the students' venv holds no answer and no feedback
+    wrong, right = (
+        bank["choices"][(bank["answer"] + 1) % 4]["feedback"],
+        bank["choices"][bank["answer"]]["feedback"],
+    )
+    assert "Not quite." in lines[1] and html.escape(wrong, quote=False) in lines[1]
+    assert "Right!" in lines[2] and html.escape(right, quote=False) in lines[2]
+    assert "first try 0 of" in lines[3]
+    assert lines[4] == "True" and lines[5] == "refused 403"
+    records = read_records(hub.state / "quiz" / "records.jsonl")
+    assert [(r.student, r.chapter, r.question, r.correct, r.first) for r in records] == [
+        ("student1", 3, 0, False, True),
+        ("student1", 3, 0, True, False),
+        ("student1", 3, 1, bank_answer_is(3, 1, 0), True),  # recorded as student1, not the claimed name
+    ]
+
+
+def bank_answer_is(chapter: int, question: int, choice: int) -> bool:
+    questions = json.loads((ROOT / "lecture12" / "quizzes" / f"chapter_{chapter:02d}.json").read_text())[
+        "questions"
+    ]
+    return questions[question]["answer"] == choice
+
+
+@needs_class
 def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub):
     """Issue 18 §1: as each student's uid, search every file (and git object) that user can read where this
     hub's installation and operation put files: the students' venv and node tools (``make hub-env``), the
@@ -299,6 +365,9 @@ def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub
 
     secrets = solution_lines.secret_lines()
     assert len(secrets) >= 25  # the ten chapters' solutions, not an empty search
+    key = solution_lines.quiz_key()  # every choice's feedback says whether it is right
+    assert len(key) >= 150
+    secrets = {**secrets, **key}
     for name in hub.names:
         hub.start_server(name)
     started = hub.state.stat().st_mtime - 5

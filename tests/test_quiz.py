@@ -533,3 +533,22 @@ def test_a_bad_records_line_is_named(tmp_path):
             read_records(path)
     path.write_text(good + "\n")
     assert read_records(path)[0].student == "ada"
+
+
+def test_a_bank_without_its_key_asks_the_hubs_service_and_says_so_when_there_is_none(tmp_path, monkeypatch):
+    from lecture12._quizbank import strip_key
+
+    for chapter in range(10):
+        data = json.loads((quiz.QUIZ_DIR / f"chapter_{chapter:02d}.json").read_text())
+        (tmp_path / f"chapter_{chapter:02d}.json").write_text(json.dumps(strip_key(data)))
+    text = (tmp_path / "chapter_03.json").read_text()
+    assert '"answer"' not in text and '"feedback"' not in text
+    monkeypatch.delenv("LECTURE12_QUIZ_URL", raising=False)
+    widget = quiz.show(3, directory=tmp_path)
+    view = widget.questions[0]
+    assert view.question.answer is None and view.question.feedback is None
+    shown = pick(view, 0)
+    assert "could not be checked" in shown and "LECTURE12_QUIZ_URL" in shown
+    assert view.first_try is None and "first try 0 of" in widget.score.value  # nothing counted
+    view.reveal.click()
+    assert "could not be fetched" in view.feedback.value

@@ -32,7 +32,9 @@ def _assign(lines: list[str], name: str, value) -> None:
     lines.append(f"c.{name} = {value!r}")
 
 
-def render_config(settings, secrets: Secrets, *, hub_port: int, proxy_api_port: int) -> str:
+def render_config(
+    settings, secrets: Secrets, *, hub_port: int, proxy_api_port: int, quiz_port: int | None = None
+) -> str:
     """Write out ``jupyterhub_config.py`` for ``settings`` (a :class:`lecture12.hub.HubSettings`).
 
     Parameters
@@ -43,6 +45,9 @@ def render_config(settings, secrets: Secrets, *, hub_port: int, proxy_api_port: 
         Tokens the config needs.
     hub_port, proxy_api_port : int
         Free ports on 127.0.0.1 for the hub's internal API and the proxy's REST API.
+    quiz_port : int, optional
+        A free port for the quiz service (:mod:`lecture12.hub.quizservice`), which then checks the
+        students' quiz answers with the full bank in ``<state>/quiz/bank``; None: no service.
 
     Returns
     -------
@@ -120,9 +125,33 @@ def render_config(settings, secrets: Secrets, *, hub_port: int, proxy_api_port: 
         "MKL_NUM_THREADS": "1",
         **marker,
     }
-    _assign(lines, "Spawner.environment", environment)
-
     services, roles = [], []
+    if quiz_port is not None:
+        quiz = settings.state_dir / "quiz"
+        url = f"http://127.0.0.1:{quiz_port}"
+        environment["LECTURE12_QUIZ_URL"] = f"{url}/services/quiz/"
+        services.append(
+            {
+                "name": "quiz",
+                "url": url,
+                "command": ["@PYTHON@", "-m", "lecture12.hub.quizservice"]
+                + ["--bank", str(quiz / "bank"), "--records", str(quiz / "records.jsonl")],
+                "environment": marker,
+            }
+        )
+        # each server's JUPYTERHUB_API_TOKEN (its kernels inherit it) may call the quiz service, and no more
+        roles.append({"name": "user", "scopes": ["self", "access:services!service=quiz"]})
+    _assign(lines, "Spawner.environment", environment)
+    if quiz_port is not None:
+        lines.append(
+            "# the students' kernels check quiz answers with the quiz service (the key is not theirs)"
+        )
+        _assign(
+            lines,
+            "Spawner.server_token_scopes",
+            ["users:activity!user", "access:servers!server", "access:services!service=quiz"],
+        )
+
     if settings.cull_idle:
         lines += ["", "# stop servers idle for longer than --cull-idle seconds (jupyterhub-idle-culler)"]
         services.append(

@@ -14,6 +14,7 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
+from lecture12._quizbank import QUIZ_DIR
 from lecture12.hub import accounts, course, exposure
 from lecture12.hub.config import Secrets, render_config
 
@@ -339,7 +340,16 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
     hub_secrets = Secrets(secrets.token_hex(32), secrets.token_hex(16), scripts_token)
     config = settings.hub_state / "jupyterhub_config.py"
     config.touch(mode=0o600)
-    config.write_text(render_config(settings, hub_secrets, hub_port=free_port(), proxy_api_port=free_port()))
+    quiz = settings.state_dir / "quiz"  # the full bank for the quiz service, out of the students' reach
+    quiz.mkdir(mode=0o700, exist_ok=True)
+    quiz.chmod(0o700)
+    shutil.rmtree(quiz / "bank", ignore_errors=True)
+    shutil.copytree(QUIZ_DIR, quiz / "bank")
+    config.write_text(
+        render_config(
+            settings, hub_secrets, hub_port=free_port(), proxy_api_port=free_port(), quiz_port=free_port()
+        )
+    )
     env = {**os.environ, "LECTURE12_HUB_ID": hub_secrets.hub_id}
     env.pop("JUPYTERHUB_API_TOKEN", None)
     log = open(settings.hub_state / "jupyterhub.log", "a")  # noqa: SIM115 - closed below
