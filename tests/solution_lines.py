@@ -62,6 +62,28 @@ IN_THE_PACKAGE = {
 }
 
 
+#: Reference-solution lines that the course's own dependencies also hold, verbatim: textbook lines a
+#: student's venv has whatever we do. Pinned like :data:`IN_THE_PACKAGE` (a test checks the set).
+IN_THE_LIBRARIES = {
+    "x = np.asarray(x, dtype=float)": "scipy/_lib/cobyqa/problem.py",
+    "A = np.array([[0.0, 1.0], [0.0, 0.0]])": "scipy/signal/_ltisys.py (the double integrator)",
+    "B = np.array([[0.0], [1.0]])": "scipy/signal/_ltisys.py (the double integrator)",
+}
+LIBRARIES = ("numpy", "scipy", "control", "matplotlib")
+
+
+def library_coincidences(lines: dict[str, str]) -> set[str]:
+    """The solution lines that occur in the Python source of the course's numerical dependencies."""
+    import importlib
+
+    found = set()
+    for name in LIBRARIES:
+        for path in Path(importlib.import_module(name).__file__).parent.rglob("*.py"):
+            text = path.read_text(errors="replace")
+            found |= {line for line in lines if line in text}
+    return found
+
+
 def package_coincidences(lines: dict[str, str]) -> set[str]:
     """The solution lines that occur in the package's Python source."""
     sources = [p.read_text() for p in (ROOT / "lecture12").rglob("*.py")]
@@ -69,8 +91,9 @@ def package_coincidences(lines: dict[str, str]) -> set[str]:
 
 
 def secret_lines() -> dict[str, str]:
-    """The reference-solution lines no student may read: all of them but :data:`IN_THE_PACKAGE`."""
-    return {line: where for line, where in solution_lines().items() if line not in IN_THE_PACKAGE}
+    """The reference-solution lines no student may read: all but those the package or its libraries hold."""
+    shared = set(IN_THE_PACKAGE) | set(IN_THE_LIBRARIES)
+    return {line: where for line, where in solution_lines().items() if line not in shared}
 
 
 def quiz_key() -> dict[str, str]:

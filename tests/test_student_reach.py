@@ -27,6 +27,8 @@ def test_the_lines_shared_with_the_package_are_exactly_the_pinned_ones():
     lines = solution_lines.solution_lines()
     assert len(lines) >= 30
     assert solution_lines.package_coincidences(lines) == set(solution_lines.IN_THE_PACKAGE)
+    assert solution_lines.library_coincidences(lines) == set(solution_lines.IN_THE_LIBRARIES)
+    assert len(solution_lines.secret_lines()) >= 25
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="searching as a student's uid needs root")
