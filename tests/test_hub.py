@@ -91,6 +91,13 @@ def test_config_names_the_real_engines_and_compiles(tmp_path):
     ]:
         assert line in text
     assert "jupyterhub_idle_culler" in text and "--timeout=600" in text
+    with_quiz = render_config(
+        settings, Secrets("p" * 64, "h" * 32, None), hub_port=8081, proxy_api_port=8001, quiz_port=8123
+    )
+    compile(with_quiz, "jupyterhub_config.py", "exec")
+    assert "'lecture12.hub.quizservice'" in with_quiz and "'url': 'http://127.0.0.1:8123'" in with_quiz
+    assert "'access:services!service=quiz'" in with_quiz.split("c.Spawner.server_token_scopes = ")[1]
+    assert "'LECTURE12_QUIZ_URL': 'http://127.0.0.1:8123/services/quiz/'" in with_quiz
     assert "configurable-http-proxy" in str(settings.proxy_command)
     assert str(ROOT / "node_modules") in str(settings.proxy_command)  # the pinned one, not a download
 
