@@ -1,9 +1,10 @@
 """Search, as a student's uid, everything that user can read under some roots for secret lines.
 
 A forked child drops to the student's uid, gid and groups and walks each root the way the student could
-(folders it may list, files it may open). It reads every regular file (up to ``MAX_BYTES``) and, in every
-git repository it can read, every object (``git cat-file --batch-all-objects``: objects are compressed,
-so a plain read would miss a solution in the history). It reports which secret was found where.
+(folders it may list, files it may open) with ``grep -rF`` (every file it can read, binary ones as text)
+and, in every git repository it can read, every object (``git cat-file --batch-all-objects``: objects
+are compressed, so a plain read would miss a solution in the history). It reports which secret was found
+where.
 """
 
 from __future__ import annotations
@@ -11,41 +12,53 @@ from __future__ import annotations
 import json
 import os
 import pwd
-import re
 import subprocess
+import tempfile
 
-MAX_BYTES = 64 << 20
 MAX_FOUND = 20
 
 
-def _pattern(secrets) -> re.Pattern:
-    """One regex for every secret, as it is written and as it appears inside a JSON string (a notebook)."""
+def _forms(secrets) -> list[bytes]:
+    """Every secret as it is written and as it appears inside a JSON string (a notebook, a quiz file)."""
     forms = set()
     for secret in secrets:
         forms.add(secret)
         forms.add(json.dumps(secret, ensure_ascii=False)[1:-1])
         forms.add(json.dumps(secret)[1:-1])
-    return re.compile(b"|".join(re.escape(f.encode()) for f in sorted(forms, key=len, reverse=True)))
+    return sorted(f.encode() for f in forms)
 
 
-def _decode(match: bytes) -> str:
-    text = match.decode(errors="replace")
-    try:
-        return json.loads(f'"{text}"')
-    except ValueError:
-        return text
+def _grep(arguments, forms, data: bytes | None = None) -> list[str]:
+    """``grep -F`` (Aho-Corasick, so a thousand secrets over a venv take seconds): the matching files."""
+    patterns = b"\n".join(forms) + b"\n"
+    with tempfile.NamedTemporaryFile() as listing:  # the child's own file: it has dropped to the student
+        listing.write(patterns)
+        listing.flush()
+        done = subprocess.run(
+            ["grep", "-sFl", "--binary-files=text", "-f", listing.name, *arguments],
+            input=data,
+            capture_output=True,
+            env={"PATH": "/usr/bin:/bin", "LC_ALL": "C"},
+        )
+    return done.stdout.decode(errors="replace").splitlines()
 
 
-def _search(roots, pattern: re.Pattern) -> dict:
+def _which(data: bytes, forms) -> str:
+    for form in forms:
+        if form in data:
+            text = form.decode(errors="replace")
+            try:
+                return json.loads(f'"{text}"')
+            except ValueError:
+                return text
+    return "?"
+
+
+def _search(roots, forms) -> dict:
     found, files, gits = [], 0, 0
-
-    def hit(where, data):
-        match = pattern.search(data)
-        if match:
-            found.append((where, _decode(match.group())))
-
     for root in roots:
         for folder, dirs, names in os.walk(root, onerror=lambda error: None):
+            files += sum(os.access(os.path.join(folder, n), os.R_OK) for n in names)
             if "HEAD" in names and "objects" in dirs:  # a git repository (bare, or a .git folder)
                 done = subprocess.run(
                     ["git", "--git-dir", folder, "cat-file", "--batch-all-objects", "--batch"],
@@ -53,21 +66,17 @@ def _search(roots, pattern: re.Pattern) -> dict:
                     env={"PATH": "/usr/bin:/bin", "HOME": "/nonexistent", "GIT_CONFIG_NOSYSTEM": "1"},
                 )
                 if done.returncode == 0:
-                    gits += 1
-                    hit(f"{folder} (git objects)", done.stdout)
-            for name in names:
-                path = os.path.join(folder, name)
-                if os.path.islink(path) or not os.path.isfile(path):
-                    continue
-                try:
-                    with open(path, "rb") as handle:
-                        data = handle.read(MAX_BYTES)
-                except OSError:
-                    continue
-                files += 1
-                hit(path, data)
-                if len(found) >= MAX_FOUND:
-                    return {"found": found, "files": files, "gits": gits}
+                    gits += 1  # objects are compressed: search them as git prints them
+                    if _grep(["-"], forms, done.stdout):
+                        found.append((f"{folder} (git objects)", _which(done.stdout, forms)))
+    for path in _grep(["-r", *roots], forms):  # -r: symlinks are not followed
+        try:
+            with open(path, "rb") as handle:
+                found.append((path, _which(handle.read(), forms)))
+        except OSError:
+            continue
+        if len(found) >= MAX_FOUND:
+            break
     return {"found": found, "files": files, "gits": gits}
 
 
@@ -78,7 +87,7 @@ def search_as(user: str, roots, secrets) -> dict:
     """
     entry = pwd.getpwnam(user)
     groups = sorted(set(os.getgrouplist(user, entry.pw_gid)))
-    pattern = _pattern(secrets)
+    forms = _forms(secrets)
     read_end, write_end = os.pipe()
     child = os.fork()
     if child == 0:
@@ -89,7 +98,7 @@ def search_as(user: str, roots, secrets) -> dict:
             os.setgid(entry.pw_gid)
             os.setuid(entry.pw_uid)
             os.chdir("/")
-            result = json.dumps(_search([str(r) for r in roots], pattern)).encode()
+            result = json.dumps(_search([str(r) for r in roots], forms)).encode()
             with os.fdopen(write_end, "wb") as out:
                 out.write(result)
         except BaseException:

@@ -148,7 +148,9 @@ def test_binder_installs_the_course_from_this_repository():
     assert (ROOT / "binder" / "requirements.txt").read_text().split("\n")[-2].strip() == "."
     assert re.fullmatch(r"python-3\.\d+\n", (ROOT / "binder" / "runtime.txt").read_text())
     post_build = ROOT / "binder" / "postBuild"
-    assert os.access(post_build, os.X_OK) and "lecture12 --notebooks notebooks student" in post_build.read_text()
+    assert (
+        os.access(post_build, os.X_OK) and "lecture12 --notebooks notebooks student" in post_build.read_text()
+    )
 
 
 def test_binder_leaves_the_student_edition_and_no_solution_and_the_courses_websocket(tmp_path):
