@@ -70,11 +70,16 @@ def test_the_git_history_and_the_hubs_state_are_checked_too(open_tree):
     subprocess.run(["git", "init", "-q", str(clone)], check=True)
     subprocess.run(["chmod", "-R", "a+rX", str(clone / ".git")], check=True)
     (clone / "notebooks").chmod(0o700)
+    (clone / "lecture12" / "quizzes").mkdir(parents=True)  # the quiz key of a clone
+    (clone / "lecture12" / "quizzes" / "chapter_00.json").write_text("{}")
     roots = exposure.instructor_roots(clone / "notebooks")
-    assert clone / ".git" in roots
+    assert clone / ".git" in roots and clone / "lecture12" / "quizzes" in roots
     found = exposure.find_exposure(roots)
     assert found is not None and found.root == clone / ".git"
     subprocess.run(["chmod", "-R", "go-rwx", str(clone / ".git")], check=True)
+    found = exposure.find_exposure(roots)
+    assert found is not None and found.root == clone / "lecture12" / "quizzes"
+    subprocess.run(["chmod", "-R", "go-rwx", str(clone / "lecture12" / "quizzes")], check=True)
     assert exposure.find_exposure(roots) is None
 
     state = open_tree / "state"

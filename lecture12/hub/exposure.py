@@ -76,9 +76,22 @@ def _git_dirs(folder: Path) -> list[Path]:
 
 
 def instructor_roots(notebooks: Path) -> list[Path]:
-    """List the instructor material the hub starts from: the notebooks and the git repository holding them."""
+    """List the instructor material the hub starts from: the notebooks and the git repository holding them.
+
+    In a clone of this repository that is also its quiz bank with the key (``lecture12/quizzes``).
+    """
     notebooks = Path(notebooks).resolve()
-    return [notebooks, *(git for git in _git_dirs(notebooks) if git != notebooks)]
+    roots = [notebooks, *(git for git in _git_dirs(notebooks) if git != notebooks)]
+    try:
+        done = subprocess.run(
+            ["git", "-C", str(notebooks), "rev-parse", "--show-toplevel"], capture_output=True, text=True
+        )
+    except OSError:
+        return roots
+    quizzes = Path(done.stdout.strip()) / "lecture12" / "quizzes"
+    if done.returncode == 0 and quizzes.is_dir():
+        roots.append(quizzes)
+    return roots
 
 
 def private_roots(state_dir: Path, *, shared=("course.git", "gitconfig")) -> list[Path]:
