@@ -11,6 +11,11 @@ Nothing here is a server of its own. The CLI fills in a ``jupyterhub_config.py``
   (:mod:`lecture12.hub.course`): the first start clones it, a later start merges an update and keeps what the
   student wrote;
 - jupyterhub-idle-culler, as a hub service, to stop idle servers.
+- a quiz service of the course's own (:mod:`lecture12.hub.quizservice`, authenticated by JupyterHub's
+  ``HubAuth``): the students' venv holds the quiz bank without its key, the service checks each answer.
+
+Before it starts, :mod:`lecture12.hub.exposure` checks as a student's uid that the instructor material and
+the hub's state cannot be read.
 
 :mod:`lecture12.hub.launch` checks the settings, writes the config and runs the hub until Ctrl-C.
 """
