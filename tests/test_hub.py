@@ -88,6 +88,7 @@ def test_config_names_the_real_engines_and_compiles(tmp_path):
         "c.JupyterHub.spawner_class = 'localprocess'",
         f"c.ConfigurableHTTPProxy.command = [{str(settings.proxy_command)!r}]",
         "c.JupyterHub.cleanup_servers = True",
+        "c.Spawner.env_keep = ['JUPYTERHUB_SINGLEUSER_APP', 'LANG', 'LC_ALL', 'PATH']",  # no PYTHONPATH
     ]:
         assert line in text
     assert "jupyterhub_idle_culler" in text and "--timeout=600" in text

@@ -108,6 +108,9 @@ def render_config(
         _assign(lines, "JupyterHub.spawner_class", "simple")
         _assign(lines, "SimpleLocalProcessSpawner.home_dir_template", str(state / "home" / "{username}"))
     _assign(lines, "Spawner.cmd", [str(settings.python), "-m", "lecture12.hub.course"])
+    # not the hub's PYTHONPATH (LocalProcessSpawner keeps it by default): the students' kernels would import
+    # the instructor's checkout, with its quiz key, instead of the students' venv
+    _assign(lines, "Spawner.env_keep", ["JUPYTERHUB_SINGLEUSER_APP", "LANG", "LC_ALL", "PATH"])
     if settings.singleuser_args:
         _assign(lines, "Spawner.args", list(settings.singleuser_args))
     _assign(lines, "Spawner.default_url", "/lab/tree/lecture12")
