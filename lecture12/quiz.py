@@ -6,7 +6,12 @@ displays; ``answer_notes`` gives the slide builder the speaker notes (every answ
 and ``static_html`` the slide's picture of the quiz (the questions and lettered choices, no answers).
 
 The widget shows all of a chapter's questions at once, each with its own Check button, under a running
-score. The question and the feedback are ``ipywidgets.HTMLMath``, which in JupyterLab 4 hands its content
+score that counts the first try (clicking through the choices until one is right earns nothing) beside how
+many were answered right in the end. Every Check is appended to the notebook folder's
+``quiz-records.jsonl`` (:mod:`lecture12.quizrecords`). These are self-checks: the answers are in the package
+the kernel imports, so a determined student can read them, and the records count for no grade.
+
+The question and the feedback are ``ipywidgets.HTMLMath``, which in JupyterLab 4 hands its content
 to the notebook's MathJax, so ``$...$`` renders there as in markdown cells. For keyboard and screen-reader
 users: every choice is a native radio input inside its label (the label text is its accessible name), the
 Check buttons are named after their question, every control is reached with Tab and operated with Space
@@ -16,8 +21,13 @@ polite ARIA live region, so a screen reader announces them.
 
 from __future__ import annotations
 
+import getpass
 import html
+import json
+import os
 import re
+import urllib.error
+import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +35,7 @@ import anywidget
 import ipywidgets
 import traitlets
 
-from lecture12 import _validate
+from lecture12 import _validate, quizrecords
 from lecture12._quizbank import (
     CHAPTERS,
     KINDS,
@@ -55,6 +65,8 @@ __all__ = [
     "Question",
     "Quiz",
     "QuizDataError",
+    "QuizServiceError",
+    "ask_service",
     "answer_notes",
     "grade",
     "load",
@@ -65,6 +77,44 @@ __all__ = [
 
 #: What "Check" says when nothing is selected.
 NO_SELECTION = "Pick an answer first."
+#: Where a bank without its key is checked: the hub's quiz service (:mod:`lecture12.hub.quizservice`)
+QUIZ_URL_ENV = "LECTURE12_QUIZ_URL"
+
+
+class QuizServiceError(RuntimeError):
+    """The hub's quiz service could not be reached or refused the request; the message says why."""
+
+
+def ask_service(action: str, body: dict) -> dict:
+    """Post ``body`` to the hub's quiz service (``check`` or ``reveal``) with this server's hub token.
+
+    Raises
+    ------
+    QuizServiceError
+        If this kernel has no service to ask (``LECTURE12_QUIZ_URL`` or ``JUPYTERHUB_API_TOKEN`` unset)
+        or the service cannot be reached or refuses.
+    """
+    url, token = os.environ.get(QUIZ_URL_ENV), os.environ.get("JUPYTERHUB_API_TOKEN")
+    if not url or not token:
+        raise QuizServiceError(
+            f"this quiz bank has no answers: the hub's quiz service checks them, and this kernel has no "
+            f"{QUIZ_URL_ENV} and JUPYTERHUB_API_TOKEN to reach it"
+        )
+    request = urllib.request.Request(
+        url.rstrip("/") + "/" + action,
+        data=json.dumps(body).encode(),
+        headers={"Authorization": f"token {token}", "Content-Type": "application/json"},
+        method="POST",
+    )
+    try:
+        with urllib.request.urlopen(request, timeout=20) as response:
+            return json.loads(response.read())
+    except urllib.error.HTTPError as error:
+        raise QuizServiceError(
+            f"the hub's quiz service refused ({error.code}): {error.read()[:300]!r}"
+        ) from None
+    except (OSError, ValueError) as error:
+        raise QuizServiceError(f"the hub's quiz service could not be reached: {error}") from None
 
 
 @dataclass(frozen=True)
@@ -111,6 +161,11 @@ def grade(question: Question, choice_index: int) -> Feedback:
     index = _validate.integer(choice_index, "choice_index", minimum=0)
     if index >= len(question.choices):
         raise ValueError(f"choice_index must be between 0 and {len(question.choices) - 1}, got {index}")
+    if question.answer is None:  # a bank without its key: the hub's service checks (and records) it
+        order = shuffle_order(question.chapter, question.number)
+        body = {"chapter": question.chapter, "question": question.number - 1, "choice": order[index]}
+        verdict = ask_service("check", body)
+        return Feedback(choice=index, correct=bool(verdict["correct"]), explanation=str(verdict["feedback"]))
     return Feedback(choice=index, correct=index == question.answer, explanation=question.feedback[index])
 
 
@@ -169,7 +224,7 @@ def static_html(chapter: int, *, directory: str | Path | None = None) -> str:
     return f"<div class='lecture12-quiz'>{''.join(blocks)}</div>"
 
 
-def show(chapter: int, *, directory: str | Path | None = None) -> Quiz:
+def show(chapter: int, *, directory: str | Path | None = None, records: str | Path | None = None) -> Quiz:
     """Build the quiz widget of a chapter: leave ``quiz.show(N)`` last in a cell to display it.
 
     Parameters
@@ -178,12 +233,15 @@ def show(chapter: int, *, directory: str | Path | None = None) -> Quiz:
         The chapter, 0 to 9.
     directory : str or Path, optional
         Where the quiz files are; by default the package's ``quizzes`` folder.
+    records : str or Path, optional
+        The JSON Lines file each Check is appended to; by default ``quiz-records.jsonl`` in the current
+        folder (a notebook's kernel runs in the notebook's folder).
 
     Returns
     -------
     Quiz
     """
-    return Quiz(load(chapter, directory=directory))
+    return Quiz(load(chapter, directory=directory), records=records)
 
 
 class Announcer(anywidget.AnyWidget):
@@ -223,13 +281,18 @@ class QuestionView(ipywidgets.VBox):
     check, reveal : ipywidgets.Button
     solved : bool
         Checked right without "Show answer" first.
+    first_try : bool or None
+        Whether the first Check (with a choice picked) was right; None before it. "Show answer" before
+        any Check makes it False.
     """
 
-    def __init__(self, question: Question, on_verdict=None):
+    def __init__(self, question: Question, on_verdict=None, on_answer=None):
         self.question = question
         self.solved = False
         self.revealed = False
+        self.first_try: bool | None = None
         self._on_verdict = on_verdict
+        self._on_answer = on_answer
         self.prompt = ipywidgets.HTMLMath(value=f"<b>{question.number}.</b> {_html(question.question)}")
         self.choices = ipywidgets.RadioButtons(
             options=[(question.label(i), i) for i in range(len(question.choices))],
@@ -264,7 +327,16 @@ class QuestionView(ipywidgets.VBox):
         if self.choices.value is None:
             self._say("info", NO_SELECTION, "")
             return
-        result = grade(self.question, self.choices.value)
+        try:
+            result = grade(self.question, self.choices.value)
+        except QuizServiceError as error:
+            self._say("info", "This answer could not be checked.", str(error))
+            return
+        first = self.first_try is None
+        if first:
+            self.first_try = result.correct
+        if self._on_answer is not None:
+            self._on_answer(self.question, result, first)
         if result.correct:
             self.solved = self.solved or not self.revealed
             self.reveal.layout.display = "none"
@@ -280,8 +352,22 @@ class QuestionView(ipywidgets.VBox):
 
     def _on_reveal(self, _button=None) -> None:
         self.revealed = True
-        answer = self.question.answer
-        self._say("info", f"The answer is {LETTERS[answer]}.", self.question.feedback[answer])
+        if self.first_try is None:
+            self.first_try = False
+        answer, explanation = self.question.answer, None
+        if answer is None:  # a bank without its key: ask the hub's service
+            try:
+                told = ask_service(
+                    "reveal", {"chapter": self.question.chapter, "question": self.question.number - 1}
+                )
+            except QuizServiceError as error:
+                self._say("info", "The answer could not be fetched.", str(error))
+                return
+            answer = shuffle_order(self.question.chapter, self.question.number).index(told["answer"])
+            explanation = str(told["feedback"])
+        else:
+            explanation = self.question.feedback[answer]
+        self._say("info", f"The answer is {LETTERS[answer]}.", explanation)
 
     def _on_select(self, _change) -> None:
         # Feedback always describes the choice currently selected, so a new pick clears the old verdict.
@@ -298,34 +384,65 @@ class Quiz(ipywidgets.VBox):
     questions : list of QuestionView
         One per question, in order.
     score : ipywidgets.HTML
-        "Score: k of n", k the questions answered right without "Show answer".
+        "Score: first try k of n; m of n answered", k the questions whose first Check was right, m those
+        answered right in the end without "Show answer".
     announcer : Announcer
         The live region that repeats each verdict and the score for screen readers.
+    records : Path
+        The JSON Lines file every Check is appended to (:mod:`lecture12.quizrecords`).
     """
 
-    def __init__(self, bank: ChapterQuiz):
+    def __init__(self, bank: ChapterQuiz, *, records: str | Path | None = None):
         self.bank = bank
+        self.records = Path(records) if records is not None else Path.cwd() / quizrecords.RECORDS_FILE
         self.announcer = Announcer()
         self.score = ipywidgets.HTML()
-        self.questions = [QuestionView(question, self._on_verdict) for question in bank.questions]
+        self.saved = ipywidgets.HTML(layout=ipywidgets.Layout(display="none"))
+        self.questions = [
+            QuestionView(question, self._on_verdict, self._on_answer) for question in bank.questions
+        ]
         header = ipywidgets.HTMLMath(
             value=f"<b>Quiz, chapter {bank.chapter}: {_html(bank.title)}.</b> "
             f"{len(bank.questions)} questions; pick an answer, then press its Check button."
         )
         style = ipywidgets.HTML(value=_STYLE, layout=ipywidgets.Layout(display="none"))
-        super().__init__([style, header, self.score, *self.questions, self.announcer])
+        super().__init__([style, header, self.score, *self.questions, self.saved, self.announcer])
         self.add_class("lecture12-quiz")
         self._update_score()
 
     @property
     def right(self) -> int:
-        """How many questions were answered right without "Show answer"."""
+        """How many questions were answered right in the end, without "Show answer"."""
         return sum(view.solved for view in self.questions)
 
+    @property
+    def first_try(self) -> int:
+        """How many questions were answered right on the first Check."""
+        return sum(bool(view.first_try) for view in self.questions)
+
     def _update_score(self) -> str:
-        text = f"Score: {self.right} of {len(self.questions)}"
-        self.score.value = f"<b>{text}</b> (right without “Show answer”)"
+        total = len(self.questions)
+        answered = f"all {total}" if self.right == total else f"{self.right} of {total}"
+        text = f"Score: first try {self.first_try} of {total}; {answered} answered"
+        self.score.value = f"<b>{text}</b> (right in the end without “Show answer”)"
         return text
+
+    def _on_answer(self, question: Question, result: Feedback, first: bool) -> None:
+        order = shuffle_order(self.bank.chapter, question.number)
+        record = quizrecords.QuizRecord(
+            student=getpass.getuser(),
+            chapter=self.bank.chapter,
+            question=question.number - 1,
+            choice=order[result.choice],
+            correct=result.correct,
+            first=first,
+            time=quizrecords.utc_now(),
+        )
+        try:
+            quizrecords.append_record(self.records, record)
+        except OSError as error:  # a read-only folder: the quiz still works, and says what was not kept
+            self.saved.value = f"<i>Your answers are not being saved ({_html(str(error))}).</i>"
+            self.saved.layout.display = None
 
     def _on_verdict(self, message: str) -> None:
         self.announcer.message = f"{message} {self._update_score()}."
