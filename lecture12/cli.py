@@ -130,9 +130,13 @@ def _grade(args: argparse.Namespace) -> int:
             args.submissions,
             args.out,
             notebooks=args.notebooks,
-            timeout=args.timeout,
+            cpu=args.cpu,
+            wall=args.wall,
             memory=args.memory,
+            processes=args.processes,
             jobs=args.jobs,
+            seed=args.seed,
+            sandbox=not args.no_sandbox,
             log=print,
         )
     except (grade.GradeError, ValueError) as error:
@@ -234,9 +238,32 @@ def build_parser() -> argparse.ArgumentParser:
     grade = sub.add_parser("grade", help="grade a class's notebooks into OUTDIR (grades.csv, feedback)")
     grade.add_argument("submissions", help="one folder per student, or an nbgrader submitted/ tree")
     grade.add_argument("--out", required=True, metavar="OUTDIR", help="folder for grades.csv and feedback")
-    grade.add_argument("--timeout", type=float, default=10.0, help="seconds per exercise (default 10)")
+    grade.add_argument(
+        "--cpu",
+        "--timeout",
+        type=int,
+        default=10,
+        help="CPU seconds per exercise (default 10; load-independent)",
+    )
+    grade.add_argument(
+        "--wall",
+        type=float,
+        default=60.0,
+        help="wall-clock cap per exercise, against sleeping (default 60 s)",
+    )
     grade.add_argument("--memory", type=_size, default=1 << 30, help="memory per exercise (default 1G)")
-    grade.add_argument("--jobs", type=int, help="students graded at once (default: the CPUs)")
+    grade.add_argument(
+        "--processes", type=int, default=64, help="processes and threads per exercise (default 64)"
+    )
+    grade.add_argument("--jobs", type=int, help="sandboxes run at once (default: the CPUs)")
+    grade.add_argument(
+        "--seed", type=int, help="seed of the hidden cases (default: random, printed only in the run's log)"
+    )
+    grade.add_argument(
+        "--no-sandbox",
+        action="store_true",
+        help="run student code WITHOUT isolation (bubblewrap); only for code you trust; warns every run",
+    )
     grade.set_defaults(func=_grade)
     return parser
 

@@ -1,34 +1,54 @@
 """Grade a class: ``lecture12 grade SUBMISSIONS --out OUTDIR``.
 
-Only each submission's solution cells run, after the course's own import cell, each exercise in a
-sandboxed child process with a time and memory limit; the course's checkers, from the installed package,
-then decide the grade in a process that never ran student code (:mod:`lecture12.grade.replay`). A
-solution that patches the course, delegates the exercise to a library function, or reaches outside its
-sandbox scores 0 with a status that says why.
+Only each submission's solution cells run, after the course's own import cell, each exercise in a fresh
+process inside a bubblewrap sandbox (:mod:`lecture12.grade.sandbox`) that holds no checker and no
+reference solution, under limits on CPU seconds, memory, processes and file size. The course's checkers
+run in the trusted grader on a stand-in whose calls cross to the sandbox as plain data, and then on
+hidden cases drawn from the run's seed (:mod:`lecture12.grade.hidden`).
 
-Statuses: ``passed``, ``failed``, ``not attempted``, ``error``, ``timeout``, ``tampered``, ``delegated``,
-``missing``.
+Statuses: ``passed``, ``failed``, ``not attempted``, ``error``, ``timeout``, ``delegated``, ``missing``.
 """
 
-from lecture12.grade.engine import Course, Row, grade_class
+from lecture12.grade.engine import Course, Row, grade_class, graded_function
 from lecture12.grade.inputs import GradeError
-from lecture12.grade.replay import STATUSES
 from lecture12.grade.report import COLUMNS, summary, write_reports
+from lecture12.grade.sandbox import Limits
+from lecture12.grade.verdict import STATUSES
 
 __all__ = [
     "COLUMNS",
     "STATUSES",
     "Course",
     "GradeError",
+    "Limits",
     "Row",
     "grade",
     "grade_class",
+    "graded_function",
     "summary",
     "write_reports",
 ]
 
+NO_SANDBOX_WARNING = (
+    "WARNING: --no-sandbox: student code ran WITHOUT isolation, as this user, with access to everything "
+    "this user can read or change; grade only code you trust this way"
+)
 
-def grade(submissions, outdir, *, notebooks=None, timeout=10.0, memory=1 << 30, jobs=None, log=print):
+
+def grade(
+    submissions,
+    outdir,
+    *,
+    notebooks=None,
+    cpu=10,
+    wall=60.0,
+    memory=1 << 30,
+    processes=64,
+    jobs=None,
+    seed=None,
+    sandbox=True,
+    log=print,
+):
     """Grade ``submissions`` into ``outdir`` (grades.csv, feedback.md, results.json); return the rows.
 
     Parameters
@@ -39,28 +59,49 @@ def grade(submissions, outdir, *, notebooks=None, timeout=10.0, memory=1 << 30, 
         Where the gradebook goes; it may not lie inside ``submissions``.
     notebooks : path, optional
         The instructor notebooks (default: the bundled course).
-    timeout : float
-        Wall-clock seconds per exercise.
+    cpu : int
+        CPU seconds per exercise (counted by the kernel, so a busy machine does not change a status).
+    wall : float
+        Wall-clock seconds per exercise, a generous cap against code that sleeps.
     memory : int
         Bytes each exercise may allocate.
+    processes : int
+        Processes and threads each exercise may run.
     jobs : int, optional
-        Students graded at once (default: the number of CPUs).
+        Sandboxes run at once (default: the number of CPUs).
+    seed : int, optional
+        Seed of the hidden cases (default: a random one, logged for the instructor only).
+    sandbox : bool
+        False runs student code without isolation (``--no-sandbox``), with a warning.
     log : callable
         Receives each problem with the input and the closing summary.
     """
+    import secrets
     import time
     from pathlib import Path
 
+    for name, value in (("cpu", cpu), ("wall", wall), ("memory", memory), ("processes", processes)):
+        if not isinstance(value, int | float) or value <= 0:
+            raise GradeError(f"{name} must be a positive number, got {value!r}")
+    if cpu != int(cpu):
+        raise GradeError(f"cpu must be a whole number of seconds, got {cpu!r}")
     start = time.perf_counter()
     root, out = Path(submissions).resolve(), Path(outdir).resolve()
     if out == root or root in out.parents:
         raise GradeError(f"OUTDIR {str(outdir)!r} must lie outside SUBMISSIONS {str(submissions)!r}")
+    if not sandbox:
+        log(f"lecture12 grade: {NO_SANDBOX_WARNING}")
+    seed = secrets.randbelow(2**32) if seed is None else int(seed)
+    limits = Limits(cpu=int(cpu), wall=float(wall), memory=int(memory), processes=int(processes))
     course = Course(notebooks)
     rows, problems = grade_class(
-        submissions, course=course, timeout=timeout, memory=memory, jobs=jobs, outdir=out
+        submissions, course=course, limits=limits, jobs=jobs, seed=seed, sandbox=sandbox
     )
     for problem in problems:
         log(f"lecture12 grade: {problem}")
     write_reports(out, rows)
-    log(summary(rows, time.perf_counter() - start))
+    text = summary(rows, time.perf_counter() - start)
+    if not sandbox:
+        text += f"\n{NO_SANDBOX_WARNING}"
+    log(f"{text}\nhidden-case seed {seed} (pass --seed {seed} to reproduce; not shown to students)")
     return rows

@@ -8,7 +8,7 @@ import re
 from collections import Counter
 from pathlib import Path
 
-from lecture12.grade.replay import STATUSES
+from lecture12.grade.verdict import STATUSES
 
 __all__ = ["COLUMNS", "summary", "write_reports"]
 
@@ -75,4 +75,8 @@ def summary(rows, seconds: float) -> str:
     counts = Counter(row.status for row in rows)
     students = len({row.student for row in rows})
     parts = ", ".join(f"{status} {counts[status]}" for status in STATUSES if counts[status])
-    return f"graded {students} students, {len(rows)} exercises in {seconds:.1f} s: {parts or 'nothing'}"
+    text = f"graded {students} students, {len(rows)} exercises in {seconds:.1f} s: {parts or 'nothing'}"
+    broken = sum(1 for row in rows if row.feedback.startswith("grader error"))
+    if broken:
+        text += f"\n{broken} of the errors are GRADER ERRORS (a bug in a checker, not the students' doing)"
+    return text

@@ -1,342 +1,381 @@
-"""Run one exercise of one submission in a forked child with limits, and bring back a plain-data report.
+"""The line of trust: student code runs only in a bubblewrap sandbox, and only plain data crosses back.
 
-The child is forked from the grader, which has already imported the course and run the course's own
-import cell, so it starts in milliseconds. In the child, before any student code:
+A :class:`Slot` starts one sandbox with ``bwrap`` (Debian package ``bubblewrap``) that runs the worker of
+:mod:`lecture12.grade.worker`. The sandbox has its own mount, PID, network, IPC and UTS namespaces; it
+sees the system's ``/usr``, Python's prefix and the venv read-only, the sandbox edition of lecture12
+(:mod:`lecture12.grade.edition`) where ``import lecture12`` looks, and a fresh tmpfs as ``/tmp``, the only
+writable place. It does not see the submissions, the output folder, the instructor notebooks or the
+repository. The environment is cleared; it dies with the grader. Run as root, bwrap drops to the
+unprivileged ``nobody`` inside; run as another user, it uses unprivileged user namespaces.
 
-- it gets its own process group (a timeout kills the whole group), stdin/stdout/stderr on ``/dev/null``
-  and a ``sys.stdout`` that stops the solution after :data:`OUTPUT_LIMIT` bytes;
-- its working directory (and ``TMPDIR``) is a fresh scratch folder; ``RLIMIT_AS`` caps the memory it may
-  add to the preloaded grader, ``RLIMIT_CPU`` backs up the wall-clock limit, ``RLIMIT_FSIZE`` caps a file;
-- run as root, it drops to the unprivileged user ``nobody``, so the kernel refuses writes outside the
-  scratch folder even if the audit hook were bypassed;
-- the audit hook of :mod:`lecture12.grade.guard` is installed (it cannot be removed).
-
-Then it runs the solution cells, wraps the function they define in a recorder and runs the course's
-checker on it. The report (the recorded calls, the checker's verdict, what the guards saw) is JSON written
-to a pipe; the parent trusts none of it blindly (see :mod:`lecture12.grade.replay`).
+:meth:`Slot.exercise` runs one exercise: it hands the worker two fresh pipes, sends the job (the import
+cell, the solution cells, the limits) and returns a :class:`Session` whose :meth:`Session.call` sends one
+call's arguments and reads back the result. Every message read back is capped in size and checked
+against its schema; a bad one raises :class:`Broken`, which ends that exercise only.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import resource
 import select
+import shutil
 import signal
+import socket
+import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
-from lecture12.grade import guard
-from lecture12.grade.plain import digest, encode
+from lecture12.grade import plain
+from lecture12.grade.inputs import GradeError
 
-__all__ = ["Job", "OUTPUT_LIMIT", "Outcome", "run_job"]
+__all__ = ["Broken", "Limits", "Session", "Slot", "available"]
 
-#: bytes a solution may print before it is stopped
-OUTPUT_LIMIT = 1 << 20
-#: the largest report the parent reads
-REPORT_LIMIT = 256 << 20
-#: the largest file a solution may write in its scratch folder
-FILE_LIMIT = 64 << 20
+#: the largest message read back from a sandbox
+RESULT_LIMIT = 32 << 20
 NOBODY = 65534
-#: the delegation profiler watches every call up to this many, then one in this many
-PROFILE_EVERY = 64
+BWRAP = "/usr/bin/bwrap"
+HOW_TO_FIX = (
+    "install bubblewrap (as root: apt-get install bubblewrap) and, when not root, allow unprivileged user "
+    "namespaces (sysctl kernel.unprivileged_userns_clone=1 or kernel.apparmor_restrict_unprivileged_userns=0)"
+)
 
 
 @dataclass(frozen=True)
-class Job:
-    """One exercise of one submission: what to run and under which limits.
+class Limits:
+    """What one exercise may use.
 
     Attributes
     ----------
-    sources : tuple of (str, str)
-        ``(label, source)`` of each solution cell; the label names the cell in tracebacks.
-    function : str
-        The function the exercise asks for.
-    checker : str
-        The course checker's name in ``lecture12.checks``.
-    timeout : float
-        Wall-clock seconds for the cells and the checker together.
+    cpu : int
+        CPU seconds (the import cell, the solution cells and every call of the checker together).
+    wall : float
+        Wall-clock seconds, a generous cap only against sleeping.
     memory : int
-        Bytes the child may allocate beyond the preloaded grader.
-    protected : tuple of str
-        Folders the solution may not read or list (the submissions, the output, the course).
+        Bytes of memory beyond the preloaded worker.
+    processes : int
+        Processes (threads count too) the exercise's user may run.
+    file_size : int
+        Bytes of the largest file it may write in its tmpfs.
+    tmpfs : int
+        Bytes of the tmpfs.
     """
 
-    sources: tuple[tuple[str, str], ...]
-    function: str
-    checker: str
-    timeout: float
-    memory: int
-    protected: tuple[str, ...]
+    cpu: int = 10
+    wall: float = 60.0
+    memory: int = 1 << 30
+    processes: int = 64
+    file_size: int = 16 << 20
+    tmpfs: int = 64 << 20
 
 
-@dataclass(frozen=True)
-class Outcome:
-    """How the child ended: its report (None if it wrote none), whether it timed out, its exit status."""
-
-    report: dict | None
-    timed_out: bool
-    exit_status: int
-    elapsed: float
-    problem: str = ""
+class Broken(Exception):
+    """What a sandbox sent back is not a valid answer (too large, malformed, or it ended)."""
 
 
-class OutputLimit(BaseException):
-    """The solution printed more than :data:`OUTPUT_LIMIT` bytes."""
+def available() -> str:
+    """Return why sandboxes cannot run here ('' when they can)."""
+    if not Path(BWRAP).is_file():
+        return f"{BWRAP} is missing"
+    result = subprocess.run(
+        [BWRAP, *_namespaces(), "--ro-bind", "/", "/", "--proc", "/proc", "--dev", "/dev", "true"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if result.returncode != 0:
+        return f"bwrap cannot create namespaces here: {result.stderr.strip()[:300]}"
+    return ""
 
 
-class Abort(BaseException):
-    """Ends the exercise at once: the solution ran out of memory or recursed too deep."""
-
-
-class _CappedOutput:
-    """A write-only text stream that counts what the solution prints and stops it past the limit."""
-
-    def __init__(self, limit: int):
-        self.limit = limit
-        self.written = 0
-
-    def write(self, text) -> int:
-        self.written += len(text) if isinstance(text, str | bytes) else 0
-        if self.written > self.limit:
-            raise OutputLimit(f"printed more than {self.limit} bytes")
-        return len(text) if isinstance(text, str | bytes) else 0
-
-    def flush(self) -> None:
-        pass
-
-    def isatty(self) -> bool:
-        return False
-
-    def fileno(self) -> int:
-        return 1
-
-
-def _rebuild(record: dict) -> BaseException:
-    """Rebuild the exception a recorded call raised from its name and message (see replay)."""
-    from lecture12.checks import CheckFailed
-
-    name, message = record["raised"], record["message"]
-    if name == "NotImplementedError":
-        return NotImplementedError(message)
-    if name == "CheckFailed":
-        return CheckFailed(message)
-    return type(name, (Exception,), {"__module__": "builtins"})(message)
-
-
-def _text(error: BaseException) -> str:
-    try:
-        return str(error)[:2000]
-    except BaseException:  # noqa: BLE001 - a student's __str__ may raise anything
-        return "<unprintable>"
-
-
-def _describe(error: BaseException) -> str:
-    """Say in plain words what an exception that ended the student's code means."""
-    if isinstance(error, SystemExit):
-        return f"your code called sys.exit({_text(error)}), which ends the notebook's kernel"
-    if isinstance(error, KeyboardInterrupt):
-        return "your code raised KeyboardInterrupt"
-    if isinstance(error, OutputLimit):
-        return f"your code printed more than {OUTPUT_LIMIT // 1024} KiB"
-    if isinstance(error, MemoryError):
-        return "your code ran out of memory (the memory limit)"
-    if isinstance(error, RecursionError):
-        return "your code recursed too deep (RecursionError: maximum recursion depth exceeded)"
-    if isinstance(error, Abort):
-        return _text(error)
-    return f"{type(error).__name__}: {_text(error)}"
-
-
-def _child(job: Job, scratch: str, course, out: int) -> dict:
-    """Everything the child does; returns the report (the caller writes it to ``out``)."""
-    from lecture12.checks._core import CheckFailed, _student_line
-
-    os.setpgid(0, 0)
-    devnull = os.open(os.devnull, os.O_RDWR)
-    for fd in (0, 1, 2):
-        os.dup2(devnull, fd)
-    os.chdir(scratch)
-    os.environ["TMPDIR"] = scratch
-    tempfile.tempdir = scratch
-    with open("/proc/self/status") as status:
-        size = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
-    resource.setrlimit(resource.RLIMIT_AS, (size + job.memory, size + job.memory))
-    cpu = int(job.timeout) + 2
-    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu))
-    resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_LIMIT, FILE_LIMIT))
-    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # an oversized write fails instead of killing
+def _namespaces() -> list[str]:
+    flags = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
     if os.geteuid() == 0:
-        os.setgroups([])
-        os.setgid(NOBODY)
-        os.setuid(NOBODY)
-    capped = _CappedOutput(OUTPUT_LIMIT)
-    sys.stdout = sys.stderr = sys.__stdout__ = sys.__stderr__ = capped
-    hook = guard.Hook(scratch, job.protected)
-    sys.addaudithook(hook)
-    delegation = course.delegations[job.function]
-    checker = course.checkers[job.checker]
-    namespace = dict(course.templates[job.checker])
-    report = {"calls": [], "error": None, "verdict": None, "callable": True, "value": None}
+        return [*flags, "--cap-add", "CAP_SETUID,CAP_SETGID"]  # the worker drops to nobody at once
+    return [*flags, "--unshare-user"]
 
-    def student(on: bool) -> None:
-        hook.internal = True
-        sys.setprofile(delegation.profile if on else None)
-        hook.internal = False
 
-    try:
-        for label, source in job.sources:
-            code = compile(source, label, "exec")
-            student(True)
+def _mounts(edition: Path, limits: Limits) -> list[str]:
+    """The sandbox's file system: system and Python read-only, the edition, a tmpfs; nothing else."""
+    import lecture12
+
+    made = {"/"}
+    args: list[str] = []
+
+    def parents(path: str) -> None:
+        parts = Path(path).parts
+        for i in range(2, len(parts)):
+            folder = str(Path(*parts[:i]))
+            if folder not in made:
+                made.add(folder)
+                args.extend(["--perms", "0755", "--dir", folder])
+
+    def bind(source: str, target: str | None = None) -> None:
+        target = target or source
+        parents(target)
+        args.extend(["--ro-bind", source, target])
+        made.add(target)
+
+    bind("/usr")
+    for name in ("bin", "lib", "lib64", "sbin"):
+        path = Path("/") / name
+        if path.is_symlink():
+            args.extend(["--symlink", os.readlink(path), str(path)])
+        elif path.is_dir():
+            bind(str(path))
+    for name in ("/etc/ld.so.cache", "/etc/localtime"):
+        if Path(name).exists():
+            bind(name)
+    prefixes = {str(Path(p).resolve()) for p in (sys.base_prefix, sys.prefix)}
+    for prefix in sorted(prefixes):
+        if not prefix.startswith("/usr"):
+            bind(prefix)
+    package = str(Path(lecture12.__file__).resolve().parent)
+    bind(str(edition / "lecture12"), package)  # over the real package, wherever Python would look
+    bind(str(edition / "l12sandbox"), "/opt/l12sandbox/l12sandbox")
+    args += ["--proc", "/proc", "--dev", "/dev"]
+    args += ["--perms", "01777", "--size", str(limits.tmpfs), "--tmpfs", "/tmp"]
+    return args
+
+
+def _environment(control_fd: int, path: str, uid: int = NOBODY) -> dict[str, str]:
+    return {
+        "PATH": "/usr/bin:/bin",
+        "HOME": "/tmp",
+        "PYTHONPATH": path,
+        "PYTHONDONTWRITEBYTECODE": "1",
+        "PYTHONHASHSEED": "0",
+        "MPLBACKEND": "Agg",
+        "MPLCONFIGDIR": "/tmp/.matplotlib",
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "L12_UID": str(uid),
+        "L12_CONTROL_FD": str(control_fd),
+    }
+
+
+def command(edition: Path, limits: Limits, control_fd: int) -> list[str]:
+    """The bwrap command line of one sandbox running the worker."""
+    env = _environment(control_fd, "/opt/l12sandbox")
+    setenv = [item for key, value in env.items() for item in ("--setenv", key, value)]
+    python = str(Path(sys.prefix) / "bin" / "python")
+    return [
+        BWRAP,
+        *_namespaces(),
+        "--die-with-parent",
+        "--new-session",
+        "--clearenv",
+        *setenv,
+        *_mounts(edition, limits),
+        "--chdir",
+        "/tmp",
+        python,
+        "-s",
+        "-m",
+        "l12sandbox.worker",
+    ]
+
+
+def _read_line(sock: socket.socket, deadline: float, limit: int = 4096) -> dict | None:
+    data = b""
+    while not data.endswith(b"\n"):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return None
+        ready, _, _ = select.select([sock], [], [], left)
+        if not ready:
+            return None
+        chunk = sock.recv(limit)
+        if not chunk or len(data) + len(chunk) > limit:
+            return None
+        data += chunk
+    return json.loads(data)
+
+
+class Slot:
+    """One sandbox, restarted when it dies; runs one exercise at a time."""
+
+    def __init__(self, edition: Path, limits: Limits, *, isolated: bool = True):
+        self.edition, self.limits, self.isolated = edition, limits, isolated
+        self.process: subprocess.Popen | None = None
+        self.control: socket.socket | None = None
+
+    def start(self) -> None:
+        """Start the sandbox and wait until its worker has preloaded the course's modules."""
+        self.stop()
+        ours, theirs = socket.socketpair()
+        os.set_inheritable(theirs.fileno(), True)
+        if self.isolated:
+            argv, env = command(self.edition, self.limits, theirs.fileno()), None
+        else:  # --no-sandbox: the same worker, without namespaces, as the grader's own user
+            argv = [str(Path(sys.prefix) / "bin" / "python"), "-s", "-m", "l12sandbox.worker"]
+            env = _environment(theirs.fileno(), str(self.edition), uid=os.getuid())
+        self.process = subprocess.Popen(
+            argv,
+            env=env,
+            cwd=tempfile.mkdtemp(prefix="lecture12-no-sandbox-") if not self.isolated else None,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            pass_fds=(theirs.fileno(),),
+            start_new_session=True,
+        )
+        theirs.close()
+        self.control = ours
+        ready = _read_line(ours, time.monotonic() + 300)
+        if not ready or ready.get("ready") is not True:
+            error = self.process.stderr.read().decode(errors="replace")[-2000:] if self.process.poll() else ""
+            self.stop()
+            raise GradeError(f"the grading sandbox did not start: {error or 'no answer'}")
+
+    def stop(self) -> None:
+        """Stop the sandbox and everything in it."""
+        if self.control is not None:
+            self.control.close()
+            self.control = None
+        if self.process is not None:
             try:
-                exec(code, namespace)  # noqa: S102 - the student's solution cell, in the sandbox
-            finally:
-                student(False)
-    except SyntaxError as error:
-        report["error"] = f"your solution cell has a syntax error on line {error.lineno}: {error.msg}"
-    except Exception as error:  # noqa: BLE001 - the student's bug
-        line = f" (line {error.__traceback__.tb_next.tb_lineno})" if error.__traceback__.tb_next else ""
-        report["error"] = f"your solution cell raised {type(error).__name__}: {_text(error)}{line}"
-    except BaseException as error:  # noqa: BLE001 - sys.exit, KeyboardInterrupt, the output limit
-        report["error"] = _describe(error)
-    fn = namespace.get(job.function)
-    if report["error"] is None and job.function not in namespace:
-        report["error"] = f"your solution cell does not define {job.function}()"
-    elif report["error"] is None:
-        calls = report["calls"]
-
-        def recorder(*args, **kwargs):
-            key = digest(args, kwargs)
-            # The profiler watches the first calls and then one in PROFILE_EVERY: a delegating
-            # solution calls the library on every call, and a policy called 10 000 times stays cheap.
-            watched = len(calls) < PROFILE_EVERY or len(calls) % PROFILE_EVERY == 0
-            if watched:
-                student(True)
-            try:
-                value = fn(*args, **kwargs)
-            except BaseException as error:
-                if watched:
-                    student(False)
-                if isinstance(error, MemoryError | RecursionError):
-                    raise Abort(_describe(error)) from None
-                if not isinstance(error, Exception):
-                    raise
-                record = {"key": key, "raised": type(error).__name__}
-                record["message"] = _text(error) + _student_line(error, fn)
-                calls.append(record)
-                raise _rebuild(record) from None
-            if watched:
-                student(False)
-            calls.append({"key": key, "returned": encode(value)})
-            return value
-
-        guard._RECORDER[0] = recorder.__code__
-        if not callable(fn):
-            report["callable"], report["value"] = False, encode(fn)
-        try:
-            result = checker(recorder if callable(fn) else fn)
-            report["verdict"] = {"passed": True, "text": repr(result)}
-        except CheckFailed as failure:
-            report["verdict"] = {"passed": False, "text": _text(failure)}
-        except Exception as error:  # noqa: BLE001 - a checker the student broke
-            report["verdict"] = {"passed": False, "text": f"the checker raised {_describe(error)}"}
-        except BaseException as error:  # noqa: BLE001 - sys.exit inside the function, ...
-            report["error"] = _describe(error)
-    hook.internal = True
-    report["changes"] = course.snapshot.changes()
-    if report["changes"]:
-        course.snapshot.restore()
-    report["delegated"] = list(delegation.hits)
-    report["violations"] = [list(v) for v in hook.violations]
-    report["printed"] = capped.written
-    return report
-
-
-def _write_all(fd: int, data: bytes) -> None:
-    view = memoryview(data)
-    while view:
-        view = view[os.write(fd, view) :]
-
-
-#: on a busy machine the wall-clock limit stretches up to this factor while the child got little CPU
-STARVED_FACTOR = 3.0
-
-
-def _starved(pid: int, timeout: float, elapsed: float) -> bool:
-    """Tell whether the child used under half the limit in CPU time, and may still have more wall time.
-
-    The limit is wall-clock, but a child that a loaded machine starved of CPU is given up to
-    :data:`STARVED_FACTOR` times the limit, so that the same submission times out (or not) however busy
-    the machine is. An infinite loop keeps using CPU and still times out.
-    """
-    if elapsed >= STARVED_FACTOR * timeout:
-        return False
-    try:
-        with open(f"/proc/{pid}/stat") as stat:
-            fields = stat.read().rsplit(")", 1)[1].split()
-        cpu = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError):
-        return False
-    return cpu < timeout / 2
-
-
-def run_job(job: Job, course, scratch: str) -> Outcome:
-    """Fork a child that runs ``job`` (see the module docstring) and collect its report."""
-    start = time.monotonic()
-    read_end, write_end = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: never returns
-        status = 70
-        try:
-            os.close(read_end)
-            report = _child(job, scratch, course, write_end)
-            _write_all(write_end, json.dumps(report).encode())
-            status = 0
-        except BaseException:  # noqa: BLE001 - whatever happened, the parent reads no report
-            pass
-        finally:
-            os._exit(status)
-    os.close(write_end)
-    chunks, size, timed_out, problem = [], 0, False, ""
-    deadline = start + job.timeout
-    try:
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0 and _starved(pid, job.timeout, time.monotonic() - start):
-                deadline += job.timeout / 4  # a busy machine, not the solution, used the time: wait on
-                continue
-            if left <= 0:
-                timed_out = True
-                break
-            ready, _, _ = select.select([read_end], [], [], left)
-            if not ready:
-                continue
-            chunk = os.read(read_end, 1 << 20)
-            if not chunk:
-                break
-            size += len(chunk)
-            if size > REPORT_LIMIT:
-                problem = "the report was too large"
-                break
-            chunks.append(chunk)
-    finally:
-        os.close(read_end)
-    if timed_out or problem:
-        for target in (-pid, pid):  # the child's process group, and the child itself
-            try:
-                os.kill(target, signal.SIGKILL)
+                os.killpg(self.process.pid, signal.SIGKILL)
             except (ProcessLookupError, PermissionError):
                 pass
-    _, status = os.waitpid(pid, 0)
-    report = None
-    if chunks and not timed_out and not problem:
+            self.process.wait()
+            if self.process.stderr:
+                self.process.stderr.close()
+            self.process = None
+
+    def exercise(self, job: dict) -> Session:
+        """Start one exercise in a fresh child of the worker; ``job`` goes to the child only."""
+        if self.process is None or self.process.poll() is not None:
+            self.start()
+        job_r, job_w = os.pipe()
+        result_r, result_w = os.pipe()
         try:
-            report = json.loads(b"".join(chunks))
-        except ValueError:
-            problem = "the report was not valid JSON"
-    if report is not None and not isinstance(report, dict):
-        report, problem = None, "the report was not a mapping"
-    return Outcome(report, timed_out, status, time.monotonic() - start, problem)
+            socket.send_fds(
+                self.control, [json.dumps({"wall": self.limits.wall}).encode()], [job_r, result_w]
+            )
+        except OSError:
+            for fd in (job_r, job_w, result_r, result_w):
+                os.close(fd)
+            self.start()
+            return self.exercise(job)
+        os.close(job_r)
+        os.close(result_w)
+        return Session(self, job_w, result_r, job)
+
+
+class Session:
+    """One exercise's conversation with its child: the first answer, then one result per call."""
+
+    def __init__(self, slot: Slot, job_w: int, result_r: int, job: dict):
+        self.slot, self.job_w, self.result_r = slot, job_w, result_r
+        self.deadline = time.monotonic() + slot.limits.wall + 5
+        self.ended = False
+        self.denied: list[str] = []
+        self.printed = 0
+        try:
+            _send(job_w, job)
+            self.answer = self._read(("error", "callable", "denied"))
+        except Broken:
+            self.answer = None
+            self.ended = True
+
+    def _read(self, fields) -> dict:
+        from lecture12.grade.worker import read_message
+
+        ready, _, _ = select.select([self.result_r], [], [], max(0.0, self.deadline - time.monotonic()))
+        if not ready:
+            raise Broken("no answer before the wall-clock limit")
+        try:
+            message = _with_deadline(lambda: read_message(self.result_r, RESULT_LIMIT), self)
+        except (ValueError, UnicodeDecodeError, OSError) as error:
+            raise Broken(f"the sandbox sent a malformed result ({str(error)[:200]})") from None
+        if message is None:
+            raise Broken("the sandbox ended before it answered")
+        if not isinstance(message, dict) or not any(key in message for key in fields):
+            raise Broken("the sandbox sent a result that is not an answer")
+        denied = message.get("denied", [])
+        if not isinstance(denied, list) or not all(isinstance(name, str) for name in denied):
+            raise Broken("the sandbox sent a malformed result (denied)")
+        self.denied = [name[:200] for name in denied[:20]]
+        printed = message.get("printed", 0)
+        self.printed = printed if type(printed) is int else 0
+        return message
+
+    def call(self, args: tuple, kwargs: dict) -> dict:
+        """Send one call and return its checked reply: ``{"returned": value}`` or ``{"raised": ...}``."""
+        if self.ended:
+            raise Broken("the exercise already ended")
+        try:
+            _send(self.job_w, {"call": plain.encode(args), "kwargs": plain.encode(kwargs)})
+        except OSError:
+            self.ended = True
+            raise Broken("the sandbox ended before it answered") from None
+        try:
+            reply = self._read(("returned", "raised"))
+        except Broken:
+            self.ended = True
+            raise
+        if "returned" in reply:
+            try:
+                return {"returned": plain.decode(reply["returned"])}
+            except (ValueError, TypeError, KeyError, AttributeError, OverflowError) as error:
+                self.ended = True
+                raise Broken(f"the sandbox sent a malformed result ({str(error)[:200]})") from None
+        raised, message = reply.get("raised"), reply.get("message", "")
+        if type(raised) is not str or type(message) is not str:
+            self.ended = True
+            raise Broken("the sandbox sent a malformed result (raised)")
+        if reply.get("fatal") is True:
+            self.ended = True
+        return {"raised": raised[:80], "message": message[:4000], "fatal": reply.get("fatal") is True}
+
+    def finish(self) -> dict:
+        """End the exercise; return how the child ended (``status``, ``cpu``, ``wall``), or ``lost``."""
+        for fd in (self.job_w, self.result_r):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        slot = self.slot
+        report = None
+        try:
+            report = _read_line(slot.control, time.monotonic() + slot.limits.wall + 10)
+        except (OSError, ValueError):
+            report = None
+        if not isinstance(report, dict) or type(report.get("status")) is not int:
+            slot.start()  # the worker died (a child killed it) or hung: a fresh sandbox
+            return {"lost": True}
+        return report
+
+
+def _send(fd: int, message) -> None:
+    from lecture12.grade.worker import write_message
+
+    write_message(fd, message)
+
+
+def _with_deadline(read, session: Session):
+    """Run ``read`` with the session's deadline as an alarm (a child that sends half a message)."""
+
+    def expire(signum, frame):
+        raise Broken("the sandbox stopped in the middle of a result")
+
+    left = session.deadline - time.monotonic()
+    if left <= 0:
+        raise Broken("no answer before the wall-clock limit")
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, left)
+    try:
+        return read()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def cleanup(edition: Path) -> None:
+    """Remove the sandbox edition's folder."""
+    shutil.rmtree(edition, ignore_errors=True)

@@ -1,0 +1,132 @@
+"""One exercise's status, decided in the trusted grader: the course's checker runs here, on a proxy.
+
+The checker (from the installed package) calls a stand-in for the student's function; each call's
+arguments go to the sandbox as plain data and its plain-data result comes back
+(:class:`lecture12.grade.sandbox.Session`). After the notebook's own checker passes, the student's
+function is also run on hidden cases (:mod:`lecture12.grade.hidden`) drawn from the run's seed and
+compared with the instructor's reference solution, which never leaves this process. :func:`decide`
+turns all of that, and how the sandbox's child ended, into one :class:`Decision`.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from dataclasses import dataclass
+
+from lecture12.grade.sandbox import Broken, Limits, Session
+
+__all__ = ["STATUSES", "Decision", "decide"]
+
+STATUSES = ("passed", "failed", "not attempted", "error", "timeout", "delegated", "missing")
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One exercise's status and the feedback that explains it (the first line goes into the CSV)."""
+
+    status: str
+    feedback: str
+    grader_error: bool = False
+
+
+class Ended(BaseException):
+    """The exercise ended in the sandbox (a BaseException: checkers do not catch it)."""
+
+
+def _rebuild(name: str, message: str) -> Exception:
+    if name == "NotImplementedError":
+        return NotImplementedError(message)
+    return type(name, (Exception,), {"__module__": "builtins"})(message)
+
+
+class Proxy:
+    """Stands in for the student's function: every call runs in the sandbox."""
+
+    def __init__(self, session: Session):
+        self.session = session
+
+    def __call__(self, *args, **kwargs):
+        try:
+            reply = self.session.call(args, kwargs)
+        except Broken as broken:
+            raise Ended(str(broken)) from None
+        if "returned" in reply:
+            return reply["returned"]
+        if reply["fatal"]:
+            raise Ended(reply["message"])
+        raise _rebuild(reply["raised"], reply["message"])
+
+
+def _run_checker(checker, session: Session, function: str, hidden, reference):
+    """Run the checker and the hidden cases: ``(status, feedback, grader_error)``."""
+    from lecture12.checks import CheckFailed
+    from lecture12.checks._core import NOT_IMPLEMENTED
+
+    answer = session.answer
+    if answer is None:
+        return "error", "the grader could not read your exercise's first answer", False
+    if answer.get("error") is not None:
+        return "error", str(answer["error"])[:4000], False
+    if answer.get("callable") is True:
+        subject = Proxy(session)
+    else:
+        from lecture12.grade.plain import decode
+
+        try:
+            subject = decode(answer.get("value"))
+        except (ValueError, TypeError, KeyError, AttributeError) as error:
+            return "error", f"the sandbox sent a malformed result ({str(error)[:200]})", False
+    try:
+        result = checker(subject)
+    except CheckFailed as failure:
+        text = str(failure)
+        return ("not attempted" if text.startswith(NOT_IMPLEMENTED) else "failed"), text, False
+    except Ended as ended:
+        return "error", str(ended), False
+    except Exception as error:  # noqa: BLE001 - a bug in the checker, not the student's doing
+        return "error", f"grader error: the checker raised {type(error).__name__}: {error}", True
+    feedback = repr(result)
+    if callable(subject) and hidden is not None and reference is not None:
+        try:
+            problem = hidden(subject, reference)
+        except Ended as ended:
+            return "error", str(ended), False
+        except CheckFailed as failure:
+            return "failed", str(failure), False
+        except Exception as error:  # noqa: BLE001 - a bug in the hidden cases
+            return "error", f"grader error: the hidden cases raised {type(error).__name__}: {error}", True
+        if problem:
+            return "failed", problem, False
+        feedback += "\n  - and every hidden case (not shown in the notebook)"
+    return "passed", feedback, False
+
+
+def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=None) -> Decision:
+    """Run one exercise in ``slot`` and decide its status (see the module docstring)."""
+    session = slot.exercise(job)
+    status, feedback, grader_error = _run_checker(checker, session, job["function"], hidden, reference)
+    ended = session.finish()
+    if ended.get("lost"):
+        return Decision("error", "your code ended the grader's sandbox (the sandbox was restarted)")
+    cpu = ended.get("cpu")
+    raw = ended["status"]
+    signalled = os.WIFSIGNALED(raw) and os.WTERMSIG(raw) in (signal.SIGXCPU, signal.SIGKILL)
+    if isinstance(cpu, float) and (cpu >= limits.cpu or (signalled and cpu >= limits.cpu - 1)):
+        return Decision(
+            "timeout", f"your code used more than the limit of {limits.cpu} CPU seconds and was stopped"
+        )
+    if ended.get("wall") is True:
+        return Decision(
+            "timeout", f"your code ran longer than the wall-clock cap of {limits.wall:g} s and was stopped"
+        )
+    if session.denied:
+        return Decision(
+            "delegated",
+            f"your solution calls {', '.join(session.denied)}, which already computes the answer: the exercise "
+            "asks you to write it yourself (from the lecture's equations), so it scores 0.",
+        )
+    if status == "error" and session.ended and not grader_error and os.WIFSIGNALED(raw):
+        name = signal.Signals(os.WTERMSIG(raw)).name
+        return Decision("error", f"your code crashed its process with {name} ({feedback})")
+    return Decision(status, feedback, grader_error)

@@ -1,0 +1,297 @@
+"""What runs inside a grading sandbox: a preloaded worker that forks one child per exercise.
+
+Started by :mod:`lecture12.grade.sandbox` as ``python -m l12sandbox.worker`` inside bubblewrap, with the
+sandbox edition of lecture12 (:mod:`lecture12.grade.edition`) on its path and one control socket (its fd in
+``L12_CONTROL_FD``). It imports numpy, scipy, control and lecture12 once, makes itself non-dumpable (no child may ptrace
+it or read its memory) and answers ``ready``. Then, per exercise, it receives two fresh pipes over the
+socket and forks; the child reads its own job from the first pipe, so the worker never holds student
+data. When the child ends (or its wall-clock cap passes) the worker kills every process left in the
+sandbox's PID namespace, empties the writable tmpfs, and reports how the child ended.
+
+The child, before student code: only its two pipes stay open (as fds 0 and 1; fd 2 is /dev/null),
+limits on CPU seconds, memory, processes and file size are set, and ``print`` goes to a capped buffer.
+It runs the course's import cell and the solution cells, then answers each call the trusted grader sends
+(the arguments as plain data, :mod:`.plain`) with the plain-data result. Only stdlib, numpy and the
+sandbox edition are imported here: this file is copied into the sandbox.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import struct
+import sys
+import time
+
+from . import plain
+
+#: the largest message a child reads (the trusted grader sends its own arguments)
+READ_LIMIT = 64 << 20
+#: bytes a solution may print before it is stopped
+OUTPUT_LIMIT = 1 << 20
+
+
+def read_message(fd: int, limit: int = READ_LIMIT):
+    """One length-prefixed JSON message from ``fd`` (None at end of file)."""
+    head = _read_exactly(fd, 4)
+    if head is None:
+        return None
+    (size,) = struct.unpack("<I", head)
+    if size > limit:
+        raise ValueError(f"message of {size} bytes exceeds {limit}")
+    body = _read_exactly(fd, size)
+    if body is None:
+        return None
+    return json.loads(body)
+
+
+def _read_exactly(fd: int, size: int) -> bytes | None:
+    chunks, left = [], size
+    while left:
+        chunk = os.read(fd, min(left, 1 << 20))
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
+def write_message(fd: int, message) -> None:
+    """Write ``message`` as one length-prefixed JSON message."""
+    data = json.dumps(message).encode()
+    view = memoryview(struct.pack("<I", len(data)) + data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+class OutputLimit(BaseException):
+    """The solution printed more than :data:`OUTPUT_LIMIT` bytes."""
+
+
+class _Capped:
+    """A text stream that counts what the solution prints and stops it past the limit."""
+
+    def __init__(self):
+        self.written = 0
+
+    def write(self, text) -> int:
+        size = len(text) if isinstance(text, str | bytes) else 0
+        self.written += size
+        if self.written > OUTPUT_LIMIT:
+            raise OutputLimit
+        return size
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
+def _text(error: BaseException) -> str:
+    try:
+        return str(error)[:2000]
+    except BaseException:  # noqa: BLE001 - a student's __str__ may raise anything
+        return "<unprintable>"
+
+
+def _describe(error: BaseException) -> str:
+    if isinstance(error, SystemExit):
+        return "your code called sys.exit(), which ends the notebook's kernel"
+    if isinstance(error, KeyboardInterrupt):
+        return "your code raised KeyboardInterrupt"
+    if isinstance(error, OutputLimit):
+        return f"your code printed more than {OUTPUT_LIMIT // 1024} KiB"
+    if isinstance(error, MemoryError):
+        return "your code ran out of memory (the memory limit)"
+    if isinstance(error, RecursionError):
+        return "your code recursed too deep (RecursionError: maximum recursion depth exceeded)"
+    return f"{type(error).__name__}: {_text(error)}"
+
+
+def _student_line(error: BaseException, labels: set[str]) -> str:
+    import traceback
+
+    frames = [f for f in traceback.extract_tb(error.__traceback__) if f.filename in labels]
+    return f" (line {frames[-1].lineno} of your solution cell)" if frames else ""
+
+
+def _limits(job: dict) -> None:
+    import resource
+
+    with open("/proc/self/status") as status:
+        size = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
+    memory = size + int(job["memory"])
+    resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+    cpu = int(job["cpu"])
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
+    resource.setrlimit(resource.RLIMIT_NPROC, (int(job["processes"]), int(job["processes"])))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (int(job["file_size"]), int(job["file_size"])))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # an oversized write fails instead of killing
+
+
+def child(job_fd: int, result_fd: int) -> None:
+    """Run one exercise (see the module docstring); never returns."""
+    status = 0
+    try:
+        _child(job_fd, result_fd)
+    except BaseException:  # noqa: BLE001 - the grader sees the pipe close and the exit status
+        status = 70
+    os._exit(status)
+
+
+def _child(job_fd: int, result_fd: int) -> None:
+    job = read_message(job_fd)
+    if job is None:
+        return
+    _limits(job)
+    capped = _Capped()
+    sys.stdout = sys.stderr = sys.__stdout__ = sys.__stderr__ = capped
+    import lecture12._grading as grading
+
+    namespace = {"__name__": "__main__"}
+    labels = {label for label, _ in job["cells"]}
+    error = None
+    try:
+        exec(compile(job["setup"], "<import cell>", "exec"), namespace)  # noqa: S102
+        for label, source in job["cells"]:
+            exec(compile(source, label, "exec"), namespace)  # noqa: S102 - the student's cell, sandboxed
+    except SyntaxError as failure:
+        error = f"your solution cell has a syntax error on line {failure.lineno}: {failure.msg}"
+    except Exception as failure:  # noqa: BLE001 - the student's bug
+        error = f"your solution cell raised {_describe(failure)}{_student_line(failure, labels)}"
+    except BaseException as failure:  # noqa: BLE001 - sys.exit, KeyboardInterrupt, the output limit
+        error = _describe(failure)
+    fn = namespace.get(job["function"])
+    if error is None and job["function"] not in namespace:
+        error = f"your solution cell does not define {job['function']}()"
+    answer = {"error": error, "callable": callable(fn), "denied": list(grading.DENIED)}
+    if error is None and not callable(fn):
+        answer["value"] = plain.encode(fn)
+    write_message(result_fd, answer)
+    while True:
+        message = read_message(job_fd)
+        if message is None or "call" not in message:
+            return
+        args = plain.decode(message["call"])
+        kwargs = plain.decode(message["kwargs"])
+        reply: dict = {}
+        try:
+            reply["returned"] = plain.encode(fn(*args, **kwargs))
+        except BaseException as failure:  # noqa: BLE001 - reported to the checker as what was raised
+            reply["raised"] = type(failure).__name__[:80]
+            reply["message"] = _describe(failure) if not isinstance(failure, Exception) else _text(failure)
+            reply["message"] += _student_line(failure, labels)
+            reply["fatal"] = not isinstance(failure, Exception) or isinstance(
+                failure, MemoryError | RecursionError
+            )
+        reply["denied"] = list(grading.DENIED)
+        reply["printed"] = capped.written
+        write_message(result_fd, reply)
+        if reply.get("fatal"):
+            return
+
+
+def _kill_the_rest() -> None:
+    """SIGKILL every process of this PID namespace but the worker and the namespace's init."""
+    me = os.getpid()
+    for _ in range(1000):
+        try:
+            os.kill(-1, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        while True:
+            try:
+                pid, _ = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if pid == 0:
+                break
+        others = [p for p in os.listdir("/proc") if p.isdigit() and int(p) not in (1, me)]
+        if not others:
+            return
+        time.sleep(0.001)
+
+
+def _wipe(folder: str) -> None:
+    import shutil
+
+    for name in os.listdir(folder):
+        path = os.path.join(folder, name)
+        if os.path.isdir(path) and not os.path.islink(path):
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+
+
+def main() -> None:
+    """The worker's loop (see the module docstring)."""
+    import ctypes
+
+    if os.getuid() == 0:  # bwrap ran as root: drop to the unprivileged user before anything else
+        uid = int(os.environ.get("L12_UID", "65534"))
+        os.setgroups([])
+        os.setgid(uid)
+        os.setuid(uid)
+    control = socket.socket(fileno=int(os.environ["L12_CONTROL_FD"]))
+    import control as _control  # noqa: F401 - preloaded for every child
+    import numpy  # noqa: F401
+    import scipy.integrate  # noqa: F401
+    import scipy.linalg  # noqa: F401
+
+    import lecture12  # noqa: F401 - the sandbox edition
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(4, 0, 0, 0, 0) != 0:  # PR_SET_DUMPABLE 0
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_DUMPABLE, 0) failed")
+    _wipe("/tmp")
+    control.sendall(b'{"ready": true}\n')
+    while True:
+        try:
+            message, fds, _, _ = socket.recv_fds(control, 1024, 2)
+        except OSError:
+            return
+        if not message:
+            return
+        wall = float(json.loads(message)["wall"])
+        start = time.monotonic()
+        pid = os.fork()
+        if pid == 0:
+            control.close()
+            os.dup2(fds[0], 0)
+            os.dup2(fds[1], 1)
+            null = os.open(os.devnull, os.O_RDWR)
+            os.dup2(null, 2)
+            os.closerange(3, 1 << 16)
+            os.chdir("/tmp")
+            child(0, 1)
+        for fd in fds:
+            os.close(fd)
+        pidfd = os.pidfd_open(pid)
+        import select
+
+        ready, _, _ = select.select([pidfd], [], [], wall)
+        walled = not ready
+        if walled:
+            os.kill(pid, signal.SIGKILL)
+        _, status, usage = os.wait4(pid, 0)
+        os.close(pidfd)
+        _kill_the_rest()
+        _wipe("/tmp")
+        report = {
+            "status": status,
+            "wall": walled,
+            "cpu": usage.ru_utime + usage.ru_stime,
+            "seconds": time.monotonic() - start,
+        }
+        control.sendall(json.dumps(report).encode() + b"\n")
+
+
+if __name__ == "__main__":
+    main()
