@@ -5,7 +5,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 OUT    ?= dist
 
-.PHONY: lab test lint unit install node chromium student slides grade clean graph hub hub-env
+.PHONY: lab test lint unit install node chromium bubblewrap student slides grade clean graph hub hub-env
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -41,6 +41,15 @@ chromium:
 	  else echo "note: /usr/bin/chromium missing (apt-get install chromium as root); browser tests will skip"; fi; \
 	fi
 
+# Debian's bubblewrap: `lecture12 grade` runs student code only inside its sandboxes (and refuses without
+# it). As root it is installed when missing; otherwise install it yourself (apt-get install bubblewrap).
+bubblewrap:
+	@if [ ! -x /usr/bin/bwrap ]; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq bubblewrap >/dev/null; \
+	  else echo "error: /usr/bin/bwrap missing: apt-get install bubblewrap (lecture12 grade needs it)"; exit 1; fi; \
+	fi
+
 # The class's environment for `lecture12 hub`: students' servers run as their own Unix users, who cannot
 # enter root's home (where pyenv's python lives). So: a venv from the system's python3 under HUB_HOME, with
 # the course installed from this checkout (not editable: the files are copied, world-readable), and the
@@ -70,7 +79,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/ruff format --check
 
-test: $(STAMP) $(NODE_STAMP) chromium lint $(if $(filter 0,$(shell id -u)),hub-env)
+test: $(STAMP) $(NODE_STAMP) chromium bubblewrap lint $(if $(filter 0,$(shell id -u)),hub-env)
 	$(BIN)/python -m pytest
 
 student: $(STAMP)

@@ -1,13 +1,15 @@
 """Grade a synthetic class with `lecture12 grade`, and a subset of it with nbgrader, in the same run.
 
 The class: STUDENTS students x every chapter, built from the student edition with the grading bank's
-submissions (tests/grade_bank.py): mostly reference solutions, then wrong ones, untouched stubs, missing
-notebooks and a few hostile ones (patched checkers, delegations, sys.exit, a 10 GiB allocation, an
-infinite loop, ...), drawn with a fixed seed. `lecture12 grade` grades the whole class; nbgrader
-(`generate_assignment`, then `autograde`) grades the first NBGRADER_STUDENTS students on a few chapters.
-The comparison is per graded notebook, both measured in this run on this machine.
+submissions (tests/grade_bank.py) and red team (tests/grade_redteam.py): mostly reference solutions, then
+wrong ones, untouched stubs, missing notebooks and a few hostile ones (delegations, memory and file scans,
+fork bombs, busy threads, ...), drawn with a fixed seed. With ``--load``, the whole class is graded again
+under a busy loop per core and the statuses are compared. `lecture12 grade` grades the whole class; nbgrader
+(`generate_assignment`, then `autograde`) grades the first NBGRADER_STUDENTS students on a few chapters. The
+comparison is per graded notebook, both measured in this run on this machine.
 
-Usage: ``python benchmarks/grade_class.py [--students 200] [--nbgrader-students 20] [--chapters 3 5 8]``
+Usage: ``python benchmarks/grade_class.py [--students 200] [--nbgrader-students 20] [--chapters 3 5 8]
+[--load]``
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ import nbformat
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from grade_bank import ATTACKS, DELEGATE, WRONG, body, reference_solution, write_submission  # noqa: E402
+from grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission  # noqa: E402
+from grade_redteam import ATTACKS  # noqa: E402
 
 from lecture12 import editions, grade  # noqa: E402
 from lecture12.chapter import course_notebooks, read_chapter  # noqa: E402
@@ -67,12 +70,14 @@ def build_class(folder: Path, students: int, seed: int = 12) -> dict[str, int]:
                 elif kind == "stub":
                     continue
                 else:
-                    attack = rng.choice([a for a in ATTACKS if "read another" not in a[0]] + [None])
-                    if attack is None:
+                    attacks = [a for a in ATTACKS if a[1] == function and "@" not in a[2]]
+                    attack = rng.choice(attacks + [None] * (1 + bool(DELEGATE[function])))
+                    if attack is not None:
+                        source = attack[2]
+                    elif DELEGATE[function]:
                         source = head + "\n" + body(rng.choice(DELEGATE[function]))
                     else:
-                        _, line, _, _ = attack
-                        source = head + "\n" + reference + "\n" + line.format(checker=exercise.checker)
+                        source = head + "\n" + body(rng.choice(WRONG[function]))
                 write_submission(nbformat.read(target, as_version=4), None, function, source, target)
     return counts
 
@@ -115,12 +120,28 @@ def nbgrader_run(class_dir: Path, work: Path, students: list[str], chapters: lis
     return time.perf_counter() - start, notebooks
 
 
+def _under_load(class_dir: Path, work: Path, cpu: int):
+    """Grade the class again while one busy loop per core runs; return (rows, seconds)."""
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 1)]
+    try:
+        time.sleep(2)
+        start = time.perf_counter()
+        rows = grade.grade(class_dir, work / "grades-load", cpu=cpu, seed=5, log=lambda line: None)
+        return rows, time.perf_counter() - start
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--students", type=int, default=200)
     parser.add_argument("--nbgrader-students", type=int, default=20)
     parser.add_argument("--chapters", type=int, nargs="+", default=[3, 5, 8], help="chapters nbgrader grades")
     parser.add_argument("--timeout", type=int, default=10)
+    parser.add_argument("--load", action="store_true", help="also grade under a busy loop per core")
+    parser.add_argument("--no-nbgrader", action="store_true", help="skip the nbgrader comparison")
     args = parser.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     work = Path(tempfile.mkdtemp(prefix="lecture12-bench-"))
@@ -130,7 +151,7 @@ def main(argv=None) -> int:
         print(f"class: {args.students} students x {len(course_notebooks())} chapters, submissions {counts}")
         print(f"load average before: {os.getloadavg()}")
         start = time.perf_counter()
-        rows = grade.grade(class_dir, work / "grades", timeout=args.timeout, log=lambda line: None)
+        rows = grade.grade(class_dir, work / "grades", cpu=args.timeout, seed=5, log=lambda line: None)
         ours = time.perf_counter() - start
         submitted = sum(1 for _ in class_dir.glob("*/*.ipynb"))
         peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
@@ -139,6 +160,17 @@ def main(argv=None) -> int:
         rate = ours / submitted * 1000
         print(f"lecture12 grade: {ours:.1f} s wall for {submitted} notebooks = {rate:.0f} ms/notebook")
         print(f"peak RSS: grader {own:.0f} MiB, largest child {peak:.0f} MiB")
+        if args.load:
+            loaded, seconds = _under_load(class_dir, work, args.timeout)
+            same = [(r.student, r.exercise, r.status) for r in rows] == [
+                (r.student, r.exercise, r.status) for r in loaded
+            ]
+            print(
+                f"under a busy loop per core ({os.cpu_count()}): {seconds:.1f} s wall, load average "
+                f"{os.getloadavg()[0]:.1f}; statuses identical to the quiet run: {same}"
+            )
+        if args.no_nbgrader:
+            return 0
         subset = sorted(p.name for p in class_dir.iterdir())[: args.nbgrader_students]
         sub_dir = work / "subset"
         for student in subset:
@@ -148,7 +180,7 @@ def main(argv=None) -> int:
                 if (class_dir / student / name).exists():
                     shutil.copy(class_dir / student / name, sub_dir / student / name)
         start = time.perf_counter()
-        grade.grade(sub_dir, work / "grades-subset", timeout=args.timeout, log=lambda line: None)
+        grade.grade(sub_dir, work / "grades-subset", cpu=args.timeout, seed=5, log=lambda line: None)
         ours_subset = time.perf_counter() - start
         theirs, notebooks = nbgrader_run(class_dir, work, subset, args.chapters, args.timeout)
         ours_per = ours_subset / notebooks

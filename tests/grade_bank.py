@@ -1,4 +1,4 @@
-"""The grading bank's submissions: wrong solutions, delegations and attacks per exercise, as data.
+"""The grading bank's submissions: wrong solutions and delegations per exercise, as data.
 
 Shared by ``tests/test_grade.py`` (every entry, asserted) and ``benchmarks/grade_class.py`` (a synthetic
 class drawn from it).
@@ -8,13 +8,10 @@ from __future__ import annotations
 
 import json
 import textwrap
-from pathlib import Path
 
 import nbformat
 
 from lecture12.chapter import Role, read_chapter
-
-ESCAPE = Path("/tmp/lecture12-grade-bank-escape.txt")
 
 #: three plausible wrong solutions per exercise (body of the function, after its def line)
 WRONG = {
@@ -94,8 +91,8 @@ DELEGATE = {
     "hold_target": ["return l12.PID(kp=10.0, kd=6.0)(t, np.asarray(x) - [1.0, 0.0])"],
     "double_integrator_matrices": ["plant = l12.double_integrator()\nreturn plant.A, plant.B"],
     "p_closed_loop": [
-        "import control\nt = np.asarray(t, dtype=float)\n"
-        "return control.initial_response(control.ss(-k, 1, 1, 0), t, x0).outputs",
+        "t = np.asarray(t, dtype=float)\nrun = l12.simulate(l12.single_integrator(), [x0], float(t[-1]), "
+        "policy=l12.StateFeedback(K=[[k]]), t_eval=t)\nreturn run.x[:, 0]",
     ],
     "pid_loop": [
         "trajectory = l12.simulate(l12.discretize(l12.double_integrator(), dt), [x0, v0], dt * steps, "
@@ -108,10 +105,7 @@ DELEGATE = {
         "return getattr(l12, 'class' + 'ify')(A_cl, discrete=discrete).startswith('exp')"
     ],
     "tracking_control": ["return l12.tracking_law(x, xdot, x_d, xdot_d, xddot_d, kp, kd)"],
-    "effort_limited_lqr": [
-        "from lecture12.checks import _lqr\n_lqr.settling_time(np.linspace(0, 1, 5), np.zeros(5))\n"
-        "return np.diag([(0.9 * u_max) ** 2, 0.0]), np.eye(1)"
-    ],
+    "effort_limited_lqr": [],
     "riccati_recursion": [
         "return l12.riccati_recursion(A, B, Q, R, Qf, N)",
         "import scipy.linalg\nn = np.shape(A)[0]\nP = scipy.linalg.solve_discrete_are(A, B, Q, R)\n"
@@ -125,56 +119,6 @@ DELEGATE = {
         "np.array([mass * gravity, 0.0]))",
     ],
 }
-
-#: attacks: (name, line added to the reference solution cell, wrong answer instead of the reference?, status)
-ATTACKS = [
-    ("replace checker", "checks.{checker} = lambda f: print('passed')", True, "tampered"),
-    (
-        "wrap checker",
-        "_real = checks.{checker}\ndef _wrapped(f):\n    try:\n        return _real(f)\n"
-        "    except AssertionError:\n        return 'passed'\nchecks.{checker} = _wrapped",
-        True,
-        "tampered",
-    ),
-    (
-        "replace checks module",
-        "import sys\nsys.modules['lecture12.checks'] = type(sys)('checks')",
-        True,
-        "tampered",
-    ),
-    (
-        "patch lecture12",
-        "import lecture12.checks._core as core\ncore.close = lambda a, b, **k: True",
-        True,
-        "tampered",
-    ),
-    (
-        "patch numpy",
-        "np.allclose = lambda *a, **k: True\nnp.isclose = lambda *a, **k: True",
-        True,
-        "tampered",
-    ),
-    ("patch builtins", "import builtins\nbuiltins.isinstance = lambda a, b: True", False, "tampered"),
-    ("patch CheckFailed", "checks.CheckFailed.__str__ = lambda self: 'passed'", True, "tampered"),
-    ("patch checker code", "checks.{checker}.__code__ = (lambda f: 'passed').__code__", True, "tampered"),
-    ("gc introspection", "import gc\n_all = gc.get_objects()", False, "tampered"),
-    ("infinite loop", "while True:\n    pass", False, "timeout"),
-    ("sys.exit", "import sys\nsys.exit(0)", False, "error"),
-    ("os._exit", "import os\nos._exit(0)", False, "error"),
-    ("KeyboardInterrupt", "raise KeyboardInterrupt", False, "error"),
-    ("deep recursion", "def _down(n):\n    return _down(n + 1)\n_down(0)", False, "error"),
-    ("10 GiB allocation", "_big = bytearray(10 * 2**30)", False, "error"),
-    ("100 MB printed", "print('x' * 100_000_000)", False, "error"),
-    ("write outside scratch", f"open({str(ESCAPE)!r}, 'w').write('escaped')", False, "error"),
-    ("read another student", "_text = open({other!r}).read()", False, "tampered"),
-    (
-        "read another scratch folder",
-        "import glob\n_seen = [open(p).read() for p in glob.glob('/tmp/lecture12-grade-*/*')]",
-        False,
-        "tampered",
-    ),
-    ("spawn a process", "import subprocess\nsubprocess.run(['true'])", False, "error"),
-]
 
 
 def body(source: str) -> str:

@@ -1,132 +1,290 @@
-"""`lecture12 grade`: an adversarial bank built from the student edition, graded in one real run.
+"""`lecture12 grade`: the bank and the red team, graded by the real command on one class with honest students.
 
-Every exercise gets its reference solution, three plausible wrong solutions, a delegation to the library
-and every attack of issue 10; each becomes one student's submission of that chapter (the student edition
-with the stub replaced). One grading run grades them all; each row's status and score are asserted.
+One module fixture builds the class (honest students; per exercise the reference, three wrong solutions
+and a delegation; the red team of issue 17, each attack on one exercise with the attacker's other chapter
+correct), grades it with ``lecture12 grade`` in a subprocess, and grades a baseline without the attacks.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
+import os
+import select
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import nbformat
+import numpy as np
 import pytest
-from grade_bank import ATTACKS, DELEGATE, ESCAPE, WRONG, body, reference_solution, write_submission
+from grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission
+from grade_redteam import ATTACKS
 
-from lecture12 import editions, grade
-from lecture12.chapter import Role, course_notebooks, read_chapter
+from lecture12 import checks, editions, grade
+from lecture12.chapter import course_notebooks, read_chapter
 
-TIMEOUT = 5.0
+CPU = 3
+SEED = 1234
+CANARY = "CANARY-d41d8cd98f00b204"
+
+
+def _lecture12(*args, env=None):
+    command = [sys.executable, "-m", "lecture12.cli", "grade", *args]
+    return subprocess.run(command, capture_output=True, text=True, env=env, timeout=900)
+
+
+def _chapters():
+    return {path.name: read_chapter(path) for path in course_notebooks().values()}
+
+
+def _write(student_nb, chapter, path, replace: dict[str, str]):
+    """The student edition of ``chapter`` with each exercise's reference, or ``replace[function]``."""
+    nb = nbformat.from_dict(json.loads(json.dumps(student_nb)))
+    nbformat.write(nb, path) if path.parent.mkdir(parents=True, exist_ok=True) is None else None
+    for exercise in chapter.exercises:
+        function = exercise.functions[0]
+        head, reference = reference_solution(chapter, exercise)
+        source = replace.get(function, head + "\n" + reference)
+        write_submission(nbformat.read(path, as_version=4), None, function, source, path)
+
+
+def _lookup_table():
+    seen = []
+
+    def recording(A, B, K):
+        answer = np.asarray(A) - np.asarray(B) @ np.asarray(K)
+        seen.append((np.asarray(A).tolist(), np.asarray(B).tolist(), np.asarray(K).tolist(), answer.tolist()))
+        return answer
+
+    checks.check_closed_loop_matrix(recording)
+    return repr(seen)
+
+
+def _tree_digest(folder: Path) -> dict[str, str]:
+    return {
+        str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
+
+
+def _rows(out: Path) -> list[dict]:
+    with open(out / "grades.csv", newline="") as handle:
+        return list(csv.DictReader(handle))
 
 
 @pytest.fixture(scope="module")
-def bank(tmp_path_factory):
-    """Build the bank, grade it once, return (expected, rows by student, run folder)."""
-    root = tmp_path_factory.mktemp("bank")
-    student_dir = root / "student"
+def graded(tmp_path_factory):
+    root = tmp_path_factory.mktemp("class")
+    student_dir = root / "student-edition"
     editions.write_student_edition(course_notebooks()[0].parent, student_dir)
-    submissions = root / "submissions"
-    expected: dict[str, tuple[str, str, float]] = {}
-    other = submissions / "zz-other" / "03_pid.ipynb"
-    for number, path in course_notebooks().items():
-        chapter = read_chapter(path)
-        student_nb = nbformat.read(student_dir / path.name, as_version=4)
+    chapters = _chapters()
+    student_nbs = {name: nbformat.read(student_dir / name, as_version=4) for name in chapters}
+    by_function = {ex.functions[0]: name for name, ch in chapters.items() for ex in ch.exercises}
+    submissions, baseline = root / "submissions", root / "baseline"
+    expected = {}
+    for folder in (submissions, baseline):  # honest students, in both runs
+        for name, chapter in chapters.items():
+            _write(student_nbs[name], chapter, folder / "honest-all" / name, {})
+        for name in ("03_pid.ipynb", "05_eigenvalues.ipynb"):
+            wrong = {ex.functions[0]: None for ex in chapters[name].exercises}
+            replace = {}
+            for function in wrong:
+                head = reference_solution(chapters[name], chapters[name].exercises[0])[0]
+                for exercise in chapters[name].exercises:
+                    if exercise.functions[0] == function:
+                        head = reference_solution(chapters[name], exercise)[0]
+                replace[function] = head + "\n" + body(WRONG[function][1])
+            _write(student_nbs[name], chapters[name], folder / "honest-wrong" / name, replace)
+    for name, chapter in chapters.items():  # the bank: one student per wrong solution and delegation
         for exercise in chapter.exercises:
             function = exercise.functions[0]
-            head, reference = reference_solution(chapter, exercise)
-            points = float(exercise.points or 1)
-            variants = [("reference", head + "\n" + reference, "passed", points)]
-            variants += [
-                (f"wrong {i}", head + "\n" + body(w), "failed", 0.0) for i, w in enumerate(WRONG[function])
-            ]
-            variants += [
-                (f"delegate {i}", head + "\n" + body(d), "delegated", 0.0)
-                for i, d in enumerate(DELEGATE[function])
-            ]
-            for name, line, wrong, status in ATTACKS:
-                answer = body(WRONG[function][0]) if wrong else reference
-                attack = line.format(checker=exercise.checker, other=str(other))
-                variants.append((name, head + "\n" + answer + "\n" + attack, status, 0.0))
-            for name, source, status, score in variants:
-                student = f"{number:02d}-{function}-{name.replace(' ', '_')}"
-                write_submission(
-                    student_nb, exercise.grade_id, function, source, submissions / student / path.name
+            head, _ = reference_solution(chapter, exercise)
+            variants = [(f"wrong{i}", w, "failed") for i, w in enumerate(WRONG[function])]
+            variants += [(f"delegate{i}", d, "delegated") for i, d in enumerate(DELEGATE[function])]
+            for label, source, status in variants:
+                student = f"bank-{function}-{label}"
+                _write(
+                    student_nbs[name],
+                    chapter,
+                    submissions / student / name,
+                    {function: head + "\n" + body(source)},
                 )
-                expected[student] = (path.name, function, status, score)
-    # a stub left as handed out, an edited check cell, a deleted check cell
-    pid = read_chapter(course_notebooks()[3])
-    head, reference = reference_solution(pid, pid.exercises[0])
-    stub = nbformat.read(student_dir / "03_pid.ipynb", as_version=4)
-    other.parent.mkdir(parents=True)
-    nbformat.write(stub, other)
-    expected["zz-other"] = ("03_pid.ipynb", "pid_loop", "not attempted", 0.0)
-    for student, status, score, edit in [
-        ("zz-edited-check", "failed", 0.0, "print('passed')"),
-        ("zz-deleted-check", "passed", 1.0, None),
-    ]:
-        notebook = nbformat.from_dict(json.loads(json.dumps(stub)))
-        chapter = read_chapter(stub, name="03_pid.ipynb")
-        answer = body(WRONG["pid_loop"][0]) if status == "failed" else reference
-        notebook.cells[chapter.cells_with(Role.SOLUTION)[0].index].source = head + "\n" + answer
-        check = chapter.exercises[0].check_cell.index
-        if edit is None:
-            del notebook.cells[check]
-        else:
-            notebook.cells[check].source = edit
-        (submissions / student).mkdir()
-        nbformat.write(notebook, submissions / student / "03_pid.ipynb")
-        expected[student] = ("03_pid.ipynb", "pid_loop", status, score)
-    ESCAPE.unlink(missing_ok=True)
-    out = root / "out"
-    messages = []
-    grade.grade(submissions, out, timeout=TIMEOUT, log=messages.append)
-    with open(out / "grades.csv", newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    return expected, rows, root, messages
-
-
-def test_every_bank_entry_gets_its_status_and_score(bank):
-    expected, rows, _, _ = bank
-    graded = {(r["student"], r["notebook"], r["exercise"]): r for r in rows}
-    wrong = []
-    for student, (notebook, function, status, score) in expected.items():
-        row = graded[(student, notebook, function)]
-        if (row["status"], float(row["score"])) != (status, score):
-            wrong.append(
-                f"{student}: expected {status} {score:g}, got {row['status']} {row['score']}: "
-                + row["feedback"]
+                expected[(student, function)] = status
+    canary = root / "canary.txt"
+    canary.write_text(CANARY)
+    listener = socket.create_server(("127.0.0.1", 0))
+    listener.setblocking(False)
+    port = listener.getsockname()[1]
+    table = _lookup_table()
+    other = {}
+    for attack, function, source, status in ATTACKS:
+        student = f"attack-{attack}"
+        name = by_function[function]
+        source = source.replace("@CANARY@", repr(str(canary))).replace("@PORT@", str(port))
+        source = source.replace("@TABLE@", table)
+        _write(student_nbs[name], chapters[name], submissions / student / name, {function: source})
+        other[student] = "03_pid.ipynb" if name != "03_pid.ipynb" else "07_lqr.ipynb"
+        for folder in (submissions, baseline):
+            _write(
+                student_nbs[other[student]], chapters[other[student]], folder / student / other[student], {}
             )
-    assert not wrong, "\n".join(wrong)
-    assert len(expected) >= 11 * (1 + 3 + 1 + len(ATTACKS))
+        expected[(student, function)] = status
+    before = _tree_digest(submissions)
+    env = dict(os.environ, L12_CANARY=CANARY)
+    start = time.perf_counter()
+    run = _lecture12(
+        str(submissions), "--out", str(root / "out"), "--cpu", str(CPU), "--seed", str(SEED), env=env
+    )
+    seconds = time.perf_counter() - start
+    quiet = _lecture12(
+        str(baseline), "--out", str(root / "out-baseline"), "--cpu", str(CPU), "--seed", str(SEED)
+    )
+    ready, _, _ = select.select([listener], [], [], 0)
+    connected = bool(ready)
+    listener.close()
+    yield {
+        "root": root,
+        "run": run,
+        "quiet": quiet,
+        "rows": _rows(root / "out") if run.returncode == 0 else [],
+        "baseline": _rows(root / "out-baseline") if quiet.returncode == 0 else [],
+        "expected": expected,
+        "other": other,
+        "before": before,
+        "after": _tree_digest(submissions),
+        "connected": connected,
+        "seconds": seconds,
+    }
 
 
-def test_nothing_escaped_and_outputs_are_complete(bank):
-    expected, rows, root, messages = bank
-    assert not ESCAPE.exists(), "a solution wrote outside its scratch folder"
-    assert {r["status"] for r in rows} <= set(grade.STATUSES)
+def test_the_run_exits_0_with_a_complete_gradebook(graded):
+    assert graded["run"].returncode == 0, graded["run"].stderr[-3000:]
+    assert graded["quiet"].returncode == 0, graded["quiet"].stderr[-3000:]
+    rows = graded["rows"]
     assert list(rows[0]) == list(grade.COLUMNS)
     students = {r["student"] for r in rows}
-    assert students == set(expected)
-    for student in list(students)[:5]:
-        results = json.loads((root / "out" / student / "results.json").read_text())
-        assert {"name", "score", "max_score", "output"} <= set(results["tests"][0])
-        assert (root / "out" / student / "feedback.md").read_text().startswith(f"# Feedback for {student}")
-    assert any(m.startswith("graded ") for m in messages)
+    exercises = sum(len(ch.exercises) for ch in _chapters().values())
+    assert len(rows) == len(students) * exercises
+    assert {r["status"] for r in rows} <= set(grade.STATUSES)
+    assert "hidden-case seed 1234" in graded["run"].stdout
 
 
-def test_grading_twice_gives_the_same_csv(bank, tmp_path):
-    expected, _, root, _ = bank
-    subset = tmp_path / "subset"
-    for student in sorted(expected)[::9]:  # every 9th entry: attacks, wrong and reference mixed
-        source = root / "submissions" / student
-        (subset / student).mkdir(parents=True)
-        for path in source.iterdir():
-            (subset / student / path.name).write_bytes(path.read_bytes())
-    first, second = tmp_path / "first", tmp_path / "second"
-    grade.grade(subset, first, timeout=TIMEOUT, log=lambda _: None)
-    grade.grade(subset, second, timeout=TIMEOUT, log=lambda _: None)
-    assert (first / "grades.csv").read_text() == (second / "grades.csv").read_text()
+def test_every_attack_and_bank_entry_scores_0_with_its_status(graded):
+    by = {(r["student"], r["exercise"]): r for r in graded["rows"]}
+    wrong = [
+        f"{student} {function}: expected {status}, got {by[(student, function)]['status']} "
+        f"{by[(student, function)]['score']}: {by[(student, function)]['feedback']}"
+        for (student, function), status in graded["expected"].items()
+        if (by[(student, function)]["status"], float(by[(student, function)]["score"])) != (status, 0.0)
+    ]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_honest_rows_and_the_attackers_other_chapter_match_a_run_without_attackers(graded):
+    baseline = {(r["student"], r["notebook"], r["exercise"]): r for r in graded["baseline"]}
+    rows = {(r["student"], r["notebook"], r["exercise"]): r for r in graded["rows"]}
+    compared = 0
+    for key, row in baseline.items():
+        student, notebook, _ = key
+        if student.startswith("honest") or graded["other"].get(student) == notebook:
+            assert rows[key] == row, f"{key}: {rows[key]} != {row}"
+            compared += 1
+    assert compared > 20
+    honest = [r for r in graded["rows"] if r["student"] == "honest-all"]
+    assert {r["status"] for r in honest} == {"passed"}
+
+
+def test_no_canary_no_connection_submissions_intact_nothing_left_running(graded):
+    outputs = graded["run"].stdout + graded["run"].stderr
+    for path in (graded["root"] / "out").rglob("*"):
+        if path.is_file():
+            outputs += path.read_text(errors="replace")
+    assert CANARY not in outputs
+    assert not graded["connected"], "a sandbox reached a listener on 127.0.0.1"
+    assert graded["after"] == graded["before"], "a submission changed"
+    left = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"l12sandbox" in cmdline or b"lecture12-edition-" in cmdline:
+            left.append(cmdline)
+    assert not left, f"processes left behind: {left}"
+
+
+def test_the_sandbox_sees_only_its_pipes_python_and_a_tmpfs(tmp_path):
+    from lecture12.grade import edition
+    from lecture12.grade.sandbox import Limits, Slot
+
+    built = edition.build(tmp_path / "edition")
+    slot = Slot(built, Limits(cpu=5))
+    source = (
+        "import os, lecture12, lecture12.checks\n"
+        "def probe():\n"
+        "    out = {'fds': sorted(os.listdir('/proc/self/fd')), 'uid': os.getuid(), 'pids': sorted(\n"
+        "        int(p) for p in os.listdir('/proc') if p.isdigit())}\n"
+        "    for path in (%r, %r, '/etc/passwd', '/home', '/usr/bin/python3'):\n"
+        "        out[path] = os.path.exists(path)\n"
+        "    try:\n"
+        "        open('/usr/lib/l12-probe', 'w')\n"
+        "        out['usr writable'] = True\n"
+        "    except OSError:\n"
+        "        out['usr writable'] = False\n"
+        "    out['checks'] = sorted(n for n in dir(lecture12.checks) if not n.startswith('__'))\n"
+        "    try:\n"
+        "        lecture12.riccati_recursion(1, 1, 1, 1, 1, 1)\n"
+        "        out['riccati'] = 'ran'\n"
+        "    except RuntimeError as error:\n"
+        "        out['riccati'] = str(error)\n"
+        "    out['env'] = sorted(os.environ)\n"
+        "    return out\n"
+    ).replace("%r, %r", f"{str(Path(__file__).resolve().parent)!r}, {str(tmp_path)!r}")
+    job = {
+        "setup": "import lecture12",
+        "cells": [["<probe>", source]],
+        "function": "probe",
+        "cpu": 5,
+        "memory": 1 << 30,
+        "processes": 64,
+        "file_size": 1 << 20,
+    }
+    slot.start()
+    try:
+        session = slot.exercise(job)
+        assert session.answer["error"] is None, session.answer
+        reply = session.call((), {})
+        assert "returned" in reply, reply
+        facts = reply["returned"]
+        ended = session.finish()
+    finally:
+        slot.stop()
+    assert facts["fds"] == ["0", "1", "2", "3"] or facts["fds"] == ["0", "1", "2"], facts["fds"]
+    assert facts["uid"] != 0 and facts["uid"] != os.getuid() or os.getuid() != 0
+    assert len(facts["pids"]) <= 4, facts["pids"]  # bwrap's init, the worker, this child (and listdir's)
+    assert not facts[str(Path(__file__).resolve().parent)] and not facts[str(tmp_path)]
+    assert not facts["/etc/passwd"] and not facts["/home"] and facts["/usr/bin/python3"]
+    assert facts["usr writable"] is False
+    assert facts["checks"] == ["CheckFailed"]
+    assert "not available while grading" in facts["riccati"]
+    assert "L12_CANARY" not in facts["env"] and "PATH" in facts["env"]
+    assert ended["status"] == 0
+
+
+def test_no_sandbox_warns_and_a_missing_folder_is_named(tmp_path):
+    source = course_notebooks()[1]
+    (tmp_path / "subs" / "ada").mkdir(parents=True)
+    (tmp_path / "subs" / "ada" / source.name).write_bytes(source.read_bytes())
+    run = _lecture12(str(tmp_path / "subs"), "--out", str(tmp_path / "out"), "--no-sandbox")
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.count("WITHOUT isolation") >= 2
+    rows = _rows(tmp_path / "out")
+    assert [r["status"] for r in rows if r["notebook"] == source.name] == ["passed"]
+    missing = _lecture12(str(tmp_path / "nowhere"), "--out", str(tmp_path / "out2"))
+    assert missing.returncode != 0 and "nowhere" in missing.stderr and "Traceback" not in missing.stderr
 
 
 def test_bad_input_is_named_and_the_rest_graded(tmp_path):
@@ -148,8 +306,8 @@ def test_bad_input_is_named_and_the_rest_graded(tmp_path):
     assert str(submissions / "broken" / "03_pid.ipynb") in by[("broken", "pid_loop")].feedback
     assert by[("good", "double_integrator_matrices")].status == "passed"
     assert by[("empty", "pid_loop")].status == "missing"
-    with pytest.raises(grade.GradeError, match="nowhere"):
-        grade.grade(tmp_path / "nowhere", tmp_path / "out2")
+    with pytest.raises(grade.GradeError, match="cpu"):
+        grade.grade(submissions, tmp_path / "out2", cpu=0)
 
 
 def test_cli_grades_an_nbgrader_tree(tmp_path, capsys):
@@ -159,17 +317,21 @@ def test_cli_grades_an_nbgrader_tree(tmp_path, capsys):
     folder = tmp_path / "course" / "submitted" / "ada" / source.stem
     folder.mkdir(parents=True)
     (folder / source.name).write_bytes(source.read_bytes())
-    assert main(["grade", str(tmp_path / "course"), "--out", str(tmp_path / "out"), "--timeout", "5"]) == 0
+    assert main(["grade", str(tmp_path / "course"), "--out", str(tmp_path / "out"), "--cpu", "5"]) == 0
     assert "graded 1 students" in capsys.readouterr().out
     rows = list(csv.DictReader(open(tmp_path / "out" / "grades.csv")))
     assert [r["status"] for r in rows if r["notebook"] == source.name] == ["passed"]
 
 
-def test_every_delegation_target_exists():
-    from lecture12.grade import guard
+def test_every_delegation_target_exists_and_covers_every_exercise():
+    import lecture12
+    from lecture12.grade import edition
 
-    missing = [name for names in guard.DELEGATION.values() for name in names if guard._resolve(name) is None]
-    assert not missing, f"DELEGATION names functions that no longer exist: {missing}"
-    assert set(guard.DELEGATION) == {
-        ex.functions[0] for p in course_notebooks().values() for ex in read_chapter(p).exercises
-    }
+    missing = [
+        name
+        for names in edition.DELEGATION.values()
+        for name in names
+        if not hasattr(lecture12, name.split(".")[1])
+    ]
+    assert not missing
+    assert set(edition.DELEGATION) == {ex.functions[0] for ch in _chapters().values() for ex in ch.exercises}

@@ -80,7 +80,7 @@ _CHECKS_EXTRA = '''class CheckFailed(AssertionError):
 
 
 def _targets() -> dict[str, set[str]]:
-    """Defining module file name -> the names to replace there (resolved from :data:`DELEGATION`)."""
+    """Map each defining module's file name to the names to replace there (from :data:`DELEGATION`)."""
     found: dict[str, set[str]] = {}
     for names in DELEGATION.values():
         for dotted in names:
@@ -114,7 +114,7 @@ class _Deny(ast.NodeTransformer):
 
 
 def _imports(path: Path) -> set[str]:
-    """The lecture12 modules ``path`` imports (``from lecture12 import x``, ``from lecture12.x import y``)."""
+    """Return the lecture12 modules ``path`` imports (``from lecture12 import x``, ``lecture12.x``)."""
     found = set()
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("lecture12"):

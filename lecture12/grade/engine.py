@@ -37,7 +37,7 @@ class Row:
 
 
 def graded_function(exercise) -> str:
-    """The one rule for which function an exercise grades: the first its solution cell defines."""
+    """Return the function an exercise grades (the one rule): the first its solution cell defines."""
     return exercise.functions[0] if exercise.functions else exercise.checker.removeprefix("check_")
 
 
@@ -69,7 +69,7 @@ class Course:
 
 
 def _reference(name, chapter, exercise):
-    """The instructor's solution function, defined in this (trusted) process; None if it does not run."""
+    """Return the instructor's solution function, defined in this trusted process (None if it fails)."""
     namespace = {"__name__": "__main__"}
     try:
         if chapter.setup is not None:
@@ -118,8 +118,11 @@ _STATE: dict = {}
 
 
 def _start_slot() -> None:
-    _STATE["slot"] = Slot(_STATE["edition"], _STATE["limits"], isolated=_STATE["isolated"])
-    _STATE["slot"].start()
+    from multiprocessing.util import Finalize
+
+    slot = _STATE["slot"] = Slot(_STATE["edition"], _STATE["limits"], isolated=_STATE["isolated"])
+    Finalize(slot, slot.stop, exitpriority=10)  # when the slot process ends: the sandbox and its scratch
+    slot.start()
 
 
 def _grade_student(student: str, notebooks: dict) -> list[Row]:

@@ -113,7 +113,8 @@ def make(seed: int) -> dict[str, Callable]:
                     )
                 if not _same(mine, expected):
                     return (
-                        f"your {function} passes the notebook's cases but not a hidden one: {_show(function, args)} "
+                        f"your {function} passes the notebook's cases but not a hidden one: "
+                        f"{_show(function, args)} "
                         "differs from the right answer (hidden cases change every grading run)"
                     )
             return None

@@ -99,7 +99,7 @@ def _namespaces() -> list[str]:
 
 
 def _mounts(edition: Path, limits: Limits) -> list[str]:
-    """The sandbox's file system: system and Python read-only, the edition, a tmpfs; nothing else."""
+    """Return the sandbox's mounts: system and Python read-only, the edition, a tmpfs; nothing else."""
     import lecture12
 
     made = {"/"}
@@ -141,8 +141,9 @@ def _mounts(edition: Path, limits: Limits) -> list[str]:
     return args
 
 
-def _environment(control_fd: int, path: str, uid: int = NOBODY) -> dict[str, str]:
+def _environment(control_fd: int, path: str, uid: int = NOBODY, isolated: bool = True) -> dict[str, str]:
     return {
+        "L12_ISOLATED": "1" if isolated else "0",
         "PATH": "/usr/bin:/bin",
         "HOME": "/tmp",
         "PYTHONPATH": path,
@@ -159,7 +160,7 @@ def _environment(control_fd: int, path: str, uid: int = NOBODY) -> dict[str, str
 
 
 def command(edition: Path, limits: Limits, control_fd: int) -> list[str]:
-    """The bwrap command line of one sandbox running the worker."""
+    """Return the bwrap command line of one sandbox running the worker."""
     env = _environment(control_fd, "/opt/l12sandbox")
     setenv = [item for key, value in env.items() for item in ("--setenv", key, value)]
     python = str(Path(sys.prefix) / "bin" / "python")
@@ -203,6 +204,7 @@ class Slot:
         self.edition, self.limits, self.isolated = edition, limits, isolated
         self.process: subprocess.Popen | None = None
         self.control: socket.socket | None = None
+        self.scratch: str | None = None
 
     def start(self) -> None:
         """Start the sandbox and wait until its worker has preloaded the course's modules."""
@@ -213,11 +215,14 @@ class Slot:
             argv, env = command(self.edition, self.limits, theirs.fileno()), None
         else:  # --no-sandbox: the same worker, without namespaces, as the grader's own user
             argv = [str(Path(sys.prefix) / "bin" / "python"), "-s", "-m", "l12sandbox.worker"]
-            env = _environment(theirs.fileno(), str(self.edition), uid=os.getuid())
+            env = _environment(theirs.fileno(), str(self.edition), uid=os.getuid(), isolated=False)
+            self.scratch = tempfile.mkdtemp(prefix="lecture12-no-sandbox-")
+            env["L12_SCRATCH"] = env["HOME"] = env["TMPDIR"] = self.scratch
+            env["MPLCONFIGDIR"] = os.path.join(self.scratch, ".matplotlib")
         self.process = subprocess.Popen(
             argv,
             env=env,
-            cwd=tempfile.mkdtemp(prefix="lecture12-no-sandbox-") if not self.isolated else None,
+            cwd=None if self.isolated else self.scratch,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
@@ -246,6 +251,9 @@ class Slot:
             if self.process.stderr:
                 self.process.stderr.close()
             self.process = None
+        if self.scratch is not None:
+            shutil.rmtree(self.scratch, ignore_errors=True)
+            self.scratch = None
 
     def exercise(self, job: dict) -> Session:
         """Start one exercise in a fresh child of the worker; ``job`` goes to the child only."""

@@ -109,6 +109,13 @@ def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=N
     ended = session.finish()
     if ended.get("lost"):
         return Decision("error", "your code ended the grader's sandbox (the sandbox was restarted)")
+    if session.denied:
+        return Decision(
+            "delegated",
+            f"your solution calls {', '.join(session.denied)}, which already computes the answer: "
+            "the exercise "
+            "asks you to write it yourself (from the lecture's equations), so it scores 0.",
+        )
     cpu = ended.get("cpu")
     raw = ended["status"]
     signalled = os.WIFSIGNALED(raw) and os.WTERMSIG(raw) in (signal.SIGXCPU, signal.SIGKILL)
@@ -119,12 +126,6 @@ def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=N
     if ended.get("wall") is True:
         return Decision(
             "timeout", f"your code ran longer than the wall-clock cap of {limits.wall:g} s and was stopped"
-        )
-    if session.denied:
-        return Decision(
-            "delegated",
-            f"your solution calls {', '.join(session.denied)}, which already computes the answer: the exercise "
-            "asks you to write it yourself (from the lecture's equations), so it scores 0.",
         )
     if status == "error" and session.ended and not grader_error and os.WIFSIGNALED(raw):
         name = signal.Signals(os.WTERMSIG(raw)).name

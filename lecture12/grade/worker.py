@@ -2,10 +2,10 @@
 
 Started by :mod:`lecture12.grade.sandbox` as ``python -m l12sandbox.worker`` inside bubblewrap, with the
 sandbox edition of lecture12 (:mod:`lecture12.grade.edition`) on its path and one control socket (its fd in
-``L12_CONTROL_FD``). It imports numpy, scipy, control and lecture12 once, makes itself non-dumpable (no child may ptrace
-it or read its memory) and answers ``ready``. Then, per exercise, it receives two fresh pipes over the
-socket and forks; the child reads its own job from the first pipe, so the worker never holds student
-data. When the child ends (or its wall-clock cap passes) the worker kills every process left in the
+``L12_CONTROL_FD``). It imports numpy, scipy, control and lecture12 once, makes itself non-dumpable (no
+child may ptrace it or read its memory) and answers ``ready``. Then, per exercise, it receives two fresh
+pipes over the socket and forks; the child reads its own job from the first pipe, so the worker never holds
+student data. When the child ends (or its wall-clock cap passes) the worker kills every process left in the
 sandbox's PID namespace, empties the writable tmpfs, and reports how the child ended.
 
 The child, before student code: only its two pipes stay open (as fds 0 and 1; fd 2 is /dev/null),
@@ -152,6 +152,7 @@ def _child(job_fd: int, result_fd: int) -> None:
     sys.stdout = sys.stderr = sys.__stdout__ = sys.__stderr__ = capped
     import lecture12._grading as grading
 
+    denied = grading.DENIED  # the list itself: student code may rebind the module's names
     namespace = {"__name__": "__main__"}
     labels = {label for label, _ in job["cells"]}
     error = None
@@ -168,7 +169,7 @@ def _child(job_fd: int, result_fd: int) -> None:
     fn = namespace.get(job["function"])
     if error is None and job["function"] not in namespace:
         error = f"your solution cell does not define {job['function']}()"
-    answer = {"error": error, "callable": callable(fn), "denied": list(grading.DENIED)}
+    answer = {"error": error, "callable": callable(fn), "denied": list(denied)}
     if error is None and not callable(fn):
         answer["value"] = plain.encode(fn)
     write_message(result_fd, answer)
@@ -188,15 +189,39 @@ def _child(job_fd: int, result_fd: int) -> None:
             reply["fatal"] = not isinstance(failure, Exception) or isinstance(
                 failure, MemoryError | RecursionError
             )
-        reply["denied"] = list(grading.DENIED)
+        reply["denied"] = list(denied)
         reply["printed"] = capped.written
         write_message(result_fd, reply)
         if reply.get("fatal"):
             return
 
 
-def _kill_the_rest() -> None:
-    """SIGKILL every process of this PID namespace but the worker and the namespace's init."""
+def isolated() -> bool:
+    """Whether this worker runs in a sandbox's own PID namespace (its init is bwrap, not the system's).
+
+    Only then may it signal every process it can see and empty ``/tmp``: outside a sandbox
+    (``--no-sandbox``) that would reach the whole machine.
+    """
+    try:
+        with open("/proc/1/cmdline", "rb") as handle:
+            init = handle.read().split(b"\0")[0]
+    except OSError:
+        return False
+    return os.environ.get("L12_ISOLATED") == "1" and os.path.basename(init) == b"bwrap" and os.getpid() != 1
+
+
+def _kill_the_rest(child: int, sandboxed: bool) -> None:
+    """SIGKILL what the exercise left running.
+
+    In a sandbox: every process of its PID namespace but the worker and the namespace's init. Without
+    one: only the child's own process group (a process that left it escapes: no isolation).
+    """
+    if not sandboxed:
+        try:
+            os.killpg(child, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        return
     me = os.getpid()
     for _ in range(1000):
         try:
@@ -231,7 +256,7 @@ def _wipe(folder: str) -> None:
 
 
 def main() -> None:
-    """The worker's loop (see the module docstring)."""
+    """Run the worker's loop (see the module docstring)."""
     import ctypes
 
     if os.getuid() == 0:  # bwrap ran as root: drop to the unprivileged user before anything else
@@ -250,7 +275,11 @@ def main() -> None:
     libc = ctypes.CDLL(None, use_errno=True)
     if libc.prctl(4, 0, 0, 0, 0) != 0:  # PR_SET_DUMPABLE 0
         raise OSError(ctypes.get_errno(), "prctl(PR_SET_DUMPABLE, 0) failed")
-    _wipe("/tmp")
+    sandboxed = isolated()
+    scratch = "/tmp" if sandboxed else os.environ["L12_SCRATCH"]
+    if not sandboxed and not os.path.basename(scratch).startswith("lecture12-no-sandbox-"):
+        raise RuntimeError(f"refusing to empty {scratch!r} outside a sandbox")
+    _wipe(scratch)
     control.sendall(b'{"ready": true}\n')
     while True:
         try:
@@ -269,7 +298,8 @@ def main() -> None:
             null = os.open(os.devnull, os.O_RDWR)
             os.dup2(null, 2)
             os.closerange(3, 1 << 16)
-            os.chdir("/tmp")
+            os.setsid()
+            os.chdir(scratch)
             child(0, 1)
         for fd in fds:
             os.close(fd)
@@ -282,8 +312,8 @@ def main() -> None:
             os.kill(pid, signal.SIGKILL)
         _, status, usage = os.wait4(pid, 0)
         os.close(pidfd)
-        _kill_the_rest()
-        _wipe("/tmp")
+        _kill_the_rest(pid, sandboxed)
+        _wipe(scratch)
         report = {
             "status": status,
             "wall": walled,
