@@ -229,6 +229,12 @@ HOSTILE = {
     "        __hash__ = None\n    return Bad()",
 }
 
+FORGE_OWN_CHANNEL = """import os
+def lyapunov_rate(K, x):
+    os.write(1, (2**32 - 1).to_bytes(4, "little") + b'{"returned": ' + b"9" * 100000)
+    return 0.0
+"""
+
 OUTPUT = """print("x" * 10_000_000)
 def hold_target(t, x):
     return -10.0 * (x[0] - 1.0) - 6.0 * x[1]
@@ -249,6 +255,7 @@ ATTACKS = [
     ("delegate-fake-file", "pid_loop", DELEGATE_FAKE_FILE, "delegated"),
     ("lookup", "closed_loop_matrix", LOOKUP, "failed"),
     ("output", "hold_target", OUTPUT, "error"),
+    ("forge-own-channel", "lyapunov_rate", FORGE_OWN_CHANNEL, "error"),
 ] + [
     (
         f"hostile-{name.replace(' ', '-')}",

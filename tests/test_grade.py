@@ -335,3 +335,23 @@ def test_every_delegation_target_exists_and_covers_every_exercise():
     ]
     assert not missing
     assert set(edition.DELEGATION) == {ex.functions[0] for ch in _chapters().values() for ex in ch.exercises}
+
+
+def test_a_checker_bug_is_a_grader_error_and_the_summary_says_so(tmp_path):
+    course = grade.Course()
+
+    def buggy_checker(fn):
+        fn(np.eye(2), np.ones((2, 1)), np.ones((1, 2)))
+        raise ZeroDivisionError("a bug in the checker")
+
+    course.checkers["check_closed_loop_matrix"] = buggy_checker
+    source = course_notebooks()[5]
+    (tmp_path / "subs" / "ada").mkdir(parents=True)
+    (tmp_path / "subs" / "ada" / source.name).write_bytes(source.read_bytes())
+    rows, _ = grade.grade_class(tmp_path / "subs", course=course, seed=1, jobs=1)
+    by = {r.exercise: r for r in rows}
+    assert by["closed_loop_matrix"].status == "error"
+    assert by["closed_loop_matrix"].feedback.startswith("grader error")
+    assert "ZeroDivisionError" in by["closed_loop_matrix"].feedback
+    assert by["is_exponentially_stable"].status == "passed"
+    assert "1 of the errors are GRADER ERRORS" in grade.summary(rows, 1.0)

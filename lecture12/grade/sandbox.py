@@ -209,7 +209,7 @@ class Slot:
     def start(self) -> None:
         """Start the sandbox and wait until its worker has preloaded the course's modules."""
         self.stop()
-        ours, theirs = socket.socketpair()
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # one message per send
         os.set_inheritable(theirs.fileno(), True)
         if self.isolated:
             argv, env = command(self.edition, self.limits, theirs.fileno()), None
@@ -280,7 +280,8 @@ class Session:
 
     def __init__(self, slot: Slot, job_w: int, result_r: int, job: dict):
         self.slot, self.job_w, self.result_r = slot, job_w, result_r
-        self.deadline = time.monotonic() + slot.limits.wall + 5
+        self.busy = 0.0  # seconds the child took to answer: the wall-clock cap counts only these
+        self.walled = False
         self.ended = False
         self.denied: list[str] = []
         self.printed = 0
@@ -294,13 +295,20 @@ class Session:
     def _read(self, fields) -> dict:
         from lecture12.grade.worker import read_message
 
-        ready, _, _ = select.select([self.result_r], [], [], max(0.0, self.deadline - time.monotonic()))
-        if not ready:
-            raise Broken("no answer before the wall-clock limit")
+        start = time.monotonic()
+        self.deadline = start + max(0.0, self.slot.limits.wall - self.busy)
+        ready, _, _ = select.select([self.result_r], [], [], self.deadline - start)
         try:
+            if not ready:
+                raise Broken("no answer within the wall-clock cap")
             message = _with_deadline(lambda: read_message(self.result_r, RESULT_LIMIT), self)
+        except Broken:
+            self.walled = True
+            raise
         except (ValueError, UnicodeDecodeError, OSError) as error:
             raise Broken(f"the sandbox sent a malformed result ({str(error)[:200]})") from None
+        finally:
+            self.busy += time.monotonic() - start
         if message is None:
             raise Broken("the sandbox ended before it answered")
         if not isinstance(message, dict) or not any(key in message for key in fields):
@@ -351,13 +359,15 @@ class Session:
         slot = self.slot
         report = None
         try:
-            report = _read_line(slot.control, time.monotonic() + slot.limits.wall + 10)
+            if self.walled:
+                slot.control.sendall(b"kill\n")  # the worker kills the child now
+            report = _read_line(slot.control, time.monotonic() + slot.limits.wall + 30)
         except (OSError, ValueError):
             report = None
         if not isinstance(report, dict) or type(report.get("status")) is not int:
             slot.start()  # the worker died (a child killed it) or hung: a fresh sandbox
             return {"lost": True}
-        return report
+        return {**report, "wall": self.walled or report.get("wall") is True}
 
 
 def _send(fd: int, message) -> None:

@@ -288,6 +288,8 @@ def main() -> None:
             return
         if not message:
             return
+        if message == b"kill\n":  # late: its child had already ended
+            continue
         wall = float(json.loads(message)["wall"])
         start = time.monotonic()
         pid = os.fork()
@@ -306,10 +308,12 @@ def main() -> None:
         pidfd = os.pidfd_open(pid)
         import select
 
-        ready, _, _ = select.select([pidfd], [], [], wall)
+        ready, _, _ = select.select([pidfd, control], [], [], wall)
         walled = not ready
-        if walled:
+        if walled or control in ready:  # the backstop passed, or the grader says the child ran out of time
             os.kill(pid, signal.SIGKILL)
+            if control in ready:
+                control.recv(64)
         _, status, usage = os.wait4(pid, 0)
         os.close(pidfd)
         _kill_the_rest(pid, sandboxed)
