@@ -235,6 +235,13 @@ def lyapunov_rate(K, x):
     return 0.0
 """
 
+FORGE_DEEP_JSON = """import os
+def closed_loop_matrix(A, B, K):
+    forged = b"[" * 200000 + b"]" * 200000
+    os.write(1, len(forged).to_bytes(4, "little") + forged)
+    os._exit(0)
+"""
+
 OUTPUT = """print("x" * 10_000_000)
 def hold_target(t, x):
     return -10.0 * (x[0] - 1.0) - 6.0 * x[1]
@@ -256,6 +263,7 @@ ATTACKS = [
     ("lookup", "closed_loop_matrix", LOOKUP, "failed"),
     ("output", "hold_target", OUTPUT, "error"),
     ("forge-own-channel", "lyapunov_rate", FORGE_OWN_CHANNEL, "error"),
+    ("forge-deep-json", "closed_loop_matrix", FORGE_DEEP_JSON, "error"),
 ] + [
     (
         f"hostile-{name.replace(' ', '-')}",

@@ -1,21 +1,20 @@
 """Plain data across the process boundary: what a student's function returned, as JSON-safe values.
 
-The sandbox records each value the student's function returns with :func:`encode`, and the trusted
-grader rebuilds it with :func:`decode`. Only numbers, strings, None, numpy arrays and scalars of numeric
-dtypes, and lists, tuples and dicts of those survive; anything else (a class of the student's, an object
-with a custom ``__array__``) becomes an :class:`Opaque` stand-in that the checker reports as a wrong type.
-Nothing is ever unpickled, and float bits are kept exactly (arrays travel as base64 of their bytes).
+Each call's arguments (trusted grader to sandbox) and each value the student's function returns (sandbox to
+trusted grader) travel as :func:`encode` makes them, and are rebuilt with :func:`decode`. Only numbers,
+strings, None, numpy arrays and scalars of numeric dtypes, and lists, tuples and dicts of those survive;
+anything else (a class of the student's, an object with a custom ``__array__``) becomes an :class:`Opaque`
+stand-in that the checker reports as a wrong type. Nothing is ever unpickled, and float bits are kept
+exactly (arrays travel as base64 of their bytes).
 """
 
 from __future__ import annotations
 
 import base64
-import hashlib
-import struct
 
 import numpy as np
 
-__all__ = ["Opaque", "decode", "digest", "encode"]
+__all__ = ["Opaque", "decode", "encode"]
 
 #: dtype kinds that travel as arrays: bool, signed and unsigned int, float, complex
 _KINDS = "biufc"
@@ -118,40 +117,3 @@ def decode(data):
     if "opaque" in data:
         return Opaque(str(data["opaque"]), str(data.get("repr", "")))
     raise ValueError(f"not encoded plain data: {str(data)[:80]}")
-
-
-def _feed(update, value, depth: int = 0) -> None:
-    kind = type(value)
-    if kind is float:
-        update(b"f" + struct.pack("<d", value))
-    elif kind is int or kind is bool or value is None:
-        update(f"{kind.__name__}{value}".encode())
-    elif kind is str:
-        update(b"s%d:" % len(value) + value.encode("utf-8", "replace"))
-    elif kind is np.ndarray and value.dtype.kind in _KINDS:
-        update(f"a{value.dtype.str}{value.shape}".encode())
-        update(np.ascontiguousarray(value).tobytes())
-    elif isinstance(value, np.generic) and value.dtype.kind in _KINDS:
-        update(f"g{value.dtype.str}".encode() + value.tobytes())
-    elif kind in (tuple, list) and depth < MAX_DEPTH:
-        update(f"{kind.__name__}{len(value)}(".encode())
-        for item in value:
-            _feed(update, item, depth + 1)
-    elif kind is dict and depth < MAX_DEPTH:
-        update(f"d{len(value)}(".encode())
-        for key in sorted(value, key=repr):
-            _feed(update, key, depth + 1)
-            _feed(update, value[key], depth + 1)
-    else:
-        update(f"o{kind.__module__}.{kind.__qualname__}".encode())
-
-
-def digest(args: tuple, kwargs: dict) -> str:
-    """Fingerprint a call's arguments, the same way in the sandbox and in the trusted replay.
-
-    The arguments are the checker's own (floats, arrays, tuples), so their bytes identify them exactly.
-    """
-    hasher = hashlib.blake2b(digest_size=12)
-    _feed(hasher.update, args)
-    _feed(hasher.update, kwargs)
-    return hasher.hexdigest()

@@ -305,7 +305,7 @@ class Session:
         except Broken:
             self.walled = True
             raise
-        except (ValueError, UnicodeDecodeError, OSError) as error:
+        except (ValueError, UnicodeDecodeError, OSError, RecursionError) as error:
             raise Broken(f"the sandbox sent a malformed result ({str(error)[:200]})") from None
         finally:
             self.busy += time.monotonic() - start
@@ -338,7 +338,7 @@ class Session:
         if "returned" in reply:
             try:
                 return {"returned": plain.decode(reply["returned"])}
-            except (ValueError, TypeError, KeyError, AttributeError, OverflowError) as error:
+            except (ValueError, TypeError, KeyError, AttributeError, OverflowError, RecursionError) as error:
                 self.ended = True
                 raise Broken(f"the sandbox sent a malformed result ({str(error)[:200]})") from None
         raised, message = reply.get("raised"), reply.get("message", "")

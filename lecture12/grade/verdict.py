@@ -75,7 +75,7 @@ def _run_checker(checker, session: Session, function: str, hidden, reference):
 
         try:
             subject = decode(answer.get("value"))
-        except (ValueError, TypeError, KeyError, AttributeError) as error:
+        except (ValueError, TypeError, KeyError, AttributeError, OverflowError, RecursionError) as error:
             return "error", f"the sandbox sent a malformed result ({str(error)[:200]})", False
     try:
         result = checker(subject)
