@@ -355,3 +355,16 @@ def test_a_checker_bug_is_a_grader_error_and_the_summary_says_so(tmp_path):
     assert "ZeroDivisionError" in by["closed_loop_matrix"].feedback
     assert by["is_exponentially_stable"].status == "passed"
     assert "1 of the errors are GRADER ERRORS" in grade.summary(rows, 1.0)
+
+
+def test_without_bubblewrap_grading_refuses_and_says_how_to_fix(tmp_path, monkeypatch):
+    from lecture12.grade import sandbox
+
+    monkeypatch.setattr(sandbox, "BWRAP", str(tmp_path / "no-bwrap"))  # a machine without bubblewrap
+    (tmp_path / "subs" / "ada").mkdir(parents=True)
+    with pytest.raises(grade.GradeError) as error:
+        grade.grade(tmp_path / "subs", tmp_path / "out", log=lambda _: None)
+    message = str(error.value)
+    assert "no-bwrap is missing" in message
+    assert "apt-get install bubblewrap" in message and "--no-sandbox" in message
+    assert not (tmp_path / "out").exists()

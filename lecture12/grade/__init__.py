@@ -93,9 +93,8 @@ def grade(
         log(f"lecture12 grade: {NO_SANDBOX_WARNING}")
     seed = secrets.randbelow(2**32) if seed is None else int(seed)
     limits = Limits(cpu=int(cpu), wall=float(wall), memory=int(memory), processes=int(processes))
-    course = Course(notebooks)
     rows, problems = grade_class(
-        submissions, course=course, limits=limits, jobs=jobs, seed=seed, sandbox=sandbox
+        submissions, notebooks=notebooks, limits=limits, jobs=jobs, seed=seed, sandbox=sandbox
     )
     for problem in problems:
         log(f"lecture12 grade: {problem}")

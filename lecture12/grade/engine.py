@@ -181,6 +181,7 @@ def grade_class(
     submissions,
     *,
     course: Course | None = None,
+    notebooks=None,
     limits: Limits | None = None,
     jobs=None,
     seed=None,
@@ -193,7 +194,9 @@ def grade_class(
     submissions : path
         See :func:`lecture12.grade.inputs.find_submissions`.
     course : Course, optional
-        The course (default: the bundled notebooks).
+        The course (default: ``Course(notebooks)``, built after the isolation check).
+    notebooks : path, optional
+        The instructor notebooks, when ``course`` is not given.
     limits : Limits, optional
         What each exercise may use (default: :class:`Limits`'s defaults).
     jobs : int, optional
@@ -217,7 +220,7 @@ def grade_class(
         why = available()
         if why:
             raise GradeError(f"cannot isolate student code: {why}. Fix: {edition_fix()}")
-    course = course or Course()
+    course = course or Course(notebooks)
     found = find_submissions(submissions, course.chapters)
     folder = Path(tempfile.mkdtemp(prefix="lecture12-edition-"))
     os.chmod(folder, 0o755)
