@@ -209,6 +209,7 @@ class Slot:
     def start(self) -> None:
         """Start the sandbox and wait until its worker has preloaded the course's modules."""
         self.stop()
+        self._errors = tempfile.TemporaryFile()
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # one message per send
         os.set_inheritable(theirs.fileno(), True)
         if self.isolated:
@@ -225,7 +226,7 @@ class Slot:
             cwd=None if self.isolated else self.scratch,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
+            stderr=self._errors,  # a file, not a pipe: a worker that writes a lot must never block
             pass_fds=(theirs.fileno(),),
             start_new_session=True,
         )
@@ -233,7 +234,8 @@ class Slot:
         self.control = ours
         ready = _read_line(ours, time.monotonic() + 300)
         if not ready or ready.get("ready") is not True:
-            error = self.process.stderr.read().decode(errors="replace")[-2000:] if self.process.poll() else ""
+            self._errors.seek(0)
+            error = self._errors.read().decode(errors="replace")[-2000:] if self.process.poll() else ""
             self.stop()
             raise GradeError(f"the grading sandbox did not start: {error or 'no answer'}")
 
@@ -248,9 +250,8 @@ class Slot:
             except (ProcessLookupError, PermissionError):
                 pass
             self.process.wait()
-            if self.process.stderr:
-                self.process.stderr.close()
             self.process = None
+            self._errors.close()
         if self.scratch is not None:
             shutil.rmtree(self.scratch, ignore_errors=True)
             self.scratch = None
