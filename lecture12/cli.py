@@ -103,10 +103,30 @@ def _hub(args: argparse.Namespace) -> int:
             cull_every=args.cull_every,
             api_token_file=args.api_token_file,
             singleuser_args=args.singleuser_arg,
+            ssl_cert=args.ssl_cert,
+            ssl_key=args.ssl_key,
+            memory_limit=args.memory_limit,
+            cpu_limit=args.cpu_limit,
+            tasks_limit=args.tasks_limit,
         )
         return launch.run_hub(settings)
     except launch.HubError as error:
         raise SystemExit(f"lecture12 hub: {error}") from None
+
+
+def _limit_defaults() -> tuple[str, str, str]:
+    """Say the hub's default limits on this box for ``--help``: for a class of 10, and of 40."""
+    try:
+        from lecture12.hub.limits import default_limits
+
+        ten, forty = default_limits(10), default_limits(40)
+    except OSError:
+        return ("unknown here",) * 3
+    return (
+        f"here: {ten[0] / 2**30:.1f}G for 10 students, {forty[0] / 2**30:.1f}G for 40",
+        f"here: {ten[1]:g}",
+        f"here: {ten[2]} for 10, {forty[2]} for 40",
+    )
 
 
 def _size(text: str) -> int:
@@ -182,13 +202,45 @@ def build_parser() -> argparse.ArgumentParser:
     )
     who = hub.add_mutually_exclusive_group()
     who.add_argument(
-        "--roster", metavar="FILE", help="one user name a line; each sets a password on first login"
+        "--roster",
+        metavar="FILE",
+        help="one user name a line; the hub makes each an account with a first secret, listed for you in a "
+        "file only root can read",
     )
     who.add_argument(
-        "--demo", type=int, metavar="N", help="make student1..N with one random password, printed once"
+        "--demo",
+        type=int,
+        metavar="N",
+        help="make student1..N with one random password, printed once (loopback --ip only)",
     )
     hub.add_argument("--instructor", metavar="NAME", help="an admin user (the JupyterHub admin panel)")
-    hub.add_argument("--ip", default="127.0.0.1", help="address the class connects to (default: %(default)s)")
+    hub.add_argument(
+        "--ip",
+        default="127.0.0.1",
+        help="address the class connects to (default: %(default)s); any other needs --ssl-cert/--ssl-key",
+    )
+    hub.add_argument("--ssl-cert", metavar="FILE", help="TLS certificate (PEM) for JupyterHub's https")
+    hub.add_argument("--ssl-key", metavar="FILE", help="the certificate's private key (PEM)")
+    memory, cpus, tasks = _limit_defaults()
+    hub.add_argument(
+        "--memory-limit",
+        type=_size,
+        metavar="SIZE",
+        help="RAM for all of one student's processes (no swap); default: 9/10 of this box's RAM shared by "
+        f"the class, 512M..4G ({memory})",
+    )
+    hub.add_argument(
+        "--cpu-limit",
+        type=float,
+        metavar="CORES",
+        help=f"cores' worth of CPU per student, weighed equally; default: half the cores, >= 1 ({cpus})",
+    )
+    hub.add_argument(
+        "--tasks-limit",
+        type=int,
+        metavar="N",
+        help=f"threads and processes per student; default: threads-max/(4 x class), 128..512 ({tasks})",
+    )
     hub.add_argument(
         "--port", type=int, default=8000, help="port the class connects to (default: %(default)s)"
     )

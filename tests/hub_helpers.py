@@ -4,7 +4,9 @@ Shared by ``tests/test_hub.py`` and ``benchmarks/class_load.py``. Nothing here i
 
 - :class:`Hub` runs ``lecture12 hub --demo N`` (the CLI, so its checks and shutdown are what is exercised)
   with a scripts token (``--api-token-file``), reads the printed password, and on exit sends SIGINT the way
-  Ctrl-C does, then removes the Unix users the hub created.
+  Ctrl-C does, then removes the Unix users the hub created. ``Hub(roster=[...])`` runs it with a roster
+  instead (PAM, a first secret per student, read from the hub's secrets file into ``Hub.secrets``), and
+  ``Hub(tls=True)`` with a self-signed certificate for 127.0.0.1 (``--ssl-cert``/``--ssl-key``).
 - :meth:`Hub.api` calls the hub's REST API with that token; :meth:`Hub.start_server` and
   :meth:`Hub.user_token` start a student's server and mint a token that can reach it.
 - :class:`Kernel` is a kernel in a student's server, driven over its websocket with the protocol JupyterLab 4
@@ -23,6 +25,7 @@ import re
 import secrets
 import signal
 import socket
+import ssl
 import struct
 import subprocess
 import sys
@@ -52,8 +55,21 @@ def hub_env_ready() -> bool:
 class Hub:
     """``lecture12 hub --demo N`` on 127.0.0.1 and a free port; use as a context manager."""
 
-    def __init__(self, students: int = 2, *, cull_idle: int = 0, startup_timeout: float = 120.0, extra=()):
+    def __init__(
+        self,
+        students: int = 2,
+        *,
+        cull_idle: int = 0,
+        startup_timeout: float = 120.0,
+        extra=(),
+        roster=None,
+        tls: bool = False,
+    ):
         self.students = students
+        self.roster = list(roster) if roster else None
+        self.tls = tls
+        self.context: ssl.SSLContext | None = None
+        self.secrets: dict[str, str] = {}
         self.port = free_port()
         self.cull_idle = cull_idle
         self.startup_timeout = startup_timeout
@@ -61,11 +77,21 @@ class Hub:
         self.token = secrets.token_hex(24)
         self.password: str | None = None
         self.process: subprocess.Popen | None = None
-        self.names = [f"student{i}" for i in range(1, students + 1)]
+        self.names = self.roster or [f"student{i}" for i in range(1, students + 1)]
 
     @property
     def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
+        return f"{'https' if self.tls else 'http'}://127.0.0.1:{self.port}"
+
+    def open(self, request, *, timeout: float = 30, opener=None):
+        """``urlopen`` (or ``opener.open``) that trusts this hub's own certificate."""
+        if opener is not None:
+            return opener.open(request, timeout=timeout)
+        return urllib.request.urlopen(request, timeout=timeout, context=self.context)
+
+    def opener(self, *handlers):
+        """A urllib opener with ``handlers`` that trusts this hub's own certificate."""
+        return urllib.request.build_opener(urllib.request.HTTPSHandler(context=self.context), *handlers)
 
     def __enter__(self) -> Hub:
         for name in self.names:  # never take over an account this hub did not make
@@ -85,12 +111,29 @@ class Hub:
         token_file.chmod(0o600)
         self.stdout_path = tmp / "stdout.txt"
         self.stderr_path = tmp / "stderr.txt"
+        who = [f"--demo={self.students}"]
+        if self.roster:
+            roster = tmp / "roster.txt"
+            roster.write_text("".join(name + "\n" for name in self.roster))
+            who = [f"--roster={roster}"]
+        if self.tls:  # a self-signed certificate for 127.0.0.1, trusted by this client only
+            cert, key = tmp / "cert.pem", tmp / "key.pem"
+            subprocess.run(
+                ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1"]
+                + ["-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"]
+                + ["-keyout", str(key), "-out", str(cert)],
+                check=True,
+                capture_output=True,
+            )
+            key.chmod(0o600)
+            who += [f"--ssl-cert={cert}", f"--ssl-key={key}"]
+            self.context = ssl.create_default_context(cafile=str(cert))
         command = [
             sys.executable,
             "-m",
             "lecture12.cli",
             "hub",
-            f"--demo={self.students}",
+            *who,
             f"--port={self.port}",
             f"--state={self.state}",
             f"--home-root={self.homes}",
@@ -112,6 +155,12 @@ class Hub:
             match = re.search(r"^password for student\S*.*: (\S+)$", text, re.M)
             if match:
                 self.password = match[1]
+                return self
+            match = re.search(r"^first secrets to hand out.*: (\S+)$", text, re.M)
+            if match and "the class logs in at" in text:
+                self.secrets_file = Path(match[1])
+                lines = self.secrets_file.read_text().splitlines()
+                self.secrets = dict(line.split("\t", 1) for line in lines)
                 return self
             if self.process.poll() is not None:
                 raise RuntimeError(f"lecture12 hub exited early:\n{text}\n{self.stderr_path.read_text()}")
@@ -145,8 +194,7 @@ class Hub:
 
     # --- the REST API, as the scripts service ------------------------------------------------------
 
-    @staticmethod
-    def _json_request(url: str, token: str, method: str, body, timeout: float):
+    def _json_request(self, url: str, token: str, method: str, body, timeout: float):
         data = json.dumps(body).encode() if body is not None else None
         request = urllib.request.Request(
             url,
@@ -154,7 +202,7 @@ class Hub:
             method=method,
             headers={"Authorization": f"token {token}", "Content-Type": "application/json"},
         )
-        with urllib.request.urlopen(request, timeout=timeout) as response:
+        with self.open(request, timeout=timeout) as response:
             text = response.read()
         return json.loads(text) if text else None
 
@@ -197,7 +245,7 @@ class Hub:
         The opener keeps the cookies. A refused login is a 403 with the login page again.
         """
         jar = http.cookiejar.CookieJar()
-        opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(jar))
+        opener = self.opener(urllib.request.HTTPCookieProcessor(jar))
         with opener.open(f"{self.url}/hub/login", timeout=30) as page:
             html = page.read().decode()
         xsrf = re.search(r'name="_xsrf"[^>]*value="([^"]+)"', html)
@@ -283,10 +331,15 @@ class Kernel:
         from tornado.websocket import websocket_connect
 
         url = (
-            f"ws://127.0.0.1:{self.hub.port}/user/{self.name}/api/kernels/{self.kernel_id}/channels"
+            f"{'wss' if self.hub.tls else 'ws'}://127.0.0.1:{self.hub.port}/user/{self.name}/api/kernels/{self.kernel_id}/channels"
             f"?session_id={self.session}"
         )
-        request = HTTPRequest(url, headers={"Authorization": f"token {self.token}"}, request_timeout=120)
+        request = HTTPRequest(
+            url,
+            headers={"Authorization": f"token {self.token}"},
+            request_timeout=120,
+            ssl_options=self.hub.context,
+        )
         subprotocols = [V1] if self.protocol == V1 else None
         self.ws = await websocket_connect(request, max_message_size=64 * 2**20, subprotocols=subprotocols)
         if self.protocol == V1 and self.ws.selected_subprotocol != V1:

@@ -56,9 +56,9 @@ def test_options_are_checked_and_named(tmp_path):
     with pytest.raises(HubError, match="--roster FILE or --demo N"):
         _settings(tmp_path, is_root=True)
     roster = tmp_path / "roster.txt"
-    roster.write_text("# class of 2026\nada\n\nalan  # TA\n")
-    settings = _settings(tmp_path, roster=roster, instructor="grace", is_root=True)
-    assert settings.students == ("ada", "alan", "grace") and settings.demo_password is None
+    roster.write_text("# class of 2026\nl12ada\n\nl12alan  # TA\n")
+    settings = _settings(tmp_path, roster=roster, instructor="l12grace", is_root=True)
+    assert settings.students == ("l12ada", "l12alan", "l12grace") and settings.demo_password is None
     roster.write_text("ada\nAda Lovelace\n")
     with pytest.raises(HubError, match=r"--roster .*line 2.*'Ada Lovelace'"):
         _settings(tmp_path, roster=roster, is_root=True)
@@ -75,16 +75,18 @@ def test_options_are_checked_and_named(tmp_path):
 
 def test_config_names_the_real_engines_and_compiles(tmp_path):
     roster = tmp_path / "roster.txt"
-    roster.write_text("ada\nalan\n")
-    settings = _settings(tmp_path, roster=roster, instructor="grace", cull_idle=600, is_root=True)
+    roster.write_text("l12ada\nl12alan\n")
+    settings = _settings(
+        tmp_path, roster=roster, instructor="l12grace", cull_idle=600, memory_limit=3 << 30, is_root=True
+    )
     text = render_config(settings, Secrets("p" * 64, "h" * 32, "s" * 48), hub_port=8081, proxy_api_port=8001)
     compile(text, "jupyterhub_config.py", "exec")
     for line in [
         "c.JupyterHub.ip = '127.0.0.1'",
-        "c.JupyterHub.authenticator_class = 'firstuseauthenticator.FirstUseAuthenticator'",
-        "c.FirstUseAuthenticator.create_users = False",
-        "c.Authenticator.admin_users = {'grace'}",
-        "c.JupyterHub.spawner_class = 'localprocess'",
+        "c.JupyterHub.authenticator_class = 'pam'",
+        "c.Authenticator.admin_users = {'l12grace'}",
+        "c.JupyterHub.spawner_class = limited_spawner(limits)",
+        f"limits = Limits(memory={3 << 30}, ",
         f"c.ConfigurableHTTPProxy.command = [{str(settings.proxy_command)!r}]",
         "c.JupyterHub.cleanup_servers = True",
     ]:
@@ -92,6 +94,74 @@ def test_config_names_the_real_engines_and_compiles(tmp_path):
     assert "jupyterhub_idle_culler" in text and "--timeout=600" in text
     assert "configurable-http-proxy" in str(settings.proxy_command)
     assert str(ROOT / "node_modules") in str(settings.proxy_command)  # the pinned one, not a download
+
+
+def test_beyond_loopback_the_demo_password_and_plain_http_are_refused(tmp_path):
+    roster = tmp_path / "roster.txt"
+    roster.write_text("l12ada\n")
+    with pytest.raises(HubError, match=r"--demo with --ip 0\.0\.0\.0.*--roster"):
+        _settings(tmp_path, demo=2, ip="0.0.0.0", is_root=True)
+    with pytest.raises(
+        HubError, match=r"--ip 192\.0\.2\.7 reaches beyond.*--ssl-cert FILE and --ssl-key FILE"
+    ):
+        _settings(tmp_path, roster=roster, ip="192.0.2.7", is_root=True)
+    with pytest.raises(HubError, match="--ip \\(every address\\)"):
+        _settings(tmp_path, roster=roster, ip="", is_root=True)
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    cert.write_text("x")
+    with pytest.raises(HubError, match="--ssl-cert and --ssl-key: give both"):
+        _settings(tmp_path, roster=roster, ip="192.0.2.7", ssl_cert=cert, is_root=True)
+    with pytest.raises(HubError, match="--ssl-key: .*key.pem' is not a file"):
+        _settings(tmp_path, roster=roster, ip="192.0.2.7", ssl_cert=cert, ssl_key=key, is_root=True)
+    key.write_text("x")
+    settings = _settings(tmp_path, roster=roster, ip="192.0.2.7", ssl_cert=cert, ssl_key=key, is_root=True)
+    assert settings.url == "https://192.0.2.7:8000/"
+    text = render_config(settings, Secrets("p" * 64, "h" * 32), hub_port=8081, proxy_api_port=8001)
+    assert f"c.JupyterHub.ssl_cert = {str(cert)!r}" in text and f"c.JupyterHub.ssl_key = {str(key)!r}" in text
+    assert _settings(tmp_path, demo=1, ip="127.0.0.1", is_root=True).url.startswith("http://127.0.0.1")
+    with pytest.raises(HubError, match="--roster: .*needs root"):
+        _settings(tmp_path, roster=roster, is_root=False)
+
+
+@pytest.mark.skipif(not IS_ROOT, reason="the hub checks existing accounts as root")
+def test_a_roster_naming_a_system_account_is_refused_and_changes_nothing(tmp_path):
+    roster = tmp_path / "roster.txt"
+    roster.write_text("l12ada\nbin\n")
+    before = os.stat("/usr/bin")
+    done = subprocess.run(
+        [sys.executable, "-m", "lecture12.cli", "hub", f"--roster={roster}", f"--port={launch.free_port()}"]
+        + [
+            f"--state={tmp_path / 'state'}",
+            f"--home-root={tmp_path / 'homes'}",
+            f"--python={sys.executable}",
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=60,
+    )
+    assert done.returncode != 0
+    assert "--roster: 'bin' is already an account on this machine" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
+    after = os.stat("/usr/bin")
+    assert (after.st_uid, after.st_gid, after.st_mode) == (before.st_uid, before.st_gid, before.st_mode)
+    with pytest.raises(KeyError):
+        pwd.getpwnam("l12ada")  # refused before anything was made
+    assert not (tmp_path / "homes").exists()
+
+
+def test_the_default_limits_scale_with_the_class_and_are_in_the_help():
+    from lecture12.hub.limits import default_limits
+
+    small, large = default_limits(2), default_limits(40)
+    assert large[0] < small[0] and large[0] >= 512 << 20 and small[0] <= 4 << 30
+    assert small[1] >= 1 and large[2] <= small[2]
+    done = subprocess.run(
+        [sys.executable, "-m", "lecture12.cli", "hub", "--help"], capture_output=True, text=True, check=True
+    )
+    for option in ("--memory-limit", "--cpu-limit", "--tasks-limit"):
+        assert option in done.stdout
+    assert f"{default_limits(10)[0] / 2**30:.1f}G for 10 students" in done.stdout
 
 
 def test_a_taken_port_gets_a_clear_message(tmp_path):
@@ -174,11 +244,38 @@ def test_an_idle_server_is_culled():  # runs before the class hub below (same de
         assert "idle-culler" in small.hub_log() and "Culling server" in small.hub_log()
 
 
+@needs_class
+def test_a_roster_logs_in_only_with_each_students_own_secret_over_https():
+    """The hub makes the roster's accounts with a first secret each (PAM); its proxy speaks only TLS."""
+    names = ["l12ada", "l12alan"]
+    with hub_helpers.Hub(roster=names, tls=True) as running:
+        listing = running.secrets_file.stat()
+        assert (listing.st_uid, stat.S_IMODE(listing.st_mode)) == (0, 0o600)  # for the instructor only
+        assert sorted(running.secrets) == names and len(set(running.secrets.values())) == 2
+        ada, alan = (running.secrets[name] for name in names)
+        with pytest.raises(OSError):  # no plain-text http on the class's port (the TLS end hangs up)
+            urllib.request.urlopen(f"http://127.0.0.1:{running.port}/hub/login", timeout=10)
+
+        def refused(name, password):
+            _, url, _, status = running.login(name, password)
+            return status == 403 and "/hub/login" in url
+
+        # a classmate knows the name, not the secret (each refusal costs 3 s: PAM's pam_faildelay)
+        for attempt in ("", alan):
+            assert refused("l12ada", attempt), attempt
+        _, url, _, status = running.login("l12ada", ada)  # her own first login
+        assert status == 200 and "/hub/login" not in url and url.startswith("https://127.0.0.1")
+        for attempt in (alan, ada + "x"):  # and after it, still no way in without her secret
+            assert refused("l12ada", attempt), attempt
+        assert refused("l12alan", ada)
+
+
 @pytest.fixture(scope="module")
 def hub():
     if IS_ROOT and not hub_helpers.hub_env_ready() and os.environ.get("CI") == "true":
         pytest.fail("`make hub-env` has not been run")
     extra = ["--singleuser-arg=--LabApp.expose_app_in_browser=True"]
+    extra += ["--memory-limit=1G", "--cpu-limit=1", "--tasks-limit=256"]  # the noisy neighbour's limits
     with hub_helpers.Hub(2, cull_idle=3600, extra=extra) as running:
         yield running
 

@@ -3,10 +3,13 @@
 Nothing here is a server of its own. The CLI fills in a ``jupyterhub_config.py`` for the field's engines:
 
 - JupyterHub (PyPI) with configurable-http-proxy, installed from the repository's ``package-lock.json``;
-- FirstUseAuthenticator for a roster (each student sets a password on first login), or JupyterHub's
-  SharedPasswordAuthenticator for ``--demo N`` (one random password, printed once);
+- JupyterHub's PAMAuthenticator for a roster: the hub makes each student's Unix account with a random first
+  secret, listed for the instructor in a file only root can read (:mod:`lecture12.hub.accounts`); or
+  JupyterHub's SharedPasswordAuthenticator for ``--demo N`` (one random password, printed once; loopback only);
+- JupyterHub's own TLS (``--ssl-cert``/``--ssl-key``), required for any ``--ip`` beyond loopback;
 - LocalProcessSpawner, so that each student's server and kernels run as that student's own Unix user, made
-  by the hub (:mod:`lecture12.hub.accounts`) with a home directory only that user can enter;
+  by the hub with a home directory only that user can enter, inside cgroups that hold the student to a
+  memory, CPU and process limit (:mod:`lecture12.hub.limits`);
 - nbgitpuller to hand out the student edition from a git repository the hub keeps
   (:mod:`lecture12.hub.course`): the first start clones it, a later start merges an update and keeps what the
   student wrote;

@@ -1,8 +1,16 @@
-"""Unix accounts for the students, made by the hub when it runs as root.
+"""Unix accounts for the students, made by the hub when it runs as root, and their first secrets.
 
-Each student gets a system user of their own (``useradd``), with a home directory of mode 0700, so that no
-other student's kernel can list, read or write it. The names the hub created are recorded in the hub's state
-directory, so that ``lecture12 hub --remove-users`` removes those, and only those.
+Each student gets a Unix user of their own (``useradd``), with a home directory of mode 0700 under
+``--home-root``, so that no other student's kernel can list, read or write it. The hub runs students only as
+users it made itself: the names it created are recorded in the hub's state directory, a recorded user must
+still have a uid at or above ``UID_MIN`` (``/etc/login.defs``) and its home under ``--home-root``, and a
+name that already exists as any other account (``bin``, ``www-data``, the instructor's own login) is refused
+with an error naming it, before anything is changed. ``lecture12 hub --remove-users`` removes the recorded
+users, and only those.
+
+For a roster, the hub makes every student's account before JupyterHub starts and gives it a random first
+secret (set with ``chpasswd``; JupyterHub's own PAMAuthenticator checks it), written to a file only root can
+read for the instructor to hand out. A classmate's user name alone logs nobody in.
 """
 
 from __future__ import annotations
@@ -10,21 +18,33 @@ from __future__ import annotations
 import os
 import pwd
 import re
+import secrets
 import subprocess
 from pathlib import Path
 
 __all__ = [
+    "SECRETS_FILE",
     "USERNAME",
+    "AccountError",
+    "check_names",
     "created_users",
     "ensure_user",
+    "give_first_secrets",
     "pre_spawn_hook",
     "remove_created_users",
+    "uid_min",
     "validate_username",
 ]
 
 #: what a student name may look like: a portable Unix user name (also a valid JupyterHub name)
 USERNAME = re.compile(r"^[a-z_][a-z0-9_-]{0,30}$")
 _RECORD = "created_users.txt"
+#: the file in the hub's private folder with each student's first secret (mode 0600, for the instructor)
+SECRETS_FILE = "first-secrets.txt"
+
+
+class AccountError(ValueError):
+    """A student name the hub will not run a student as; the message names the account and why."""
 
 
 def validate_username(name: str, *, where: str = "username") -> str:
@@ -43,6 +63,18 @@ def validate_username(name: str, *, where: str = "username") -> str:
     return name
 
 
+def uid_min(login_defs: Path = Path("/etc/login.defs")) -> int:
+    """Return the first uid of a regular (not system) account: ``UID_MIN`` in ``login.defs``, else 1000."""
+    try:
+        for line in Path(login_defs).read_text().splitlines():
+            fields = line.split()
+            if len(fields) >= 2 and fields[0] == "UID_MIN":
+                return int(fields[1])
+    except (OSError, ValueError):
+        pass
+    return 1000
+
+
 def created_users(state_dir: Path) -> list[str]:
     """Return the user names this hub created, in the order it created them."""
     record = Path(state_dir) / _RECORD
@@ -51,8 +83,42 @@ def created_users(state_dir: Path) -> list[str]:
     return [line for line in record.read_text().split() if line]
 
 
-def ensure_user(name: str, *, home_root: Path, state_dir: Path) -> pwd.struct_passwd:
-    """Make the Unix user ``name`` if it does not exist; either way its home directory ends up mode 0700.
+def _check_existing(entry: pwd.struct_passwd, *, home_root: Path, state_dir: Path) -> None:
+    name = entry.pw_name
+    if name not in created_users(state_dir):
+        raise AccountError(
+            f"{name!r} is already an account on this machine (uid {entry.pw_uid}, home {entry.pw_dir}) that "
+            "this hub did not create: the hub runs students only as users it makes itself. Rename the "
+            f"student (for example 'jupyter-{name}'), or remove that account if it is a leftover"
+        )
+    if entry.pw_uid < uid_min():
+        raise AccountError(
+            f"{name!r} has uid {entry.pw_uid}, below UID_MIN {uid_min()} (a system account); refusing to run "
+            "a student as it"
+        )
+    root = os.path.realpath(home_root)
+    if os.path.commonpath([os.path.realpath(entry.pw_dir), root]) != root:
+        raise AccountError(
+            f"{name!r} has its home at {entry.pw_dir}, outside --home-root {home_root}; refusing to run a "
+            "student as it"
+        )
+
+
+def check_names(names, *, home_root: Path, state_dir: Path) -> None:
+    """Raise :class:`AccountError` naming the first of ``names`` that exists but is not the hub's own user.
+
+    Nothing is changed on the system; the hub calls this before it starts.
+    """
+    for name in names:
+        try:
+            entry = pwd.getpwnam(name)
+        except KeyError:
+            continue
+        _check_existing(entry, home_root=Path(home_root), state_dir=Path(state_dir))
+
+
+def ensure_user(name: str, *, home_root: Path, state_dir: Path) -> tuple[pwd.struct_passwd, bool]:
+    """Make the Unix user ``name`` if it does not exist; its home directory ends up the user's, mode 0700.
 
     Parameters
     ----------
@@ -61,14 +127,20 @@ def ensure_user(name: str, *, home_root: Path, state_dir: Path) -> pwd.struct_pa
     home_root : Path
         The folder the home directory is made in (``home_root / name``).
     state_dir : Path
-        The hub's state directory, where the names it created are recorded.
+        The hub's private state directory, where the names it created are recorded.
 
     Returns
     -------
-    pwd.struct_passwd
-        The user's password-database entry.
+    (pwd.struct_passwd, bool)
+        The user's password-database entry, and whether it was made now.
+
+    Raises
+    ------
+    AccountError
+        ``name`` exists but is not a user this hub made (see :func:`check_names`); nothing was changed.
     """
     validate_username(name)
+    made = False
     try:
         entry = pwd.getpwnam(name)
     except KeyError:
@@ -98,12 +170,51 @@ def ensure_user(name: str, *, home_root: Path, state_dir: Path) -> pwd.struct_pa
         with open(Path(state_dir) / _RECORD, "a") as record:
             record.write(name + "\n")
         entry = pwd.getpwnam(name)
+        made = True
+    _check_existing(entry, home_root=Path(home_root), state_dir=Path(state_dir))
     home = Path(entry.pw_dir)
     if os.geteuid() == 0:
         home.mkdir(mode=0o700, parents=True, exist_ok=True)
         os.chown(home, entry.pw_uid, entry.pw_gid)
         home.chmod(0o700)
-    return entry
+    return entry, made
+
+
+def give_first_secrets(names, *, home_root: Path, state_dir: Path) -> Path:
+    """Make each student's account, give each new one a random password, and list them for the instructor.
+
+    The passwords are set with ``chpasswd`` (the system's shadow file; PAM checks them at login) and
+    appended to :data:`SECRETS_FILE` in ``state_dir`` (mode 0600), one ``name<TAB>secret`` a line. An
+    account made by an earlier start keeps its password (the student may have changed it).
+
+    Returns
+    -------
+    Path
+        The secrets file.
+    """
+    path = Path(state_dir) / SECRETS_FILE
+    path.touch(mode=0o600)
+    path.chmod(0o600)
+    fresh = []
+    for name in names:
+        _, made = ensure_user(name, home_root=home_root, state_dir=state_dir)
+        if made or name not in _listed(path):
+            fresh.append((name, secrets.token_urlsafe(9)))
+    if fresh:
+        subprocess.run(
+            ["chpasswd"],
+            input="".join(f"{name}:{secret}\n" for name, secret in fresh),
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        with open(path, "a") as listing:
+            listing.writelines(f"{name}\t{secret}\n" for name, secret in fresh)
+    return path
+
+
+def _listed(path: Path) -> set[str]:
+    return {line.split("\t", 1)[0] for line in path.read_text().splitlines() if "\t" in line}
 
 
 def remove_created_users(state_dir: Path) -> list[str]:
@@ -117,19 +228,24 @@ def remove_created_users(state_dir: Path) -> list[str]:
         subprocess.run(["userdel", "--remove", name], check=False, capture_output=True)
         removed.append(name)
     (Path(state_dir) / _RECORD).unlink(missing_ok=True)
+    (Path(state_dir) / SECRETS_FILE).unlink(missing_ok=True)
     return removed
 
 
-def pre_spawn_hook(home_root: str, state_dir: str):
-    """Make a JupyterHub ``Spawner.pre_spawn_hook`` that creates the student's Unix user and private home.
+def pre_spawn_hook(home_root: str, state_dir: str, limits=None):
+    """Make a JupyterHub ``Spawner.pre_spawn_hook``: the student's Unix user, private home and cgroups.
 
     Parameters
     ----------
     home_root, state_dir : str
         As for :func:`ensure_user`; the generated ``jupyterhub_config.py`` passes them.
+    limits : lecture12.hub.limits.Limits or None
+        The student's memory, CPU and process limits (made as cgroups before the server starts).
     """
 
     def hook(spawner) -> None:
         ensure_user(spawner.user.name, home_root=Path(home_root), state_dir=Path(state_dir))
+        if limits is not None:
+            limits.prepare(spawner.user.name)
 
     return hook

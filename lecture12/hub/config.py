@@ -76,27 +76,44 @@ def render_config(settings, secrets: Secrets, *, hub_port: int, proxy_api_port: 
     _assign(lines, "ConfigurableHTTPProxy.auth_token", secrets.proxy_token)
     _assign(lines, "ConfigurableHTTPProxy.pid_file", str(state / "proxy.pid"))
 
+    if settings.ssl_cert:
+        lines += ["", "# JupyterHub's own TLS: passwords never cross the network in clear text"]
+        _assign(lines, "JupyterHub.ssl_cert", str(settings.ssl_cert))
+        _assign(lines, "JupyterHub.ssl_key", str(settings.ssl_key))
+
     lines += ["", "# who may log in"]
     if settings.demo_password is not None:
+        lines.append("# --demo: one shared password, for a quick try on this machine only (loopback)")
         _assign(lines, "JupyterHub.authenticator_class", "shared-password")
         _assign(lines, "SharedPasswordAuthenticator.user_password", settings.demo_password)
         if settings.instructor:
             _assign(lines, "SharedPasswordAuthenticator.admin_password", settings.admin_password)
     else:
-        _assign(lines, "JupyterHub.authenticator_class", "firstuseauthenticator.FirstUseAuthenticator")
-        _assign(lines, "FirstUseAuthenticator.dbm_path", str(state / "passwords.dbm"))
-        _assign(lines, "FirstUseAuthenticator.create_users", False)
-        _assign(lines, "FirstUseAuthenticator.min_password_length", 8)
+        lines.append(
+            "# a roster: the Unix accounts the hub made, each with a first secret it wrote for the instructor"
+        )
+        _assign(lines, "JupyterHub.authenticator_class", "pam")
+        _assign(lines, "PAMAuthenticator.open_sessions", False)
+        _assign(lines, "PAMAuthenticator.check_account", True)
     _assign(lines, "Authenticator.allowed_users", set(settings.students))
     _assign(lines, "Authenticator.admin_users", {settings.instructor} if settings.instructor else set())
 
     lines += ["", "# each student's server and kernels"]
     if settings.isolated:
-        lines.append("# as the student's own Unix user, made on first spawn with a private (0700) home")
-        lines.append("from lecture12.hub.accounts import pre_spawn_hook")
-        _assign(lines, "JupyterHub.spawner_class", "localprocess")
+        limits = settings.limits
         lines.append(
-            f"c.Spawner.pre_spawn_hook = pre_spawn_hook({str(settings.home_root)!r}, {str(state)!r})"
+            "# as the student's own Unix user, made by the hub with a private (0700) home, in cgroups that"
+        )
+        lines.append("# hold all of the student's processes to a memory, CPU and process limit")
+        lines.append("from lecture12.hub.accounts import pre_spawn_hook")
+        lines.append("from lecture12.hub.limits import Limits, limited_spawner")
+        lines.append(
+            f"limits = Limits(memory={limits.memory!r}, cpus={limits.cpus!r}, tasks={limits.tasks!r}, "
+            f"group={limits.group!r})"
+        )
+        lines.append("c.JupyterHub.spawner_class = limited_spawner(limits)")
+        lines.append(
+            f"c.Spawner.pre_spawn_hook = pre_spawn_hook({str(settings.home_root)!r}, {str(state)!r}, limits)"
         )
     else:
         lines.append("# not root: one student, as the hub's own user, in a home under the state folder")

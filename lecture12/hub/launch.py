@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import ipaddress
 import os
 import secrets
 import shutil
 import signal
 import socket
+import ssl
 import subprocess
 import sys
 import time
@@ -16,6 +18,7 @@ from pathlib import Path
 
 from lecture12.hub import accounts, course
 from lecture12.hub.config import Secrets, render_config
+from lecture12.hub.limits import Limits, default_limits
 
 __all__ = ["HUB_HOME", "HubError", "HubSettings", "find_proxy", "render_config", "run_hub", "settings_from"]
 
@@ -61,6 +64,10 @@ class HubSettings:
         A file with an API token for scripts, or None.
     singleuser_args : tuple of str
         Extra options for every student's ``jupyterhub-singleuser``.
+    ssl_cert, ssl_key : Path or None
+        JupyterHub's own TLS (required for an ``ip`` other than loopback).
+    limits : Limits or None
+        Each student's memory, CPU and process limits (cgroups), when the students run as their own users.
     """
 
     ip: str
@@ -79,6 +86,9 @@ class HubSettings:
     isolated: bool = True
     api_token_file: Path | None = None
     singleuser_args: tuple[str, ...] = ()
+    ssl_cert: Path | None = None
+    ssl_key: Path | None = None
+    limits: Limits | None = None
 
     @property
     def hub_state(self) -> Path:
@@ -94,7 +104,7 @@ class HubSettings:
     def url(self) -> str:
         """The address the class opens."""
         host = "127.0.0.1" if self.ip in ("", "0.0.0.0") else self.ip
-        return f"http://{host}:{self.port}/"
+        return f"{'https' if self.ssl_cert else 'http'}://{host}:{self.port}/"
 
 
 def read_roster(path: Path) -> tuple[str, ...]:
@@ -117,6 +127,16 @@ def read_roster(path: Path) -> tuple[str, ...]:
     if not names:
         raise HubError(f"--roster: {str(path)!r} lists no user names")
     return tuple(names)
+
+
+def is_loopback(ip: str) -> bool:
+    """Tell whether ``ip`` is this machine only (``127.0.0.0/8``, ``::1``, ``localhost``; ``""`` is all)."""
+    if ip == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(ip).is_loopback
+    except ValueError:
+        return False
 
 
 def find_proxy(explicit: str | None = None) -> Path:
@@ -171,6 +191,11 @@ def settings_from(
     cull_every: int = 300,
     api_token_file: Path | None = None,
     singleuser_args: tuple[str, ...] = (),
+    ssl_cert: Path | None = None,
+    ssl_key: Path | None = None,
+    memory_limit: int | None = None,
+    cpu_limit: float | None = None,
+    tasks_limit: int | None = None,
     is_root: bool | None = None,
 ) -> HubSettings:
     """Check the command line's options and make the hub's settings.
@@ -182,6 +207,27 @@ def settings_from(
         raise HubError("--roster FILE or --demo N: give exactly one (who may log in)")
     if not 0 < port < 65536:
         raise HubError(f"--port: expected 1..65535, got {port}")
+    if (ssl_cert is None) != (ssl_key is None):
+        raise HubError("--ssl-cert and --ssl-key: give both (JupyterHub's TLS) or neither")
+    for option, path in (("--ssl-cert", ssl_cert), ("--ssl-key", ssl_key)):
+        if path is not None and not Path(path).is_file():
+            raise HubError(f"{option}: {str(path)!r} is not a file")
+    if not is_loopback(ip):
+        if demo is not None:
+            raise HubError(
+                f"--demo with --ip {ip or '(every address)'}: the shared demo password is for a quick try on "
+                "this machine only (--ip 127.0.0.1); for a class on the network give --roster FILE"
+            )
+        if ssl_cert is None:
+            raise HubError(
+                f"--ip {ip or '(every address)'} reaches beyond this machine: give --ssl-cert FILE and "
+                "--ssl-key FILE (JupyterHub's own TLS), so that no password crosses the network in clear text"
+            )
+    if roster is not None and not is_root:
+        raise HubError(
+            "--roster: the hub makes each student's Unix account and first secret, which needs root (sudo); "
+            "without root, try it with --demo 1"
+        )
     if cull_idle < 0 or cull_every <= 0:
         raise HubError(
             f"--cull-idle/--cull-every: expected >= 0 and > 0 seconds, got {cull_idle}, {cull_every}"
@@ -209,6 +255,24 @@ def settings_from(
             "as their own Unix user so that no student can read another's work, and only root can start "
             "processes as other users. Run it as root (sudo), or give one student."
         )
+    state = Path(state_dir or default_state(is_root)).resolve()
+    limits = None
+    if is_root:
+        try:
+            accounts.check_names(students, home_root=Path(home_root), state_dir=state / "hub")
+        except accounts.AccountError as error:
+            raise HubError(f"{'--roster' if roster else '--demo'}: {error}") from None
+        memory, cpus, tasks = default_limits(len(learners))
+        limits = Limits(
+            memory=memory if memory_limit is None else memory_limit,
+            cpus=cpus if cpu_limit is None else cpu_limit,
+            tasks=tasks if tasks_limit is None else tasks_limit,
+            group=f"lecture12-hub-{port}",
+        )
+        try:
+            limits.check()
+        except (ValueError, OSError) as error:
+            raise HubError(str(error)) from None
     python = (
         Path(python)
         if python
@@ -226,7 +290,7 @@ def settings_from(
         demo_password=demo_password,
         admin_password=admin_password,
         notebooks=Path(notebooks).resolve(),
-        state_dir=Path(state_dir or default_state(is_root)).resolve(),
+        state_dir=state,
         home_root=Path(home_root),
         python=python,
         proxy_command=find_proxy(proxy),
@@ -235,6 +299,9 @@ def settings_from(
         isolated=is_root,
         api_token_file=Path(api_token_file) if api_token_file else None,
         singleuser_args=tuple(singleuser_args),
+        ssl_cert=Path(ssl_cert).resolve() if ssl_cert else None,
+        ssl_key=Path(ssl_key).resolve() if ssl_key else None,
+        limits=limits,
     )
 
 
@@ -284,9 +351,11 @@ def _stop(pids: list[int], grace: float = 5.0) -> None:
 
 def _wait_until_up(settings: HubSettings, process: subprocess.Popen, timeout: float = 120.0) -> bool:
     deadline = time.monotonic() + timeout
+    probe = ssl.create_default_context()
+    probe.check_hostname, probe.verify_mode = False, ssl.CERT_NONE  # is it up? (the class checks the cert)
     while time.monotonic() < deadline and process.poll() is None:
         try:
-            with urllib.request.urlopen(f"{settings.url}hub/api/", timeout=2):
+            with urllib.request.urlopen(f"{settings.url}hub/api/", timeout=2, context=probe):
                 return True
         except OSError:
             time.sleep(0.3)
@@ -310,6 +379,16 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
     settings.state_dir.chmod(0o711)  # students reach course.git through it, but cannot list it
     settings.hub_state.mkdir(mode=0o700, exist_ok=True)
     settings.hub_state.chmod(0o700)
+    secrets_file = None
+    if settings.isolated and settings.demo_password is None:
+        try:
+            secrets_file = accounts.give_first_secrets(
+                settings.students, home_root=settings.home_root, state_dir=settings.hub_state
+            )
+        except accounts.AccountError as error:
+            raise HubError(f"--roster: {error}") from None
+    if settings.limits is not None:
+        settings.limits.remove()  # a group a crashed hub on this port left behind
     commit = course.publish(settings.notebooks, settings.course_repo)
     print(
         f"student edition: {'published ' + commit[:10] if commit else 'unchanged'} in {settings.course_repo}",
@@ -357,6 +436,18 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
                 )
                 if settings.admin_password:
                     print(f"password for {settings.instructor} (admin): {settings.admin_password}", file=out)
+            if secrets_file:
+                print(
+                    f"first secrets to hand out, one per student (only root can read it): {secrets_file}",
+                    file=out,
+                )
+            if settings.limits:
+                limits = settings.limits
+                print(
+                    f"limits per student: {limits.memory / 2**30:.2f} GiB memory, {limits.cpus:g} CPUs, "
+                    f"{limits.tasks} tasks",
+                    file=out,
+                )
             out.flush()
         while process.poll() is None:
             try:
@@ -375,6 +466,10 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
                 process.kill()
                 process.wait()
         log.close()
+        if settings.limits is not None:  # first: a student's process that shed the marker is still in them
+            caught = settings.limits.remove()
+            if caught:
+                print(f"lecture12 hub: stopped {caught} processes left in the students' cgroups", file=out)
         leftovers = _marked(hub_secrets.hub_id)
         if leftovers:
             print(
