@@ -5,7 +5,7 @@ Nothing here is a server of its own. The CLI fills in a ``jupyterhub_config.py``
 - JupyterHub (PyPI) with configurable-http-proxy, installed from the repository's ``package-lock.json``;
 - JupyterHub's PAMAuthenticator for a roster: the hub makes each student's Unix account with a random first
   secret, listed for the instructor in a file only root can read (:mod:`lecture12.hub.accounts`); or
-  JupyterHub's SharedPasswordAuthenticator for ``--demo N`` (one random password, printed once; loopback only);
+  SharedPasswordAuthenticator for ``--demo N`` (one random password, printed once, loopback only);
 - JupyterHub's own TLS (``--ssl-cert``/``--ssl-key``), required for any ``--ip`` beyond loopback;
 - LocalProcessSpawner, so that each student's server and kernels run as that student's own Unix user, made
   by the hub with a home directory only that user can enter, inside cgroups that hold the student to a
