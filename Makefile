@@ -48,7 +48,7 @@ chromium:
 HUB_HOME   ?= /opt/lecture12-hub
 HUB_PYTHON ?= /usr/bin/python3
 HUB_STAMP   = $(HUB_HOME)/.installed
-$(HUB_STAMP): pyproject.toml setup.py package.json package-lock.json $(shell find lecture12 lecture12_wire notebooks -type f -not -path '*/__pycache__/*' 2>/dev/null)
+$(HUB_STAMP): pyproject.toml setup.py package.json package-lock.json $(shell find lecture12 notebooks -type f -not -path '*/__pycache__/*' 2>/dev/null)
 	@test -x $(HUB_PYTHON) || { echo "error: $(HUB_PYTHON) missing (apt-get install python3 python3-venv)"; exit 1; }
 	umask 022; mkdir -p $(HUB_HOME) && chmod 755 $(HUB_HOME)
 	umask 022; [ -x $(HUB_HOME)/venv/bin/python ] || $(HUB_PYTHON) -m venv $(HUB_HOME)/venv

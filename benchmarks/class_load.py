@@ -18,8 +18,13 @@ Measured, for N = 1, 5, 10, 20, 40 students at once (one hub, the same run):
   PSS (shared pages split between the processes that share them) of all the student's processes
   (single-user server + kernel), median over students, sampled at the end of the drag phase.
 
+``--storm 1 40`` measures the login storm instead: each level's students log in at once (their servers
+stopped first), and the time from the login form to a kernel that answered its first execute is reported at
+p50 and p95, with the websockets the server closed and the client reopened (as JupyterLab does).
+
 Needs root and ``make hub-env``. Prints a Markdown table; ``--json FILE`` writes the raw numbers.
-Run: ``.venv/bin/python benchmarks/class_load.py [--students 1 5 10 20 40] [--duration 60]``.
+Run: ``.venv/bin/python benchmarks/class_load.py [--students 1 5 10 20 40] [--duration 60]``, or
+``.venv/bin/python benchmarks/class_load.py --storm 1 40``.
 """
 
 from __future__ import annotations
@@ -288,6 +293,38 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
     }
 
 
+async def storm(hub, count: int) -> dict:
+    """``count`` students log in at once from stopped servers; login -> running kernel at p50 and p95."""
+    students = [Student(hub, f"student{i}") for i in range(1, count + 1)]
+    for student in students:  # every server stopped: each login spawns one
+        try:
+            hub.api(f"users/{student.name}/server", method="DELETE")
+        except OSError:
+            pass
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and any(hub.api(f"users/{s.name}").get("servers") for s in students):
+        await asyncio.sleep(1)
+    started = time.monotonic()
+    logins = await asyncio.gather(*(s.login_to_kernel([]) for s in students), return_exceptions=True)
+    wall = time.monotonic() - started
+    failed = [repr(r) for r in logins if isinstance(r, BaseException)]
+    seconds = [r for r in logins if not isinstance(r, BaseException)]
+    reconnects = sum(s.kernel.reconnects for s in students if s.kernel is not None)
+    for student in students:
+        if student.kernel is not None:
+            await student.kernel.close()
+    return {
+        "students": count,
+        "login_to_kernel_s_p50": percentile(seconds, 50),
+        "login_to_kernel_s_p95": percentile(seconds, 95),
+        "login_to_kernel_s_max": max(seconds, default=float("nan")),
+        "wall_s": wall,
+        "failed": failed,
+        "reconnects": reconnects,
+        "load_average": os.getloadavg(),
+    }
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--students", type=int, nargs="+", default=[1, 5, 10, 20, 40])
@@ -305,10 +342,15 @@ def main(argv=None) -> int:
         help="instead of the chapter, a slider whose every change answers with one of two fixed images: the "
         "same messages per step with no simulation or drawing (the floor of the server, kernel and proxy)",
     )
+    parser.add_argument(
+        "--storm", type=int, nargs="+", metavar="N", help="measure only logins: N students at once, per level"
+    )
     parser.add_argument("--json", metavar="FILE")
     args = parser.parse_args(argv)
     if os.geteuid() != 0 or not hub_helpers.hub_env_ready():
         raise SystemExit("class_load: needs root and `make hub-env` (students are Unix users of their own)")
+    if args.storm:
+        return main_storm(args)
     edition = Path(hub_helpers.ROOT / "notebooks" / CHAPTER)
     from lecture12 import editions
 
@@ -337,6 +379,30 @@ def main(argv=None) -> int:
             f"| {', '.join(f'{per_step[kind]:.1f}' for kind in ('kernel', 'server', 'hub', 'client'))} "
             f"| {r['box_cpu_percent']:.0f} | {r['rss_mib_per_student']:.0f} "
             f"| {r['pss_mib_per_student']:.0f} | {r['load_average'][0]:.1f} |"
+        )
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1))
+    return 0
+
+
+def main_storm(args) -> int:
+    results = []
+    with hub_helpers.Hub(max(args.storm), cull_idle=0, startup_timeout=300) as hub:
+        for count in args.storm:
+            print(f"# login storm: {count} students ...", file=sys.stderr, flush=True)
+            result = asyncio.run(storm(hub, count))
+            results.append(result)
+            print(json.dumps(result), file=sys.stderr, flush=True)
+    print(
+        "| students at once | login -> kernel s p50 | p95 | max | all in (s) | failed | reconnects "
+        "| load avg |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for r in results:
+        print(
+            f"| {r['students']} | {r['login_to_kernel_s_p50']:.1f} | {r['login_to_kernel_s_p95']:.1f} "
+            f"| {r['login_to_kernel_s_max']:.1f} | {r['wall_s']:.1f} | {len(r['failed'])} "
+            f"| {r['reconnects']} | {r['load_average'][0]:.1f} |"
         )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))

@@ -233,7 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--cpu-limit",
         type=float,
         metavar="CORES",
-        help=f"cores' worth of CPU per student, weighed equally; default: half the cores, >= 1 ({cpus})",
+        help=f"cores' worth of CPU per student, weighed equally; default: a quarter of the cores, "
+        f">= 0.5 ({cpus})",
     )
     hub.add_argument(
         "--tasks-limit",

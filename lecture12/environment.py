@@ -7,8 +7,8 @@ import os
 __all__ = ["BLAS_THREADS", "NO_DELAY_SERVER_OPTION", "kernel_environment"]
 
 #: the Jupyter server option of `lecture12 lab` and of every student's server on the hub: the kernel
-#: websocket sends each message at once, not after the peer's delayed ACK (see ``lecture12_wire``)
-NO_DELAY_SERVER_OPTION = "--ServerApp.kernel_websocket_connection_class=lecture12_wire.NoDelayConnection"
+#: websocket sends each message at once, not after the peer's delayed ACK (see ``lecture12.wire``)
+NO_DELAY_SERVER_OPTION = "--ServerApp.kernel_websocket_connection_class=lecture12.wire.NoDelayConnection"
 
 #: the variables that set how many threads numpy's BLAS may start
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")

@@ -12,7 +12,8 @@ Shared by ``tests/test_hub.py`` and ``benchmarks/class_load.py``. Nothing here i
 - :class:`Kernel` is a kernel in a student's server, driven over its websocket with the protocol JupyterLab 4
   speaks (``v1.kernel.websocket.jupyter.org``: binary frames, the server passes the kernel's message parts
   through without re-encoding them), or the legacy JSON one: ``execute`` runs code, ``comm_update`` moves a
-  widget.
+  widget. When the server closes the websocket, it reconnects as JupyterLab's KernelConnection does: the
+  same session, up to 7 tries, the n-th after a random wait of 0 to 2^n - 1 seconds.
 """
 
 from __future__ import annotations
@@ -316,6 +317,7 @@ class Kernel:
         self.comms: dict[str, dict] = {}  # comm_id -> state from comm_open
         self.listeners: list = []
         self.ws = None
+        self.reconnects = 0  # websockets the server closed and this client opened again
 
     @classmethod
     async def start(
@@ -348,7 +350,16 @@ class Kernel:
             )
 
     async def send(self, message: dict) -> None:
-        """Send one message in the connection's protocol."""
+        """Send one message in the connection's protocol (after a reconnect, if the server closed it)."""
+        from tornado.websocket import WebSocketClosedError
+
+        try:
+            await self._send(message)
+        except WebSocketClosedError:
+            await self.reconnect()
+            await self._send(message)
+
+    async def _send(self, message: dict) -> None:
         if self.protocol != V1:
             await self.ws.write_message(json.dumps(message))
             return
@@ -400,12 +411,33 @@ class Kernel:
         ]
         return message
 
+    async def reconnect(self, limit: int = 7) -> None:
+        """Open the websocket again after the server closed it, as JupyterLab does (same session)."""
+        import asyncio
+        import random
+
+        from tornado.httpclient import HTTPClientError
+
+        for attempt in range(limit):
+            await asyncio.sleep(random.uniform(0, 2**attempt - 1))
+            try:
+                await self.connect()
+            except (OSError, HTTPClientError) as error:  # the server not taking it yet: try again
+                last = error
+                continue
+            self.reconnects += 1
+            return
+        raise ConnectionError(f"{self.name}'s kernel websocket closed; {limit} reconnects failed: {last}")
+
     async def receive(self, timeout: float = 60.0) -> dict:
         import asyncio
 
-        frame = await asyncio.wait_for(self.ws.read_message(), timeout)
-        if frame is None:
-            raise ConnectionError(f"{self.name}'s kernel websocket closed")
+        deadline = time.monotonic() + timeout
+        while True:
+            frame = await asyncio.wait_for(self.ws.read_message(), max(0.1, deadline - time.monotonic()))
+            if frame is not None:
+                break
+            await self.reconnect()  # the server closed it: what JupyterLab does
         message = self._decode(frame)
         if message.get("msg_type") == "comm_open" or message["header"]["msg_type"] == "comm_open":
             content = message["content"]
@@ -414,9 +446,13 @@ class Kernel:
             listener(message)
         return message
 
+    def execute_message(self, code: str) -> dict:
+        """The ``execute_request`` for ``code`` (its ``header.msg_id`` is known before it is sent)."""
+        return self._message("execute_request", {"code": code, "silent": False, "store_history": True})
+
     async def execute(self, code: str, timeout: float = 300.0) -> dict:
         """Run ``code``; returns ``{'status', 'stdout', 'error'}`` once the kernel is idle again."""
-        request = self._message("execute_request", {"code": code, "silent": False, "store_history": True})
+        request = self.execute_message(code)
         await self.send(request)
         msg_id = request["header"]["msg_id"]
         stdout, error, status, idle = [], None, None, False
@@ -452,3 +488,40 @@ class Kernel:
             self.hub.server_api(self.name, f"kernels/{self.kernel_id}", self.token, method="DELETE")
         except OSError:
             pass
+
+
+async def open_demo(kernel: Kernel, factory: str = "pid_cart") -> tuple[str, str, dict]:
+    """Show chapter 3's demo (``lecture12.widgets.<factory>()``) in ``kernel``: ``(slider, image, state)``.
+
+    The slider is the labelled slider (an anywidget with min/max/step/value), the image lecture12's
+    FigureView (an anywidget whose ``value`` is the PNG data URL); ``state`` is the slider's first state.
+    """
+    before = set(kernel.comms)
+    code = f"from IPython.display import display\nfrom lecture12 import widgets\ndisplay(widgets.{factory}())"
+    reply = await kernel.execute(code)
+    if reply["status"] != "ok":
+        raise RuntimeError(f"{kernel.name}: the demo did not open: {reply}")
+    new = {cid: state for cid, state in kernel.comms.items() if cid not in before}
+    sliders = [c for c, s in new.items() if {"min", "max", "step", "value"} <= s.keys()]
+    images = [c for c, s in new.items() if {"value", "alt", "status"} <= s.keys()]
+    if not (sliders and images):
+        raise RuntimeError(f"{kernel.name}: no slider and image among {sorted(new)}")
+    return sliders[0], images[0], new[sliders[0]]
+
+
+async def slider_round_trip(kernel: Kernel, slider: str, image: str, value, timeout: float = 60.0) -> float:
+    """Move ``slider`` to ``value`` as a drag does; seconds until the image that answers it arrives."""
+    message = kernel.update_message(slider, {"value": value})
+    started = time.monotonic()
+    await kernel.send(message)
+    deadline = started + timeout
+    while True:
+        reply = await kernel.receive(max(0.1, deadline - time.monotonic()))
+        content = reply["content"]
+        if (
+            reply["header"]["msg_type"] == "comm_msg"
+            and content.get("comm_id") == image
+            and "value" in content.get("data", {}).get("state", {})
+            and (reply.get("parent_header") or {}).get("msg_id") == message["header"]["msg_id"]
+        ):
+            return time.monotonic() - started

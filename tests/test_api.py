@@ -23,6 +23,12 @@ def test_init_reexports_and_defines_nothing():
         assert getattr(lecture12, name).__module__.startswith("lecture12."), name
 
 
+def test_the_lazy_api_lists_every_name_and_refuses_others():
+    assert set(lecture12.__all__) <= set(dir(lecture12))
+    with pytest.raises(AttributeError, match="no attribute 'lqrr'"):
+        lecture12.lqrr  # noqa: B018 - the attribute access is the test
+
+
 # Parameters with a default that are the data of the computation rather than options, and may be passed
 # by position: the PID gains after kp, the operating point (as in linearize(f, x_e, u_e)), a model's
 # physical parameters and a signal's parameters. Every other defaulted parameter is keyword-only.

@@ -31,7 +31,7 @@ def test_lab_starts_jupyterlab_on_the_notebooks(monkeypatch):
     assert command[:4] == [sys.executable, "-m", "jupyter", "lab"]
     assert f"--ServerApp.root_dir={cli.NOTEBOOKS}" in command
     assert "--no-browser" in command and "--port=8899" in command and "--ip=127.0.0.1" in command
-    assert NO_DELAY_SERVER_OPTION in command  # the kernel websocket without Nagle's delay (lecture12_wire)
+    assert NO_DELAY_SERVER_OPTION in command  # the kernel websocket without Nagle's delay (lecture12.wire)
     assert command[-1] == str(cli.NOTEBOOKS / "00_you_know_the_physics.ipynb")
 
 

@@ -149,7 +149,7 @@ def test_binder_installs_the_course_from_this_repository():
 
 
 def test_binders_server_uses_the_courses_kernel_websocket(tmp_path):
-    """postBuild, run as repo2docker runs it, leaves a server config with lecture12_wire's class in it."""
+    """postBuild, run as repo2docker runs it, leaves a server config with lecture12.wire's class in it."""
     from traitlets.config.loader import PyFileConfigLoader
 
     from lecture12.environment import NO_DELAY_SERVER_OPTION

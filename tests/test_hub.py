@@ -16,6 +16,7 @@ import pwd
 import re
 import socket
 import stat
+import statistics
 import subprocess
 import sys
 import time
@@ -155,7 +156,7 @@ def test_the_default_limits_scale_with_the_class_and_are_in_the_help():
 
     small, large = default_limits(2), default_limits(40)
     assert large[0] < small[0] and large[0] >= 512 << 20 and small[0] <= 4 << 30
-    assert small[1] >= 1 and large[2] <= small[2]
+    assert small[1] >= 0.5 and large[2] <= small[2]
     done = subprocess.run(
         [sys.executable, "-m", "lecture12.cli", "hub", "--help"], capture_output=True, text=True, check=True
     )
@@ -275,7 +276,10 @@ def hub():
     if IS_ROOT and not hub_helpers.hub_env_ready() and os.environ.get("CI") == "true":
         pytest.fail("`make hub-env` has not been run")
     extra = ["--singleuser-arg=--LabApp.expose_app_in_browser=True"]
-    extra += ["--memory-limit=1G", "--cpu-limit=1", "--tasks-limit=256"]  # the noisy neighbour's limits
+    extra += [
+        "--memory-limit=1G",
+        "--tasks-limit=256",
+    ]  # for the noisy neighbour (and the box's default CPUs)
     with hub_helpers.Hub(2, cull_idle=3600, extra=extra) as running:
         yield running
 
@@ -376,13 +380,137 @@ def test_one_students_kernel_cannot_touch_anothers_home(hub):
             await kernel.close()
 
     results = asyncio.run(attempts())
-    # the student's server sent on that websocket without Nagle's delay (lecture12_wire reads the option)
+    # the student's server sent on that websocket without Nagle's delay (lecture12.wire reads the option)
     assert re.search(r"lecture12: kernel \S+ websocket TCP_NODELAY=1", hub.hub_log()), hub.hub_log()[-2000:]
     assert results["whoami"]["stdout"].strip() == str(pwd.getpwnam("student1").pw_uid)
     for label in ("list", "read", "write"):
         assert results[label]["status"] == "error", label
         assert results[label]["error"].startswith("PermissionError"), results[label]
     assert not (other / "planted.txt").exists()
+
+
+_BUSY = "import time\nend = time.time() + 300\nwhile time.time() < end:\n    pass\n"
+NOISE = {
+    # a busy loop per core, each in a session of its own with an empty environment: nothing but the
+    # student's cgroups still knows they are the student's once the kernel is gone
+    "spin": (
+        "import os, subprocess, sys\n"
+        f"spin = [subprocess.Popen([sys.executable, '-c', {_BUSY!r}, 'lecture12-noisy'], env={{}}, "
+        "start_new_session=True, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, "
+        "stderr=subprocess.DEVNULL) for _ in range(os.cpu_count())]\n"
+        "print(' '.join(str(p.pid) for p in spin))"
+    ),
+    # a fork bomb, bounded at 2000 children (each sleeps, then is killed)
+    "fork": (
+        "import os, time\n"
+        "children = []\n"
+        "try:\n"
+        "    for _ in range(2000):\n"
+        "        pid = os.fork()\n"
+        "        if pid == 0:\n"
+        "            time.sleep(60)\n"
+        "            os._exit(0)\n"
+        "        children.append(pid)\n"
+        "finally:\n"
+        "    print(len(children), 'children')\n"
+        "    for pid in children:\n"
+        "        os.kill(pid, 9)\n"
+        "        os.waitpid(pid, 0)\n"
+    ),
+    # twice the memory limit, written (np.ones touches every page): within the box's RAM, past the limit
+    "memory": "import numpy as np\nblock = np.ones((2 << 30) // 8)\nprint(block.nbytes)",
+}
+
+
+async def _run_until_reply_or_death(kernel, code: str, timeout: float = 120.0) -> dict:
+    """Run ``code``: ``{'state', 'error', 'stdout'}``, state 'replied', or 'restarting'/'dead' if it died."""
+    request = kernel.execute_message(code)
+    await kernel.send(request)
+    msg_id, stdout, error = request["header"]["msg_id"], [], None
+    deadline = time.monotonic() + timeout
+    while True:
+        message = await kernel.receive(max(1.0, deadline - time.monotonic()))
+        kind, content = message["header"]["msg_type"], message["content"]
+        if kind == "status" and content["execution_state"] in ("restarting", "dead"):
+            return {"state": content["execution_state"], "error": error, "stdout": "".join(stdout)}
+        if (message.get("parent_header") or {}).get("msg_id") != msg_id:
+            continue
+        if kind == "stream":
+            stdout.append(content["text"])
+        elif kind == "error":
+            error = f"{content['ename']}: {content['evalue']}"
+        elif kind == "execute_reply":
+            return {"state": "replied", "error": error, "stdout": "".join(stdout)}
+
+
+def _swapped_pages() -> int:
+    fields = dict(line.split() for line in Path("/proc/vmstat").read_text().splitlines())
+    return int(fields["pswpout"]) + int(fields["pswpin"])
+
+
+@needs_class
+def test_a_noisy_neighbour_cannot_take_the_machine(hub):
+    """Student 1 allocates past the limit, spins every core and forks; student 2's slider keeps its pace."""
+    hub.start_server("student1")
+    hub.start_server("student2")
+    tokens = {name: hub.user_token(name) for name in hub.names}
+    swap_total = next(
+        int(line.split()[1]) for line in Path("/proc/meminfo").read_text().splitlines() if "SwapTotal" in line
+    )
+
+    async def scene():
+        noisy = await hub_helpers.Kernel.start(hub, "student1", tokens["student1"])
+        quiet = await hub_helpers.Kernel.start(hub, "student2", tokens["student2"])
+        try:
+            slider, image, state = await hub_helpers.open_demo(quiet)
+            # each value new and off the slider's grid: no frame of it is cached or rendered ahead, so every
+            # round trip, alone or crowded, is a full update and render in the kernel
+            low, high = state["min"], state["max"]
+            values = [round(low + (high - low) * ((0.5 + i * 0.6180339887) % 1), 9) for i in range(40)]
+            await hub_helpers.slider_round_trip(quiet, slider, image, values[0])  # warm
+            alone = [await hub_helpers.slider_round_trip(quiet, slider, image, v) for v in values[1:11]]
+            swapped = _swapped_pages()
+            spin = await noisy.execute(NOISE["spin"])
+            spinners = [int(pid) for pid in spin["stdout"].split()]
+
+            async def neighbour():
+                fork = await _run_until_reply_or_death(noisy, NOISE["fork"])
+                memory = await _run_until_reply_or_death(noisy, NOISE["memory"])
+                return fork, memory
+
+            noise = asyncio.ensure_future(neighbour())
+            crowded = []
+            for value in values[11:]:
+                crowded.append(await hub_helpers.slider_round_trip(quiet, slider, image, value))
+                if noise.done() and len(crowded) >= 10:
+                    break
+            fork, memory = await asyncio.wait_for(noise, 180)
+            survived = await quiet.execute("print('still here')")
+            return alone, crowded, fork, memory, spinners, survived, _swapped_pages() - swapped
+        finally:
+            await quiet.close()
+            await noisy.close()
+
+    alone, crowded, fork, memory, spinners, survived, swapped = asyncio.run(scene())
+    quiet_ms, crowded_ms = 1000 * statistics.median(alone), 1000 * statistics.median(crowded)
+    print(
+        f"slider round trip: {quiet_ms:.0f} ms alone, {crowded_ms:.0f} ms beside the noise; "
+        f"SwapTotal {swap_total} kB"
+    )
+    # the fork bomb is refused in the student's notebook: fork fails once they hold --tasks-limit threads
+    assert fork["state"] == "replied" and (fork["error"] or "").startswith("BlockingIOError"), fork
+    assert 0 < int(fork["stdout"].split()[0]) < 256, fork
+    # past the memory limit the kernel is killed; the server tells the notebook ("Kernel Restarting")
+    assert memory["state"] in ("restarting", "dead"), memory
+    assert "KernelRestarter: restarting kernel" in hub.hub_log()
+    # the other student's kernel lives on, at its own pace
+    assert survived["stdout"] == "still here\n"
+    assert crowded_ms <= 2 * quiet_ms, (alone, crowded)
+    assert swapped == 0  # no page went to swap (SwapTotal is printed: 0 means the box has none)
+    owner = pwd.getpwnam("student1").pw_uid
+    running = [pid for pid in spinners if Path(f"/proc/{pid}").exists()]
+    assert running and all(Path(f"/proc/{pid}").stat().st_uid == owner for pid in running)
+    # ...and they outlive the kernel; test_ctrl_c... below checks that they do not outlive the hub
 
 
 @needs_class
@@ -401,8 +529,11 @@ def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
         "ipykernel_launcher",
     ):
         assert part in commands, f"{part} should be running before the stop"
+    noisy = [pid for pid, command in before.items() if "lecture12-noisy" in command]  # from the test above
     status = hub.stop()
     assert status == 0, hub.stderr_path.read_text()
+    if noisy:  # no marker in their environment, not in the server's session: only their cgroups hold them
+        assert "processes left in the students' cgroups" in hub.stdout_path.read_text()
     assert "outlived the hub" not in hub.stderr_path.read_text()  # JupyterHub stopped them itself
     assert hub_helpers.still_running(before, uids) == []
     with pytest.raises(urllib.error.URLError):

@@ -115,16 +115,28 @@ def test_a_stale_diagram_fails_the_check(tmp_path):
     assert graph.main(["--check", "--developers", str(stale)]) == 0
 
 
-def test_the_students_server_wire_loads_no_course_code():
-    """Every student's server imports ``lecture12_wire``: it must not pull in the course and its numerics.
+HEAVY = ("numpy", "scipy", "control", "matplotlib")
 
-    Importing anything inside ``lecture12`` runs the package's ``__init__`` (numpy, scipy, python-control,
-    matplotlib): about 75 MiB more in each student's server, which broke the hub's memory budget once.
-    """
+
+def _loaded_after(statement: str) -> list[str]:
     import subprocess
     import sys
 
-    heavy = ("lecture12", "numpy", "scipy", "control", "matplotlib")
-    probe = f"import sys, lecture12_wire; print(sorted(m for m in {heavy!r} if m in sys.modules))"
+    probe = f"import sys\n{statement}\nprint(sorted(m for m in {HEAVY!r} if m in sys.modules))"
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
-    assert done.stdout.strip() == "[]", done.stdout
+    return eval(done.stdout)  # a list of names, printed by the probe
+
+
+def test_the_students_server_wire_loads_no_course_numerics():
+    """Every student's server imports ``lecture12.wire``: it must not pull in the course's numerics.
+
+    numpy, scipy, python-control and matplotlib are about 75 MiB more in each student's server, which broke
+    the hub's memory budget once.
+    """
+    assert _loaded_after("import lecture12.wire") == []
+    assert _loaded_after("import lecture12.hub.course") == []  # the module every student's server starts as
+
+
+def test_the_package_loads_a_public_name_only_when_it_is_used():
+    assert _loaded_after("import lecture12") == []
+    assert "numpy" in _loaded_after("from lecture12 import lqr")

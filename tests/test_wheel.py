@@ -34,7 +34,7 @@ def test_a_wheel_in_a_fresh_venv_writes_the_student_edition_and_a_deck(tmp_path)
     (wheel,) = (tmp_path / "dist").glob("lecture12-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         shipped = sorted(Path(n).name for n in archive.namelist() if n.startswith("lecture12/notebooks/"))
-        wire = "lecture12_wire/__init__.py" in archive.namelist()  # every student server's websocket class
+        wire = "lecture12/wire.py" in archive.namelist()  # every student server's websocket class
     assert shipped == NOTEBOOKS
     assert wire
 

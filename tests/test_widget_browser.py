@@ -51,7 +51,7 @@ def page(tmp_path_factory):
             browser.run_all_cells(page)
             errors = browser.errors_on_page(page)
             assert not errors, "\n".join(errors)
-            # the page's kernel websocket is lecture12_wire's, Nagle off (as `lecture12 lab` serves it)
+            # the page's kernel websocket is lecture12.wire's, Nagle off (as `lecture12 lab` serves it)
             assert "websocket TCP_NODELAY=1" in Path(server.log.name).read_text()
             yield page
         finally:

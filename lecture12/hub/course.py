@@ -6,7 +6,7 @@ the current notebooks into it and commits only when something changed.
 
 Each student's server starts through :func:`main` (``python -m lecture12.hub.course``), run as the
 student: it calls nbgitpuller's ``GitPuller`` on ``~/lecture12`` and then becomes ``jupyterhub-singleuser``
-with the kernel websocket of :mod:`lecture12_wire` (here and in the Kubernetes image alike).
+with the kernel websocket of :mod:`lecture12.wire` (here and in the Kubernetes image alike).
 On the first start that clones the edition; on a later start nbgitpuller merges the new commits with
 ``-Xours``, so a notebook the student changed keeps the student's version, a file they deleted comes back,
 and files the instructor added or changed but the student did not touch are updated. This is nbgitpuller's
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
     sys.stderr.flush()
     option = NO_DELAY_SERVER_OPTION.split("=", 1)[0]
     if not any(arg.startswith(option) for arg in argv):
-        argv = [NO_DELAY_SERVER_OPTION, *argv]  # Nagle off, see lecture12_wire
+        argv = [NO_DELAY_SERVER_OPTION, *argv]  # Nagle off, see lecture12.wire
     os.execv(sys.executable, [sys.executable, "-m", "jupyterhub.singleuser", *argv])
 
 

@@ -258,10 +258,6 @@ def settings_from(
     state = Path(state_dir or default_state(is_root)).resolve()
     limits = None
     if is_root:
-        try:
-            accounts.check_names(students, home_root=Path(home_root), state_dir=state / "hub")
-        except accounts.AccountError as error:
-            raise HubError(f"{'--roster' if roster else '--demo'}: {error}") from None
         memory, cpus, tasks = default_limits(len(learners))
         limits = Limits(
             memory=memory if memory_limit is None else memory_limit,
@@ -374,6 +370,12 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
             "pass a free --port, or stop what is listening there"
         )
     if settings.isolated:
+        try:  # before anything changes: only accounts this hub made may run a student
+            accounts.check_names(
+                settings.students, home_root=settings.home_root, state_dir=settings.hub_state
+            )
+        except accounts.AccountError as error:
+            raise HubError(f"{'--demo' if settings.demo_password else '--roster'}: {error}") from None
         check_student_python(settings.python)
     settings.state_dir.mkdir(parents=True, exist_ok=True)
     settings.state_dir.chmod(0o711)  # students reach course.git through it, but cannot list it

@@ -55,14 +55,15 @@ def _memory_total() -> int:
 def default_limits(students: int) -> tuple[int, float, int]:
     """Each student's share of this box: ``(memory bytes, cpus, tasks)`` for a class of ``students``.
 
-    Memory: nine tenths of the RAM split among the class, between 512 MiB and 4 GiB. CPUs: half the cores,
-    at least one (the shares weigh every student equally below that cap). Tasks (threads and processes):
+    Memory: nine tenths of the RAM split among the class, between 512 MiB and 4 GiB. CPUs: a quarter of the
+    cores, at least half a core (the shares weigh every student equally below that cap), so that one
+    student's loops leave three quarters of the box to the class. Tasks (threads and processes):
     the kernel's ``threads-max`` split four ways more than the class, between 128 and 512 (a server and
     a kernel use about 40).
     """
     students = max(1, int(students))
     memory = min(4 << 30, max(512 << 20, int(_memory_total() * 0.9 / students)))
-    cpus = max(1.0, (os.cpu_count() or 1) / 2)
+    cpus = max(0.5, (os.cpu_count() or 1) / 4)
     threads_max = int(Path("/proc/sys/kernel/threads-max").read_text())
     tasks = min(512, max(128, threads_max // (4 * students)))
     return memory, cpus, tasks

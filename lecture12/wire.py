@@ -6,10 +6,9 @@ ACK comes back, about 40 ms on Linux. Tornado documents the cure (``WebSocketHan
 is jupyter_server's own connection class with that one call. ``lecture12 lab`` and every student's server
 on the hub (``lecture12.hub.course``) name it with ``lecture12.environment.NO_DELAY_SERVER_OPTION``.
 
-It is a package of its own, beside ``lecture12``, on purpose: importing anything inside ``lecture12`` runs
-``lecture12/__init__.py``, which loads numpy, scipy, python-control and matplotlib, about 75 MiB more in
-every student's server process (measured with ``benchmarks/class_load.py``). This imports only
-jupyter_server.
+It is loaded into every student's Jupyter server process, so it imports only jupyter_server: the package's
+``__init__`` is lazy, and importing this loads none of the course's numerics (numpy, scipy, python-control,
+matplotlib; ``tests/test_imports.py`` keeps it so).
 """
 
 from __future__ import annotations
