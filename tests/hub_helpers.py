@@ -240,10 +240,11 @@ class Hub:
 
     # --- a browser-free login --------------------------------------------------------------------
 
-    def login(self, name: str, password: str):
+    def login(self, name: str, password: str, *, then: str | None = None):
         """Log in through the proxy's login form; returns ``(opener, final_url, html, status)``.
 
-        The opener keeps the cookies. A refused login is a 403 with the login page again.
+        The opener keeps the cookies. A refused login is a 403 with the login page again. ``then`` is where
+        a login goes next (``/hub/home``: no server is spawned); by default, the student's server.
         """
         jar = http.cookiejar.CookieJar()
         opener = self.opener(urllib.request.HTTPCookieProcessor(jar))
@@ -252,8 +253,9 @@ class Hub:
         xsrf = re.search(r'name="_xsrf"[^>]*value="([^"]+)"', html)
         form = {"username": name, "password": password, **({"_xsrf": xsrf[1]} if xsrf else {})}
         data = urllib.parse.urlencode(form).encode()
+        query = "?" + urllib.parse.urlencode({"next": then}) if then else ""
         try:
-            with opener.open(f"{self.url}/hub/login", data=data, timeout=60) as page:
+            with opener.open(f"{self.url}/hub/login{query}", data=data, timeout=60) as page:
                 return opener, page.geturl(), page.read().decode(errors="replace"), page.status
         except urllib.error.HTTPError as error:
             return opener, error.geturl(), error.read().decode(errors="replace"), error.code

@@ -129,18 +129,19 @@ def test_a_roster_naming_a_system_account_is_refused_and_changes_nothing(tmp_pat
     roster = tmp_path / "roster.txt"
     roster.write_text("l12ada\nbin\n")
     before = os.stat("/usr/bin")
-    done = subprocess.run(
-        [sys.executable, "-m", "lecture12.cli", "hub", f"--roster={roster}", f"--port={launch.free_port()}"]
-        + [
-            f"--state={tmp_path / 'state'}",
-            f"--home-root={tmp_path / 'homes'}",
-            f"--python={sys.executable}",
-        ],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-        timeout=60,
-    )
+    hub = [sys.executable, "-m", "lecture12.cli", "hub", f"--state={tmp_path / 'state'}"]
+    environment = {**os.environ, "PYTHONPATH": str(ROOT)}
+    try:
+        done = subprocess.run(
+            [*hub, f"--roster={roster}", f"--port={launch.free_port()}", f"--home-root={tmp_path / 'homes'}"]
+            + [f"--python={sys.executable}"],
+            capture_output=True,
+            text=True,
+            env=environment,
+            timeout=60,
+        )
+    finally:  # whatever a broken hub made, it recorded: remove it
+        subprocess.run([*hub, "--remove-users"], env=environment, capture_output=True, timeout=60)
     assert done.returncode != 0
     assert "--roster: 'bin' is already an account on this machine" in done.stderr, done.stderr
     assert "Traceback" not in done.stderr
@@ -258,14 +259,14 @@ def test_a_roster_logs_in_only_with_each_students_own_secret_over_https():
             urllib.request.urlopen(f"http://127.0.0.1:{running.port}/hub/login", timeout=10)
 
         def refused(name, password):
-            _, url, _, status = running.login(name, password)
+            _, url, _, status = running.login(name, password, then="/hub/home")
             return status == 403 and "/hub/login" in url
 
         # a classmate knows the name, not the secret (each refusal costs 3 s: PAM's pam_faildelay)
         for attempt in ("", alan):
             assert refused("l12ada", attempt), attempt
-        _, url, _, status = running.login("l12ada", ada)  # her own first login
-        assert status == 200 and "/hub/login" not in url and url.startswith("https://127.0.0.1")
+        _, url, _, status = running.login("l12ada", ada, then="/hub/home")  # her own first login
+        assert status == 200 and url == f"{running.url}/hub/home"
         for attempt in (alan, ada + "x"):  # and after it, still no way in without her secret
             assert refused("l12ada", attempt), attempt
         assert refused("l12alan", ada)

@@ -192,6 +192,7 @@ def give_first_secrets(names, *, home_root: Path, state_dir: Path) -> Path:
     Path
         The secrets file.
     """
+    check_names(names, home_root=home_root, state_dir=state_dir)  # all of them, before any is made
     path = Path(state_dir) / SECRETS_FILE
     path.touch(mode=0o600)
     path.chmod(0o600)
