@@ -301,8 +301,15 @@ async def storm(hub, count: int) -> dict:
             hub.api(f"users/{student.name}/server", method="DELETE")
         except OSError:
             pass
+
+    def running(name: str) -> bool:
+        try:
+            return bool(hub.api(f"users/{name}").get("servers"))
+        except OSError:  # not a hub user yet
+            return False
+
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and any(hub.api(f"users/{s.name}").get("servers") for s in students):
+    while time.monotonic() < deadline and any(running(s.name) for s in students):
         await asyncio.sleep(1)
     started = time.monotonic()
     logins = await asyncio.gather(*(s.login_to_kernel([]) for s in students), return_exceptions=True)

@@ -531,11 +531,17 @@ def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
     ):
         assert part in commands, f"{part} should be running before the stop"
     noisy = [pid for pid, command in before.items() if "lecture12-noisy" in command]  # from the test above
+    groups = [
+        *Path("/sys/fs/cgroup").glob(f"*/lecture12-hub-{hub.port}/student1"),  # v1: one per controller
+        *Path("/sys/fs/cgroup").glob(f"lecture12-hub-{hub.port}/student1"),  # v2
+    ]
+    assert groups, "student1's server should run in cgroups of its own"
     status = hub.stop()
     assert status == 0, hub.stderr_path.read_text()
     if noisy:  # no marker in their environment, not in the server's session: only their cgroups hold them
         assert "processes left in the students' cgroups" in hub.stdout_path.read_text()
     assert "outlived the hub" not in hub.stderr_path.read_text()  # JupyterHub stopped them itself
     assert hub_helpers.still_running(before, uids) == []
+    assert not any(group.parent.exists() for group in groups)  # the hub removed the students' cgroups
     with pytest.raises(urllib.error.URLError):
         urllib.request.urlopen(hub.url, timeout=5)
