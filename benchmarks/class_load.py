@@ -38,6 +38,7 @@ import random
 import statistics
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -245,6 +246,7 @@ class Student:
 
 async def one_level(hub, count: int, cells: list[str], args) -> dict:
     students = [Student(hub, f"student{i}") for i in range(1, count + 1)]
+    asyncio.get_running_loop().set_default_executor(ThreadPoolExecutor(max_workers=count + 4))
     logins = await asyncio.gather(*(s.login_to_kernel(cells) for s in students))
     await asyncio.gather(*(s.run_chapter() for s in students))
     uids = [pwd.getpwnam(s.name).pw_uid for s in students]
@@ -296,6 +298,9 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
 async def storm(hub, count: int) -> dict:
     """``count`` students log in at once from stopped servers; login -> running kernel at p50 and p95."""
     students = [Student(hub, f"student{i}") for i in range(1, count + 1)]
+    # each login blocks a thread (urllib) until its server is up: one thread per student, or asyncio's
+    # default pool (min(32, CPUs + 4) threads) lets only a few log in at once
+    asyncio.get_running_loop().set_default_executor(ThreadPoolExecutor(max_workers=count + 4))
     for student in students:  # every server stopped: each login spawns one
         try:
             hub.api(f"users/{student.name}/server", method="DELETE")
