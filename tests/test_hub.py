@@ -72,6 +72,12 @@ def test_options_are_checked_and_named(tmp_path):
         _settings(tmp_path, demo=1, python=tmp_path / "nope", is_root=True)
     with pytest.raises(HubError, match="--proxy"):
         _settings(tmp_path, demo=1, proxy=str(tmp_path / "nope"), is_root=True)
+    with pytest.raises(HubError, match="--memory-limit: expected at least 64M, got 1000 bytes"):
+        _settings(tmp_path, demo=1, memory_limit=1000, is_root=True)
+    with pytest.raises(HubError, match="--cpu-limit: expected 0.01"):
+        _settings(tmp_path, demo=1, cpu_limit=0, is_root=True)
+    with pytest.raises(HubError, match="--tasks-limit: expected at least 32"):
+        _settings(tmp_path, demo=1, tasks_limit=4, is_root=True)
 
 
 def test_config_names_the_real_engines_and_compiles(tmp_path):
