@@ -4,13 +4,16 @@ Shared by ``tests/test_hub.py`` and ``benchmarks/class_load.py``. Nothing here i
 
 - :class:`Hub` runs ``lecture12 hub --demo N`` (the CLI, so its checks and shutdown are what is exercised)
   with a scripts token (``--api-token-file``), reads the printed password, and on exit sends SIGINT the way
-  Ctrl-C does, then removes the Unix users the hub created.
+  Ctrl-C does, then removes the Unix users the hub created. ``Hub(roster=[...])`` runs it with a roster
+  instead (PAM, a first secret per student, read from the hub's secrets file into ``Hub.secrets``), and
+  ``Hub(tls=True)`` with a self-signed certificate for 127.0.0.1 (``--ssl-cert``/``--ssl-key``).
 - :meth:`Hub.api` calls the hub's REST API with that token; :meth:`Hub.start_server` and
   :meth:`Hub.user_token` start a student's server and mint a token that can reach it.
 - :class:`Kernel` is a kernel in a student's server, driven over its websocket with the protocol JupyterLab 4
   speaks (``v1.kernel.websocket.jupyter.org``: binary frames, the server passes the kernel's message parts
   through without re-encoding them), or the legacy JSON one: ``execute`` runs code, ``comm_update`` moves a
-  widget.
+  widget. When the server closes the websocket, it reconnects as JupyterLab's KernelConnection does: the
+  same session, up to 7 tries, the n-th after a random wait of 0 to 2^n - 1 seconds.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import secrets
 import shutil
 import signal
 import socket
+import ssl
 import struct
 import subprocess
 import sys
@@ -53,8 +57,21 @@ def hub_env_ready() -> bool:
 class Hub:
     """``lecture12 hub --demo N`` on 127.0.0.1 and a free port; use as a context manager."""
 
-    def __init__(self, students: int = 2, *, cull_idle: int = 0, startup_timeout: float = 120.0, extra=()):
+    def __init__(
+        self,
+        students: int = 2,
+        *,
+        cull_idle: int = 0,
+        startup_timeout: float = 120.0,
+        extra=(),
+        roster=None,
+        tls: bool = False,
+    ):
         self.students = students
+        self.roster = list(roster) if roster else None
+        self.tls = tls
+        self.context: ssl.SSLContext | None = None
+        self.secrets: dict[str, str] = {}
         self.port = free_port()
         self.cull_idle = cull_idle
         self.startup_timeout = startup_timeout
@@ -62,11 +79,21 @@ class Hub:
         self.token = secrets.token_hex(24)
         self.password: str | None = None
         self.process: subprocess.Popen | None = None
-        self.names = [f"student{i}" for i in range(1, students + 1)]
+        self.names = self.roster or [f"student{i}" for i in range(1, students + 1)]
 
     @property
     def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
+        return f"{'https' if self.tls else 'http'}://127.0.0.1:{self.port}"
+
+    def open(self, request, *, timeout: float = 30, opener=None):
+        """``urlopen`` (or ``opener.open``) that trusts this hub's own certificate."""
+        if opener is not None:
+            return opener.open(request, timeout=timeout)
+        return urllib.request.urlopen(request, timeout=timeout, context=self.context)
+
+    def opener(self, *handlers):
+        """A urllib opener with ``handlers`` that trusts this hub's own certificate."""
+        return urllib.request.build_opener(urllib.request.HTTPSHandler(context=self.context), *handlers)
 
     def __enter__(self) -> Hub:
         for name in self.names:  # never take over an account this hub did not make
@@ -90,13 +117,30 @@ class Hub:
         (tmp / "instructor").chmod(0o700)
         self.stdout_path = tmp / "stdout.txt"
         self.stderr_path = tmp / "stderr.txt"
+        who = [f"--demo={self.students}"]
+        if self.roster:
+            roster = tmp / "roster.txt"
+            roster.write_text("".join(name + "\n" for name in self.roster))
+            who = [f"--roster={roster}"]
+        if self.tls:  # a self-signed certificate for 127.0.0.1, trusted by this client only
+            cert, key = tmp / "cert.pem", tmp / "key.pem"
+            subprocess.run(
+                ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1"]
+                + ["-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"]
+                + ["-keyout", str(key), "-out", str(cert)],
+                check=True,
+                capture_output=True,
+            )
+            key.chmod(0o600)
+            who += [f"--ssl-cert={cert}", f"--ssl-key={key}"]
+            self.context = ssl.create_default_context(cafile=str(cert))
         command = [
             sys.executable,
             "-m",
             "lecture12.cli",
             f"--notebooks={self.notebooks}",
             "hub",
-            f"--demo={self.students}",
+            *who,
             f"--port={self.port}",
             f"--state={self.state}",
             f"--home-root={self.homes}",
@@ -118,6 +162,12 @@ class Hub:
             match = re.search(r"^password for student\S*.*: (\S+)$", text, re.M)
             if match:
                 self.password = match[1]
+                return self
+            match = re.search(r"^first secrets to hand out.*: (\S+)$", text, re.M)
+            if match and "the class logs in at" in text:
+                self.secrets_file = Path(match[1])
+                lines = self.secrets_file.read_text().splitlines()
+                self.secrets = dict(line.split("\t", 1) for line in lines)
                 return self
             if self.process.poll() is not None:
                 raise RuntimeError(f"lecture12 hub exited early:\n{text}\n{self.stderr_path.read_text()}")
@@ -151,8 +201,7 @@ class Hub:
 
     # --- the REST API, as the scripts service ------------------------------------------------------
 
-    @staticmethod
-    def _json_request(url: str, token: str, method: str, body, timeout: float):
+    def _json_request(self, url: str, token: str, method: str, body, timeout: float):
         data = json.dumps(body).encode() if body is not None else None
         request = urllib.request.Request(
             url,
@@ -160,7 +209,7 @@ class Hub:
             method=method,
             headers={"Authorization": f"token {token}", "Content-Type": "application/json"},
         )
-        with urllib.request.urlopen(request, timeout=timeout) as response:
+        with self.open(request, timeout=timeout) as response:
             text = response.read()
         return json.loads(text) if text else None
 
@@ -197,20 +246,22 @@ class Hub:
 
     # --- a browser-free login --------------------------------------------------------------------
 
-    def login(self, name: str, password: str):
+    def login(self, name: str, password: str, *, then: str | None = None):
         """Log in through the proxy's login form; returns ``(opener, final_url, html, status)``.
 
-        The opener keeps the cookies. A refused login is a 403 with the login page again.
+        The opener keeps the cookies. A refused login is a 403 with the login page again. ``then`` is where
+        a login goes next (``/hub/home``: no server is spawned); by default, the student's server.
         """
         jar = http.cookiejar.CookieJar()
-        opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(jar))
+        opener = self.opener(urllib.request.HTTPCookieProcessor(jar))
         with opener.open(f"{self.url}/hub/login", timeout=30) as page:
             html = page.read().decode()
         xsrf = re.search(r'name="_xsrf"[^>]*value="([^"]+)"', html)
         form = {"username": name, "password": password, **({"_xsrf": xsrf[1]} if xsrf else {})}
         data = urllib.parse.urlencode(form).encode()
+        query = "?" + urllib.parse.urlencode({"next": then}) if then else ""
         try:
-            with opener.open(f"{self.url}/hub/login", data=data, timeout=60) as page:
+            with opener.open(f"{self.url}/hub/login{query}", data=data, timeout=60) as page:
                 return opener, page.geturl(), page.read().decode(errors="replace"), page.status
         except urllib.error.HTTPError as error:
             return opener, error.geturl(), error.read().decode(errors="replace"), error.code
@@ -274,6 +325,7 @@ class Kernel:
         self.comms: dict[str, dict] = {}  # comm_id -> state from comm_open
         self.listeners: list = []
         self.ws = None
+        self.reconnects = 0  # websockets the server closed and this client opened again
 
     @classmethod
     async def start(
@@ -289,10 +341,15 @@ class Kernel:
         from tornado.websocket import websocket_connect
 
         url = (
-            f"ws://127.0.0.1:{self.hub.port}/user/{self.name}/api/kernels/{self.kernel_id}/channels"
+            f"{'wss' if self.hub.tls else 'ws'}://127.0.0.1:{self.hub.port}/user/{self.name}/api/kernels/{self.kernel_id}/channels"
             f"?session_id={self.session}"
         )
-        request = HTTPRequest(url, headers={"Authorization": f"token {self.token}"}, request_timeout=120)
+        request = HTTPRequest(
+            url,
+            headers={"Authorization": f"token {self.token}"},
+            request_timeout=120,
+            ssl_options=self.hub.context,
+        )
         subprotocols = [V1] if self.protocol == V1 else None
         self.ws = await websocket_connect(request, max_message_size=64 * 2**20, subprotocols=subprotocols)
         if self.protocol == V1 and self.ws.selected_subprotocol != V1:
@@ -301,7 +358,16 @@ class Kernel:
             )
 
     async def send(self, message: dict) -> None:
-        """Send one message in the connection's protocol."""
+        """Send one message in the connection's protocol (after a reconnect, if the server closed it)."""
+        from tornado.websocket import WebSocketClosedError
+
+        try:
+            await self._send(message)
+        except WebSocketClosedError:
+            await self.reconnect()
+            await self._send(message)
+
+    async def _send(self, message: dict) -> None:
         if self.protocol != V1:
             await self.ws.write_message(json.dumps(message))
             return
@@ -353,12 +419,33 @@ class Kernel:
         ]
         return message
 
+    async def reconnect(self, limit: int = 7) -> None:
+        """Open the websocket again after the server closed it, as JupyterLab does (same session)."""
+        import asyncio
+        import random
+
+        from tornado.httpclient import HTTPClientError
+
+        for attempt in range(limit):
+            await asyncio.sleep(random.uniform(0, 2**attempt - 1))
+            try:
+                await self.connect()
+            except (OSError, HTTPClientError) as error:  # the server not taking it yet: try again
+                last = error
+                continue
+            self.reconnects += 1
+            return
+        raise ConnectionError(f"{self.name}'s kernel websocket closed; {limit} reconnects failed: {last}")
+
     async def receive(self, timeout: float = 60.0) -> dict:
         import asyncio
 
-        frame = await asyncio.wait_for(self.ws.read_message(), timeout)
-        if frame is None:
-            raise ConnectionError(f"{self.name}'s kernel websocket closed")
+        deadline = time.monotonic() + timeout
+        while True:
+            frame = await asyncio.wait_for(self.ws.read_message(), max(0.1, deadline - time.monotonic()))
+            if frame is not None:
+                break
+            await self.reconnect()  # the server closed it: what JupyterLab does
         message = self._decode(frame)
         if message.get("msg_type") == "comm_open" or message["header"]["msg_type"] == "comm_open":
             content = message["content"]
@@ -367,9 +454,13 @@ class Kernel:
             listener(message)
         return message
 
+    def execute_message(self, code: str) -> dict:
+        """The ``execute_request`` for ``code`` (its ``header.msg_id`` is known before it is sent)."""
+        return self._message("execute_request", {"code": code, "silent": False, "store_history": True})
+
     async def execute(self, code: str, timeout: float = 300.0) -> dict:
         """Run ``code``; returns ``{'status', 'stdout', 'error'}`` once the kernel is idle again."""
-        request = self._message("execute_request", {"code": code, "silent": False, "store_history": True})
+        request = self.execute_message(code)
         await self.send(request)
         msg_id = request["header"]["msg_id"]
         stdout, error, status, idle = [], None, None, False
@@ -405,3 +496,40 @@ class Kernel:
             self.hub.server_api(self.name, f"kernels/{self.kernel_id}", self.token, method="DELETE")
         except OSError:
             pass
+
+
+async def open_demo(kernel: Kernel, factory: str = "pid_cart") -> tuple[str, str, dict]:
+    """Show chapter 3's demo (``lecture12.widgets.<factory>()``) in ``kernel``: ``(slider, image, state)``.
+
+    The slider is the labelled slider (an anywidget with min/max/step/value), the image lecture12's
+    FigureView (an anywidget whose ``value`` is the PNG data URL); ``state`` is the slider's first state.
+    """
+    before = set(kernel.comms)
+    code = f"from IPython.display import display\nfrom lecture12 import widgets\ndisplay(widgets.{factory}())"
+    reply = await kernel.execute(code)
+    if reply["status"] != "ok":
+        raise RuntimeError(f"{kernel.name}: the demo did not open: {reply}")
+    new = {cid: state for cid, state in kernel.comms.items() if cid not in before}
+    sliders = [c for c, s in new.items() if {"min", "max", "step", "value"} <= s.keys()]
+    images = [c for c, s in new.items() if {"value", "alt", "status"} <= s.keys()]
+    if not (sliders and images):
+        raise RuntimeError(f"{kernel.name}: no slider and image among {sorted(new)}")
+    return sliders[0], images[0], new[sliders[0]]
+
+
+async def slider_round_trip(kernel: Kernel, slider: str, image: str, value, timeout: float = 60.0) -> float:
+    """Move ``slider`` to ``value`` as a drag does; seconds until the image that answers it arrives."""
+    message = kernel.update_message(slider, {"value": value})
+    started = time.monotonic()
+    await kernel.send(message)
+    deadline = started + timeout
+    while True:
+        reply = await kernel.receive(max(0.1, deadline - time.monotonic()))
+        content = reply["content"]
+        if (
+            reply["header"]["msg_type"] == "comm_msg"
+            and content.get("comm_id") == image
+            and "value" in content.get("data", {}).get("state", {})
+            and (reply.get("parent_header") or {}).get("msg_id") == message["header"]["msg_id"]
+        ):
+            return time.monotonic() - started

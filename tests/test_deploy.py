@@ -155,7 +155,7 @@ def test_binder_installs_the_course_from_this_repository():
 
 def test_binder_leaves_the_student_edition_and_no_solution_and_the_courses_websocket(tmp_path):
     """postBuild, run as repo2docker runs it (cwd = REPO_DIR, a copy of the repository with its git
-    history), leaves the student edition, no line of a solution, and a server config with lecture12_wire."""
+    history), leaves the student edition, no line of a solution, and a server config with lecture12.wire."""
     from traitlets.config.loader import PyFileConfigLoader
 
     from lecture12.chapter import course_notebooks, read_chapter

@@ -17,6 +17,7 @@ import pwd
 import re
 import socket
 import stat
+import statistics
 import subprocess
 import sys
 import time
@@ -57,9 +58,9 @@ def test_options_are_checked_and_named(tmp_path):
     with pytest.raises(HubError, match="--roster FILE or --demo N"):
         _settings(tmp_path, is_root=True)
     roster = tmp_path / "roster.txt"
-    roster.write_text("# class of 2026\nada\n\nalan  # TA\n")
-    settings = _settings(tmp_path, roster=roster, instructor="grace", is_root=True)
-    assert settings.students == ("ada", "alan", "grace") and settings.demo_password is None
+    roster.write_text("# class of 2026\nl12ada\n\nl12alan  # TA\n")
+    settings = _settings(tmp_path, roster=roster, instructor="l12grace", is_root=True)
+    assert settings.students == ("l12ada", "l12alan", "l12grace") and settings.demo_password is None
     roster.write_text("ada\nAda Lovelace\n")
     with pytest.raises(HubError, match=r"--roster .*line 2.*'Ada Lovelace'"):
         _settings(tmp_path, roster=roster, is_root=True)
@@ -72,20 +73,28 @@ def test_options_are_checked_and_named(tmp_path):
         _settings(tmp_path, demo=1, python=tmp_path / "nope", is_root=True)
     with pytest.raises(HubError, match="--proxy"):
         _settings(tmp_path, demo=1, proxy=str(tmp_path / "nope"), is_root=True)
+    with pytest.raises(HubError, match="--memory-limit: expected at least 64M, got 1000 bytes"):
+        _settings(tmp_path, demo=1, memory_limit=1000, is_root=True)
+    with pytest.raises(HubError, match="--cpu-limit: expected 0.01"):
+        _settings(tmp_path, demo=1, cpu_limit=0, is_root=True)
+    with pytest.raises(HubError, match="--tasks-limit: expected at least 32"):
+        _settings(tmp_path, demo=1, tasks_limit=4, is_root=True)
 
 
 def test_config_names_the_real_engines_and_compiles(tmp_path):
     roster = tmp_path / "roster.txt"
-    roster.write_text("ada\nalan\n")
-    settings = _settings(tmp_path, roster=roster, instructor="grace", cull_idle=600, is_root=True)
+    roster.write_text("l12ada\nl12alan\n")
+    settings = _settings(
+        tmp_path, roster=roster, instructor="l12grace", cull_idle=600, memory_limit=3 << 30, is_root=True
+    )
     text = render_config(settings, Secrets("p" * 64, "h" * 32, "s" * 48), hub_port=8081, proxy_api_port=8001)
     compile(text, "jupyterhub_config.py", "exec")
     for line in [
         "c.JupyterHub.ip = '127.0.0.1'",
-        "c.JupyterHub.authenticator_class = 'firstuseauthenticator.FirstUseAuthenticator'",
-        "c.FirstUseAuthenticator.create_users = False",
-        "c.Authenticator.admin_users = {'grace'}",
-        "c.JupyterHub.spawner_class = 'localprocess'",
+        "c.JupyterHub.authenticator_class = 'pam'",
+        "c.Authenticator.admin_users = {'l12grace'}",
+        "c.JupyterHub.spawner_class = limited_spawner(limits)",
+        f"limits = Limits(memory={3 << 30}, ",
         f"c.ConfigurableHTTPProxy.command = [{str(settings.proxy_command)!r}]",
         "c.JupyterHub.cleanup_servers = True",
         "c.Spawner.env_keep = ['JUPYTERHUB_SINGLEUSER_APP', 'LANG', 'LC_ALL', 'PATH']",  # no PYTHONPATH
@@ -101,6 +110,75 @@ def test_config_names_the_real_engines_and_compiles(tmp_path):
     assert "'LECTURE12_QUIZ_URL': 'http://127.0.0.1:8123/services/quiz/'" in with_quiz
     assert "configurable-http-proxy" in str(settings.proxy_command)
     assert str(ROOT / "node_modules") in str(settings.proxy_command)  # the pinned one, not a download
+
+
+def test_beyond_loopback_the_demo_password_and_plain_http_are_refused(tmp_path):
+    roster = tmp_path / "roster.txt"
+    roster.write_text("l12ada\n")
+    with pytest.raises(HubError, match=r"--demo with --ip 0\.0\.0\.0.*--roster"):
+        _settings(tmp_path, demo=2, ip="0.0.0.0", is_root=True)
+    with pytest.raises(
+        HubError, match=r"--ip 192\.0\.2\.7 reaches beyond.*--ssl-cert FILE and --ssl-key FILE"
+    ):
+        _settings(tmp_path, roster=roster, ip="192.0.2.7", is_root=True)
+    with pytest.raises(HubError, match="--ip \\(every address\\)"):
+        _settings(tmp_path, roster=roster, ip="", is_root=True)
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    cert.write_text("x")
+    with pytest.raises(HubError, match="--ssl-cert and --ssl-key: give both"):
+        _settings(tmp_path, roster=roster, ip="192.0.2.7", ssl_cert=cert, is_root=True)
+    with pytest.raises(HubError, match="--ssl-key: .*key.pem' is not a file"):
+        _settings(tmp_path, roster=roster, ip="192.0.2.7", ssl_cert=cert, ssl_key=key, is_root=True)
+    key.write_text("x")
+    settings = _settings(tmp_path, roster=roster, ip="192.0.2.7", ssl_cert=cert, ssl_key=key, is_root=True)
+    assert settings.url == "https://192.0.2.7:8000/"
+    text = render_config(settings, Secrets("p" * 64, "h" * 32), hub_port=8081, proxy_api_port=8001)
+    assert f"c.JupyterHub.ssl_cert = {str(cert)!r}" in text and f"c.JupyterHub.ssl_key = {str(key)!r}" in text
+    assert _settings(tmp_path, demo=1, ip="127.0.0.1", is_root=True).url.startswith("http://127.0.0.1")
+    with pytest.raises(HubError, match="--roster: .*needs root"):
+        _settings(tmp_path, roster=roster, is_root=False)
+
+
+@pytest.mark.skipif(not IS_ROOT, reason="the hub checks existing accounts as root")
+def test_a_roster_naming_a_system_account_is_refused_and_changes_nothing(tmp_path):
+    roster = tmp_path / "roster.txt"
+    roster.write_text("l12ada\nbin\n")
+    before = os.stat("/usr/bin")
+    hub = [sys.executable, "-m", "lecture12.cli", "hub", f"--state={tmp_path / 'state'}"]
+    environment = {**os.environ, "PYTHONPATH": str(ROOT)}
+    try:
+        done = subprocess.run(
+            [*hub, f"--roster={roster}", f"--port={launch.free_port()}", f"--home-root={tmp_path / 'homes'}"]
+            + [f"--python={sys.executable}"],
+            capture_output=True,
+            text=True,
+            env=environment,
+            timeout=60,
+        )
+    finally:  # whatever a broken hub made, it recorded: remove it
+        subprocess.run([*hub, "--remove-users"], env=environment, capture_output=True, timeout=60)
+    assert done.returncode != 0
+    assert "--roster: 'bin' is already an account on this machine" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
+    after = os.stat("/usr/bin")
+    assert (after.st_uid, after.st_gid, after.st_mode) == (before.st_uid, before.st_gid, before.st_mode)
+    with pytest.raises(KeyError):
+        pwd.getpwnam("l12ada")  # refused before anything was made
+    assert not (tmp_path / "homes").exists()
+
+
+def test_the_default_limits_scale_with_the_class_and_are_in_the_help():
+    from lecture12.hub.limits import default_limits
+
+    small, large = default_limits(2), default_limits(40)
+    assert large[0] < small[0] and large[0] >= 512 << 20 and small[0] <= 4 << 30
+    assert small[1] >= 0.5 and large[2] <= small[2]
+    done = subprocess.run(
+        [sys.executable, "-m", "lecture12.cli", "hub", "--help"], capture_output=True, text=True, check=True
+    )
+    for option in ("--memory-limit", "--cpu-limit", "--tasks-limit"):
+        assert option in done.stdout
+    assert f"{default_limits(10)[0] / 2**30:.1f}G for 10 students" in done.stdout
 
 
 def test_a_taken_port_gets_a_clear_message(tmp_path):
@@ -183,11 +261,41 @@ def test_an_idle_server_is_culled():  # runs before the class hub below (same de
         assert "idle-culler" in small.hub_log() and "Culling server" in small.hub_log()
 
 
+@needs_class
+def test_a_roster_logs_in_only_with_each_students_own_secret_over_https():
+    """The hub makes the roster's accounts with a first secret each (PAM); its proxy speaks only TLS."""
+    names = ["l12ada", "l12alan"]
+    with hub_helpers.Hub(roster=names, tls=True) as running:
+        listing = running.secrets_file.stat()
+        assert (listing.st_uid, stat.S_IMODE(listing.st_mode)) == (0, 0o600)  # for the instructor only
+        assert sorted(running.secrets) == names and len(set(running.secrets.values())) == 2
+        ada, alan = (running.secrets[name] for name in names)
+        with pytest.raises(OSError):  # no plain-text http on the class's port (the TLS end hangs up)
+            urllib.request.urlopen(f"http://127.0.0.1:{running.port}/hub/login", timeout=10)
+
+        def refused(name, password):
+            _, url, _, status = running.login(name, password, then="/hub/home")
+            return status == 403 and "/hub/login" in url
+
+        # a classmate knows the name, not the secret (each refusal costs 3 s: PAM's pam_faildelay)
+        for attempt in ("", alan):
+            assert refused("l12ada", attempt), attempt
+        _, url, _, status = running.login("l12ada", ada, then="/hub/home")  # her own first login
+        assert status == 200 and url == f"{running.url}/hub/home"
+        for attempt in (alan, ada + "x"):  # and after it, still no way in without her secret
+            assert refused("l12ada", attempt), attempt
+        assert refused("l12alan", ada)
+
+
 @pytest.fixture(scope="module")
 def hub():
     if IS_ROOT and not hub_helpers.hub_env_ready() and os.environ.get("CI") == "true":
         pytest.fail("`make hub-env` has not been run")
     extra = ["--singleuser-arg=--LabApp.expose_app_in_browser=True"]
+    extra += [
+        "--memory-limit=1G",
+        "--tasks-limit=256",
+    ]  # for the noisy neighbour (and the box's default CPUs)
     with hub_helpers.Hub(2, cull_idle=3600, extra=extra) as running:
         yield running
 
@@ -288,13 +396,137 @@ def test_one_students_kernel_cannot_touch_anothers_home(hub):
             await kernel.close()
 
     results = asyncio.run(attempts())
-    # the student's server sent on that websocket without Nagle's delay (lecture12_wire reads the option)
+    # the student's server sent on that websocket without Nagle's delay (lecture12.wire reads the option)
     assert re.search(r"lecture12: kernel \S+ websocket TCP_NODELAY=1", hub.hub_log()), hub.hub_log()[-2000:]
     assert results["whoami"]["stdout"].strip() == str(pwd.getpwnam("student1").pw_uid)
     for label in ("list", "read", "write"):
         assert results[label]["status"] == "error", label
         assert results[label]["error"].startswith("PermissionError"), results[label]
     assert not (other / "planted.txt").exists()
+
+
+_BUSY = "import time\nend = time.time() + 300\nwhile time.time() < end:\n    pass\n"
+NOISE = {
+    # a busy loop per core, each in a session of its own with an empty environment: nothing but the
+    # student's cgroups still knows they are the student's once the kernel is gone
+    "spin": (
+        "import os, subprocess, sys\n"
+        f"spin = [subprocess.Popen([sys.executable, '-c', {_BUSY!r}, 'lecture12-noisy'], env={{}}, "
+        "start_new_session=True, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, "
+        "stderr=subprocess.DEVNULL) for _ in range(os.cpu_count())]\n"
+        "print(' '.join(str(p.pid) for p in spin))"
+    ),
+    # a fork bomb, bounded at 2000 children (each sleeps, then is killed)
+    "fork": (
+        "import os, time\n"
+        "children = []\n"
+        "try:\n"
+        "    for _ in range(2000):\n"
+        "        pid = os.fork()\n"
+        "        if pid == 0:\n"
+        "            time.sleep(60)\n"
+        "            os._exit(0)\n"
+        "        children.append(pid)\n"
+        "finally:\n"
+        "    print(len(children), 'children')\n"
+        "    for pid in children:\n"
+        "        os.kill(pid, 9)\n"
+        "        os.waitpid(pid, 0)\n"
+    ),
+    # twice the memory limit, written (np.ones touches every page): within the box's RAM, past the limit
+    "memory": "import numpy as np\nblock = np.ones((2 << 30) // 8)\nprint(block.nbytes)",
+}
+
+
+async def _run_until_reply_or_death(kernel, code: str, timeout: float = 120.0) -> dict:
+    """Run ``code``: ``{'state', 'error', 'stdout'}``, state 'replied', or 'restarting'/'dead' if it died."""
+    request = kernel.execute_message(code)
+    await kernel.send(request)
+    msg_id, stdout, error = request["header"]["msg_id"], [], None
+    deadline = time.monotonic() + timeout
+    while True:
+        message = await kernel.receive(max(1.0, deadline - time.monotonic()))
+        kind, content = message["header"]["msg_type"], message["content"]
+        if kind == "status" and content["execution_state"] in ("restarting", "dead"):
+            return {"state": content["execution_state"], "error": error, "stdout": "".join(stdout)}
+        if (message.get("parent_header") or {}).get("msg_id") != msg_id:
+            continue
+        if kind == "stream":
+            stdout.append(content["text"])
+        elif kind == "error":
+            error = f"{content['ename']}: {content['evalue']}"
+        elif kind == "execute_reply":
+            return {"state": "replied", "error": error, "stdout": "".join(stdout)}
+
+
+def _swapped_pages() -> int:
+    fields = dict(line.split() for line in Path("/proc/vmstat").read_text().splitlines())
+    return int(fields["pswpout"]) + int(fields["pswpin"])
+
+
+@needs_class
+def test_a_noisy_neighbour_cannot_take_the_machine(hub):
+    """Student 1 allocates past the limit, spins every core and forks; student 2's slider keeps its pace."""
+    hub.start_server("student1")
+    hub.start_server("student2")
+    tokens = {name: hub.user_token(name) for name in hub.names}
+    swap_total = next(
+        int(line.split()[1]) for line in Path("/proc/meminfo").read_text().splitlines() if "SwapTotal" in line
+    )
+
+    async def scene():
+        noisy = await hub_helpers.Kernel.start(hub, "student1", tokens["student1"])
+        quiet = await hub_helpers.Kernel.start(hub, "student2", tokens["student2"])
+        try:
+            slider, image, state = await hub_helpers.open_demo(quiet)
+            # each value new and off the slider's grid: no frame of it is cached or rendered ahead, so every
+            # round trip, alone or crowded, is a full update and render in the kernel
+            low, high = state["min"], state["max"]
+            values = [round(low + (high - low) * ((0.5 + i * 0.6180339887) % 1), 9) for i in range(40)]
+            await hub_helpers.slider_round_trip(quiet, slider, image, values[0])  # warm
+            alone = [await hub_helpers.slider_round_trip(quiet, slider, image, v) for v in values[1:11]]
+            swapped = _swapped_pages()
+            spin = await noisy.execute(NOISE["spin"])
+            spinners = [int(pid) for pid in spin["stdout"].split()]
+
+            async def neighbour():
+                fork = await _run_until_reply_or_death(noisy, NOISE["fork"])
+                memory = await _run_until_reply_or_death(noisy, NOISE["memory"])
+                return fork, memory
+
+            noise = asyncio.ensure_future(neighbour())
+            crowded = []
+            for value in values[11:]:
+                crowded.append(await hub_helpers.slider_round_trip(quiet, slider, image, value))
+                if noise.done() and len(crowded) >= 10:
+                    break
+            fork, memory = await asyncio.wait_for(noise, 180)
+            survived = await quiet.execute("print('still here')")
+            return alone, crowded, fork, memory, spinners, survived, _swapped_pages() - swapped
+        finally:
+            await quiet.close()
+            await noisy.close()
+
+    alone, crowded, fork, memory, spinners, survived, swapped = asyncio.run(scene())
+    quiet_ms, crowded_ms = 1000 * statistics.median(alone), 1000 * statistics.median(crowded)
+    print(
+        f"slider round trip: {quiet_ms:.0f} ms alone, {crowded_ms:.0f} ms beside the noise; "
+        f"SwapTotal {swap_total} kB"
+    )
+    # the fork bomb is refused in the student's notebook: fork fails once they hold --tasks-limit threads
+    assert fork["state"] == "replied" and (fork["error"] or "").startswith("BlockingIOError"), fork
+    assert 0 < int(fork["stdout"].split()[0]) < 256, fork
+    # past the memory limit the kernel is killed; the server tells the notebook ("Kernel Restarting")
+    assert memory["state"] in ("restarting", "dead"), memory
+    assert "KernelRestarter: restarting kernel" in hub.hub_log()
+    # the other student's kernel lives on, at its own pace
+    assert survived["stdout"] == "still here\n"
+    assert crowded_ms <= 2 * quiet_ms, (alone, crowded)
+    assert swapped == 0  # no page went to swap (SwapTotal is printed: 0 means the box has none)
+    owner = pwd.getpwnam("student1").pw_uid
+    running = [pid for pid in spinners if Path(f"/proc/{pid}").exists()]
+    assert running and all(Path(f"/proc/{pid}").stat().st_uid == owner for pid in running)
+    # ...and they outlive the kernel; test_ctrl_c... below checks that they do not outlive the hub
 
 
 @needs_class
@@ -420,9 +652,18 @@ def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
         "ipykernel_launcher",
     ):
         assert part in commands, f"{part} should be running before the stop"
+    noisy = [pid for pid, command in before.items() if "lecture12-noisy" in command]  # from the test above
+    groups = [
+        *Path("/sys/fs/cgroup").glob(f"*/lecture12-hub-{hub.port}/student1"),  # v1: one per controller
+        *Path("/sys/fs/cgroup").glob(f"lecture12-hub-{hub.port}/student1"),  # v2
+    ]
+    assert groups, "student1's server should run in cgroups of its own"
     status = hub.stop()
     assert status == 0, hub.stderr_path.read_text()
+    if noisy:  # no marker in their environment, not in the server's session: only their cgroups hold them
+        assert "processes left in the students' cgroups" in hub.stdout_path.read_text()
     assert "outlived the hub" not in hub.stderr_path.read_text()  # JupyterHub stopped them itself
     assert hub_helpers.still_running(before, uids) == []
+    assert not any(group.parent.exists() for group in groups)  # the hub removed the students' cgroups
     with pytest.raises(urllib.error.URLError):
         urllib.request.urlopen(hub.url, timeout=5)

@@ -36,7 +36,7 @@ def test_a_wheel_ships_the_student_edition_and_its_instructor_commands_ask_for_t
     with zipfile.ZipFile(wheel) as archive:
         names = archive.namelist()
         shipped = sorted(Path(n).name for n in names if n.startswith("lecture12/student_edition/"))
-        wire = "lecture12_wire/__init__.py" in names  # every student server's websocket class
+        wire = "lecture12/wire.py" in names  # every student server's websocket class
         notebooks = [n for n in names if n.endswith(".ipynb")]
         with_solutions = [n for n in notebooks if b"BEGIN SOLUTION" in archive.read(n)]
     assert shipped == NOTEBOOKS
