@@ -658,6 +658,12 @@ def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
         *Path("/sys/fs/cgroup").glob(f"lecture12-hub-{hub.port}/student1"),  # v2
     ]
     assert groups, "student1's server should run in cgroups of its own"
+    # the class's parent group weighs as its two students, not as one process against the hub and proxy
+    weights = {group.parent / "cpu.shares": 2 * 1024 for group in groups} | {
+        group.parent / "cpu.weight": 2 * 100 for group in groups
+    }
+    found = {path: int(path.read_text()) for path in weights if path.exists()}
+    assert found and all(found[path] == weights[path] for path in found), found
     status = hub.stop()
     assert status == 0, hub.stderr_path.read_text()
     if noisy:  # no marker in their environment, not in the server's session: only their cgroups hold them

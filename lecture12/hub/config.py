@@ -114,7 +114,7 @@ def render_config(
         lines.append("from lecture12.hub.limits import Limits, limited_spawner")
         lines.append(
             f"limits = Limits(memory={limits.memory!r}, cpus={limits.cpus!r}, tasks={limits.tasks!r}, "
-            f"group={limits.group!r})"
+            f"group={limits.group!r}, class_size={limits.class_size!r})"
         )
         lines.append("c.JupyterHub.spawner_class = limited_spawner(limits)")
         lines.append(

@@ -265,6 +265,7 @@ def settings_from(
             cpus=cpus if cpu_limit is None else cpu_limit,
             tasks=tasks if tasks_limit is None else tasks_limit,
             group=f"lecture12-hub-{port}",
+            class_size=len(learners),
         )
         try:
             limits.check()

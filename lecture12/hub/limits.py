@@ -83,6 +83,11 @@ class Limits:
         Threads and processes a student may hold at once.
     group : str
         The folder, under each hierarchy, of this hub's groups (one per student inside it).
+    class_size : int
+        The number of students. The class's parent group weighs as much as this many processes at the
+        top of the hierarchy: with the default weight, the whole class would count as one process against
+        the hub, the proxy and everything else on the machine, and starve when they are busy (a login
+        storm).
     root : Path
         Where the cgroup hierarchies are mounted.
     """
@@ -91,6 +96,7 @@ class Limits:
     cpus: float
     tasks: int
     group: str = "lecture12-hub"
+    class_size: int = 1
     root: Path = CGROUP_ROOT
 
     def check(self) -> None:
@@ -121,6 +127,7 @@ class Limits:
             parent.mkdir(exist_ok=True)
             for folder in (self.root, parent):
                 (folder / "cgroup.subtree_control").write_text("+memory +cpu +pids")
+            _write(parent / "cpu.weight", min(10_000, 100 * max(1, self.class_size)))
             folder = parent / name
             folder.mkdir(exist_ok=True)
             _write(folder / "memory.max", self.memory)
@@ -131,6 +138,7 @@ class Limits:
         memory, cpu, pids = self.folders(name)
         for folder in (memory, cpu, pids):
             folder.mkdir(parents=True, exist_ok=True)
+        _write(cpu.parent / "cpu.shares", min(262_144, 1024 * max(1, self.class_size)))
         _write(memory / "memory.limit_in_bytes", self.memory)
         _write(memory / "memory.memsw.limit_in_bytes", self.memory, optional=True)  # RAM + swap: no swap
         _write(memory / "memory.swappiness", 0, optional=True)
