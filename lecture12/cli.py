@@ -141,6 +141,22 @@ def _grade(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    from lecture12 import report
+
+    try:
+        page = report.build_report(
+            args.graded_out,
+            out=args.out,
+            collection=args.collection,
+            quiz_records=args.quiz_records,
+        )
+    except report.ReportError as error:
+        raise SystemExit(f"lecture12 report: {error}") from None
+    print(f"wrote {page} (and canvas.csv, moodle.csv beside it)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``lecture12`` argument parser, one subcommand per job."""
     parser = argparse.ArgumentParser(
@@ -238,6 +254,28 @@ def build_parser() -> argparse.ArgumentParser:
     grade.add_argument("--memory", type=_size, default=1 << 30, help="memory per exercise (default 1G)")
     grade.add_argument("--jobs", type=int, help="students graded at once (default: the CPUs)")
     grade.set_defaults(func=_grade)
+
+    report = sub.add_parser(
+        "report",
+        help="the class report of a graded class (report.html) and its Canvas and Moodle exports",
+    )
+    report.add_argument("graded_out", metavar="GRADED_OUT", help="the folder `lecture12 grade --out` wrote")
+    report.add_argument(
+        "--out", metavar="DIR", help="where report.html and the exports go (default GRADED_OUT)"
+    )
+    report.add_argument(
+        "--collection",
+        metavar="DIR",
+        help="the folder `lecture12 collect` wrote: late work, and each student's quiz-records.jsonl",
+    )
+    report.add_argument(
+        "--quiz-records",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="the hub's own quiz records, JSON Lines (repeatable); a bad line is an error",
+    )
+    report.set_defaults(func=_report)
     return parser
 
 

@@ -16,7 +16,17 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 from numpy.typing import ArrayLike
 
-__all__ = ["new_figure", "png_bytes", "complex_plane", "COLORS", "SMALL_FONT"]
+__all__ = [
+    "new_figure",
+    "png_bytes",
+    "complex_plane",
+    "COLORS",
+    "SMALL_FONT",
+    "STATUS_STYLE",
+    "rate_bars",
+    "score_distribution",
+    "status_counts",
+]
 
 #: The course's colours. The series colours (state, second, input, unstable, marginal, reference) are at
 #: least 12 apart in CIEDE2000 from each other under normal vision and simulated deuteranopia, protanopia
@@ -165,3 +175,92 @@ def pole_markers(ax, *, color: str, hollow: bool = False, label: str | None = No
             [], [], s=size * 1.6, facecolors="none", edgecolors=color, lw=1.2, label=label, zorder=3
         )
     return ax.scatter([], [], s=size, color=color, label=label, zorder=4)
+
+
+# --- the class report (lecture12 report) ---------------------------------------------------------------
+
+#: how the class report draws each grading status: a series colour, and a hatch where two share one
+STATUS_STYLE = {
+    "passed": (COLORS["input"], ""),
+    "failed": (COLORS["second"], ""),
+    "error": (COLORS["unstable"], ""),
+    "timeout": (COLORS["unstable"], "//"),
+    "tampered": (COLORS["marginal"], ""),
+    "delegated": (COLORS["marginal"], ".."),
+    "not attempted": (COLORS["reference"], ""),
+    "missing": (COLORS["reference"], "xx"),
+    "late": (COLORS["state"], ""),
+}
+
+
+def score_distribution(panels: dict[str, dict[float, int]], maxima: dict[str, float]) -> Figure:
+    """Small multiples, one per chapter: how many students got each score.
+
+    Parameters
+    ----------
+    panels : dict
+        ``panels[title][score] = number of students`` with that chapter score.
+    maxima : dict
+        ``maxima[title]``: the chapter's points possible (the axis runs from 0 to it).
+    """
+    columns = min(5, max(1, len(panels)))
+    rows = -(-len(panels) // columns) or 1
+    figure = new_figure(2.3 * columns, 2.2 * rows)
+    axes = figure.subplots(rows, columns, squeeze=False).ravel()
+    for ax, (title, counts) in zip(axes, panels.items(), strict=False):
+        scores = sorted(counts)
+        ax.bar(scores, [counts[s] for s in scores], width=max(maxima[title], 1) / 12, color=COLORS["state"])
+        ax.set_xlim(-0.1 * max(maxima[title], 1), 1.1 * max(maxima[title], 1))
+        ax.set_title(title, fontsize=SMALL_FONT)
+        ax.set_xlabel("score", fontsize=SMALL_FONT)
+        ax.set_ylabel("students", fontsize=SMALL_FONT)
+        ax.tick_params(labelsize=SMALL_FONT)
+        ax.yaxis.get_major_locator().set_params(integer=True)
+    for ax in axes[len(panels) :]:
+        ax.set_visible(False)
+    return figure
+
+
+def status_counts(labels: list[str], counts: list[dict[str, int]], statuses: list[str]) -> Figure:
+    """One horizontal bar per exercise, split into the number of students with each status.
+
+    Parameters
+    ----------
+    labels : list of str
+        The exercises, top to bottom.
+    counts : list of dict
+        ``counts[i][status]``: students of exercise ``i`` with that status.
+    statuses : list of str
+        The statuses to draw, in legend order (keys of :data:`STATUS_STYLE`).
+    """
+    figure = new_figure(7.6, 0.9 + 0.34 * len(labels))
+    ax = figure.subplots()
+    rows = np.arange(len(labels))
+    left = np.zeros(len(labels))
+    for status in statuses:
+        widths = np.array([float(c.get(status, 0)) for c in counts])
+        color, hatch = STATUS_STYLE.get(status, (COLORS["target"], "++"))
+        ax.barh(rows, widths, left=left, color=color, hatch=hatch, edgecolor="white", label=status)
+        left += widths
+    ax.set_yticks(rows, labels, fontsize=SMALL_FONT)
+    ax.invert_yaxis()
+    ax.set_xlabel("students", fontsize=SMALL_FONT)
+    ax.tick_params(labelsize=SMALL_FONT)
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    figure.canvas.draw()
+    legend_above(ax)
+    return figure
+
+
+def rate_bars(labels: list[str], rates: list[float]) -> Figure:
+    """One horizontal bar per quiz question: the fraction of students right on their first try."""
+    figure = new_figure(7.6, 0.9 + 0.3 * len(labels))
+    ax = figure.subplots()
+    rows = np.arange(len(labels))
+    ax.barh(rows, [100 * r for r in rates], color=COLORS["state"])
+    ax.set_yticks(rows, labels, fontsize=SMALL_FONT)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 100)
+    ax.set_xlabel("right on the first try [%]", fontsize=SMALL_FONT)
+    ax.tick_params(labelsize=SMALL_FONT)
+    return figure

@@ -26,7 +26,7 @@ DEVELOPERS = ROOT / "DEVELOPERS.md"
 #: a higher one's. A component that does not exist (yet) is fine; a module of no layer is an error.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("cli",),
-    ("slides", "editions", "grade", "hub"),
+    ("slides", "editions", "grade", "hub", "report"),
     ("chapter",),
     ("widgets", "checks", "quiz"),
     ("plots", "_quizbank"),

@@ -1,0 +1,357 @@
+"""What the class report is computed from: ``grades.csv``, the collection's manifest and the quiz records.
+
+Everything here is plain data read and checked once; the page (:mod:`lecture12.report._page`) and the
+exports (:mod:`lecture12.report.exports`) only format it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+from lecture12 import _quizbank
+from lecture12.grade import COLUMNS, STATUSES
+
+__all__ = [
+    "QUIZ_FILE",
+    "ClassData",
+    "GradeRow",
+    "QuizRecord",
+    "ReportError",
+    "load_class",
+    "parse_quiz_records",
+    "read_grades",
+]
+
+#: the file in a student's course folder (and so in the collected snapshot) that holds their quiz records
+QUIZ_FILE = "quiz-records.jsonl"
+#: the extra status the report counts from the collection's manifest (a late snapshot was graded)
+LATE = "late"
+_RECORD_FIELDS = {
+    "student": str,
+    "chapter": int,
+    "question": int,
+    "choice": int,
+    "correct": bool,
+    "first": bool,
+}
+_TIME = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}(\.\d+)?Z$")
+_CHAPTER = re.compile(r"^(\d{2})_")
+
+
+class ReportError(ValueError):
+    """The report cannot be made: a missing or malformed ``grades.csv``, manifest or quiz record."""
+
+
+@dataclass(frozen=True)
+class GradeRow:
+    """One line of ``grades.csv`` (see :data:`lecture12.grade.COLUMNS`)."""
+
+    student: str
+    notebook: str
+    exercise: str
+    score: float
+    max_score: float
+    status: str
+    feedback: str
+
+
+@dataclass(frozen=True)
+class QuizRecord:
+    """One answer a student gave to a quiz question.
+
+    Attributes
+    ----------
+    student : str
+        Who answered.
+    chapter : int
+        The chapter, 0 to 9.
+    question : int
+        0-based index into the chapter file's ``questions``.
+    choice : int
+        0-based index into that question's ``choices``, in file order.
+    correct : bool
+        Whether the choice is the right one (as the quiz widget judged it).
+    first : bool
+        Whether this was the student's first answer to the question.
+    time : str
+        When, in UTC (ISO 8601 with ``Z``).
+    """
+
+    student: str
+    chapter: int
+    question: int
+    choice: int
+    correct: bool
+    first: bool
+    time: str
+
+
+@dataclass
+class ClassData:
+    """A graded class: the gradebook rows, who was late, the quiz records, and what was skipped.
+
+    Attributes
+    ----------
+    rows : list of GradeRow
+        ``grades.csv`` in file order.
+    late : dict
+        ``late[student]`` is the set of notebook names whose graded copy came from a late snapshot.
+    quiz : list of QuizRecord
+        Every accepted quiz record.
+    problems : list of str
+        Inputs that were skipped, each naming the file and line.
+    """
+
+    rows: list[GradeRow]
+    late: dict[str, set[str]] = field(default_factory=dict)
+    quiz: list[QuizRecord] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def students(self) -> list[str]:
+        """Every student in the gradebook, sorted."""
+        return sorted({row.student for row in self.rows})
+
+    @property
+    def notebooks(self) -> list[str]:
+        """Every notebook in the gradebook, sorted (chapter order)."""
+        return sorted({row.notebook for row in self.rows})
+
+    def exercises(self) -> list[tuple[str, str]]:
+        """Every ``(notebook, exercise)`` in the gradebook's order."""
+        return list(dict.fromkeys((row.notebook, row.exercise) for row in self.rows))
+
+    def status_counts(self) -> dict[tuple[str, str], Counter]:
+        """Per exercise, the number of students with each status, plus ``late`` from the manifest."""
+        counts: dict[tuple[str, str], Counter] = {key: Counter() for key in self.exercises()}
+        for row in self.rows:
+            counts[row.notebook, row.exercise][row.status] += 1
+            if row.notebook in self.late.get(row.student, ()):
+                counts[row.notebook, row.exercise][LATE] += 1
+        return counts
+
+    def statuses(self) -> list[str]:
+        """Return the statuses that occur, in :data:`lecture12.grade.STATUSES` order, ``late`` last."""
+        seen = {status for counter in self.status_counts().values() for status in counter}
+        return [status for status in (*STATUSES, LATE) if status in seen]
+
+    def chapter_scores(self) -> dict[str, dict[str, tuple[float, float]]]:
+        """``scores[notebook][student] = (score, max_score)``, summed over the notebook's exercises."""
+        scores: dict[str, dict[str, list[float]]] = defaultdict(dict)
+        for row in self.rows:
+            got = scores[row.notebook].setdefault(row.student, [0.0, 0.0])
+            got[0] += row.score
+            got[1] += row.max_score
+        return {nb: {s: (v[0], v[1]) for s, v in sorted(own.items())} for nb, own in sorted(scores.items())}
+
+    def messages(self, *, top: int = 3) -> dict[tuple[str, str], list[tuple[str, int]]]:
+        """Per exercise, the checker messages of the students who did not pass, most common first."""
+        found: dict[tuple[str, str], Counter] = {key: Counter() for key in self.exercises()}
+        for row in self.rows:
+            if row.status != "passed" and row.feedback:
+                found[row.notebook, row.exercise][row.feedback] += 1
+        return {
+            key: sorted(counter.items(), key=lambda item: (-item[1], item[0]))[:top]
+            for key, counter in found.items()
+        }
+
+    def not_attempted(self) -> dict[str, list[str]]:
+        """Per notebook, the students with no exercise attempted there (all ``not attempted``/``missing``)."""
+        statuses: dict[tuple[str, str], set[str]] = defaultdict(set)
+        for row in self.rows:
+            statuses[row.notebook, row.student].add(row.status)
+        out: dict[str, list[str]] = {notebook: [] for notebook in self.notebooks}
+        for (notebook, student), seen in sorted(statuses.items()):
+            if seen <= {"not attempted", "missing"}:
+                out[notebook].append(student)
+        return out
+
+
+def read_grades(path) -> list[GradeRow]:
+    """Read ``grades.csv`` as ``lecture12 grade`` writes it; a bad line is a :class:`ReportError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise ReportError(
+            f"GRADED_OUT: {path} is missing (run `lecture12 grade SUBMISSIONS --out DIR` first)"
+        )
+    rows = []
+    with open(path, newline="", encoding="utf-8") as handle:
+        reader = csv.reader(handle)
+        header = next(reader, None)
+        if header is None or tuple(header) != COLUMNS:
+            raise ReportError(f"{path}: line 1 must be the header {','.join(COLUMNS)}, got {header!r}")
+        for number, values in enumerate(reader, start=2):
+            if len(values) != len(COLUMNS):
+                raise ReportError(f"{path}: line {number} has {len(values)} fields, expected {len(COLUMNS)}")
+            data = dict(zip(COLUMNS, values, strict=True))
+            try:
+                score, max_score = float(data["score"]), float(data["max_score"])
+            except ValueError:
+                raise ReportError(f"{path}: line {number}: score/max_score must be numbers") from None
+            if data["status"] not in STATUSES:
+                raise ReportError(
+                    f"{path}: line {number}: status {data['status']!r} is not one of {', '.join(STATUSES)}"
+                )
+            rows.append(GradeRow(**{**data, "score": score, "max_score": max_score}))
+    return rows
+
+
+def _check_record(data, source: str) -> QuizRecord:
+    if not isinstance(data, dict):
+        raise ValueError(f"expected a JSON object, got {type(data).__name__}")
+    expected = {**_RECORD_FIELDS, "time": str}
+    missing = [name for name in expected if name not in data]
+    if missing:
+        raise ValueError(f"missing field {missing[0]!r}")
+    unknown = sorted(set(data) - set(expected))
+    if unknown:
+        raise ValueError(f"unknown field {unknown[0]!r}")
+    for name, kind in expected.items():
+        value = data[name]
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ValueError(f"field {name!r} must be an integer, got {value!r}")
+        if not isinstance(value, kind):
+            raise ValueError(f"field {name!r} must be {kind.__name__}, got {value!r}")
+    if not _TIME.match(data["time"]):
+        raise ValueError(f"field 'time' must be UTC ISO 8601 ending in Z, got {data['time']!r}")
+    try:
+        datetime.fromisoformat(data["time"].replace("Z", "+00:00"))
+    except ValueError:
+        raise ValueError(f"field 'time' is not a real date and time: {data['time']!r}") from None
+    if data["chapter"] not in _quizbank.CHAPTERS:
+        raise ValueError(f"field 'chapter' must be 0..9, got {data['chapter']}")
+    questions = _file_questions(data["chapter"])
+    if not 0 <= data["question"] < len(questions):
+        raise ValueError(
+            f"field 'question' must be 0..{len(questions) - 1} for chapter {data['chapter']}, "
+            f"got {data['question']}"
+        )
+    if not 0 <= data["choice"] < _quizbank.N_CHOICES:
+        raise ValueError(f"field 'choice' must be 0..{_quizbank.N_CHOICES - 1}, got {data['choice']}")
+    right = questions[data["question"]]["answer"]
+    if data["correct"] != (data["choice"] == right):
+        raise ValueError(
+            f"field 'correct' is {data['correct']} but choice {data['choice']} is "
+            f"{'not ' * (data['choice'] != right)}the answer"
+        )
+    return QuizRecord(**data)
+
+
+_QUESTIONS: dict[int, list[dict]] = {}
+
+
+def _file_questions(chapter: int) -> list[dict]:
+    """Return the chapter's questions in file order (the quiz bank validates the file first)."""
+    if chapter not in _QUESTIONS:
+        _quizbank.load(chapter)  # validates the file
+        path = _quizbank.QUIZ_DIR / f"chapter_{chapter:02d}.json"
+        _QUESTIONS[chapter] = json.loads(path.read_text(encoding="utf-8"))["questions"]
+    return _QUESTIONS[chapter]
+
+
+def file_question(chapter: int, question: int) -> dict:
+    """One question of a chapter's quiz file, choices in file order: ``question``, ``choices``, ``answer``."""
+    return _file_questions(chapter)[question]
+
+
+def parse_quiz_records(text: str, source: str, *, student: str | None = None):
+    """Check every line of a quiz-records file; return ``(records, problems)``.
+
+    Parameters
+    ----------
+    text : str
+        The file's content, one JSON object a line (blank lines are skipped).
+    source : str
+        The file's name, for the messages.
+    student : str, optional
+        When the file comes from a student's own folder: the only student its records may name.
+
+    Returns
+    -------
+    records : list of QuizRecord
+    problems : list of str
+        One message per bad line, naming ``source``, the line number and what is wrong.
+    """
+    records, problems = [], []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            record = _check_record(json.loads(line), source)
+            if student is not None and record.student != student:
+                raise ValueError(f"names student {record.student!r} in {student!r}'s own folder")
+        except json.JSONDecodeError as error:
+            problems.append(f"{source}: line {number}: not JSON ({error.msg})")
+        except ValueError as error:
+            problems.append(f"{source}: line {number}: {error}")
+        else:
+            records.append(record)
+    return records, problems
+
+
+def _read_manifest(collection: Path) -> dict:
+    path = collection / "manifest.json"
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ReportError(f"--collection: {path} is missing (made by `lecture12 collect`)") from None
+    except json.JSONDecodeError as error:
+        raise ReportError(f"--collection: {path} is not JSON: {error}") from None
+
+
+def load_class(graded_out, *, collection=None, quiz_records=()) -> ClassData:
+    """Read a graded class for the report.
+
+    Parameters
+    ----------
+    graded_out : path
+        The folder ``lecture12 grade`` wrote (``grades.csv``).
+    collection : path, optional
+        The folder ``lecture12 collect`` wrote: its manifest says who was late, and each student's
+        snapshot may hold a ``quiz-records.jsonl``.
+    quiz_records : iterable of path
+        Quiz-record files kept by the hub (trusted): a bad line is an error. For a student named in them,
+        the copy in the student's own folder is not read.
+
+    Raises
+    ------
+    ReportError
+        If ``grades.csv`` or the manifest is missing or malformed, or a trusted quiz-record line is bad.
+    """
+    data = ClassData(read_grades(Path(graded_out) / "grades.csv"))
+    trusted_students: set[str] = set()
+    for path in quiz_records:
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as error:
+            raise ReportError(f"--quiz-records: cannot read {path}: {error.strerror}") from None
+        records, problems = parse_quiz_records(text, str(path))
+        if problems:
+            raise ReportError(f"--quiz-records: {problems[0]}")
+        data.quiz += records
+        trusted_students |= {record.student for record in records}
+    if collection is not None:
+        collection = Path(collection)
+        manifest = _read_manifest(collection)
+        for student, entry in sorted(manifest.get("students", {}).items()):
+            late = {Path(name).name for name in entry.get("late", ()) if name.endswith(".ipynb")}
+            if late:
+                data.late[student] = late
+            folder = entry.get("graded_folder")
+            if student in trusted_students or not folder:
+                continue
+            path = collection / folder / QUIZ_FILE
+            if path.is_file() and not path.is_symlink():
+                records, problems = parse_quiz_records(
+                    path.read_text(encoding="utf-8", errors="replace"), str(path), student=student
+                )
+                data.quiz += records
+                data.problems += problems
+    return data
