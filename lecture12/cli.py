@@ -117,9 +117,7 @@ def _size(text: str) -> int:
             return int(float(text[:-1]) * units[text[-1].upper()])
         return int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--memory: expected a size such as 1G or 512M, got {text!r}"
-        ) from None
+        raise argparse.ArgumentTypeError(f"expected a size such as 1G or 512M, got {text!r}") from None
 
 
 def _grade(args: argparse.Namespace) -> int:
@@ -139,6 +137,33 @@ def _grade(args: argparse.Namespace) -> int:
         raise SystemExit(f"lecture12 grade: {error}") from None
     print(f"wrote {Path(args.out) / 'grades.csv'} ({len(rows)} rows)")
     return 0
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from lecture12.hub import collect, launch
+
+    try:
+        deadline = collect.parse_time(args.deadline, "--deadline") if args.deadline else None
+        late_until = collect.parse_time(args.late_until, "--late-until") if args.late_until else None
+        if args.student:
+            students = [collect.Student.of(name) for name in args.student]
+        else:
+            state = Path(args.state) if args.state else launch.default_state()
+            students = collect.class_students(state / "hub")
+            if not students:
+                raise collect.CollectError(
+                    f"--state {state}: the hub has created no students (or pass --student)"
+                )
+        manifest = collect.collect(
+            args.out, students, deadline=deadline, late_until=late_until, cap=args.cap, log=print
+        )
+    except collect.CollectError as error:
+        raise SystemExit(f"lecture12 collect: {error}") from None
+    print(
+        f"wrote {Path(args.out) / 'manifest.json'}; "
+        f"grade with: lecture12 grade {Path(args.out) / collect.GRADED} --out GRADED_OUT"
+    )
+    return 0 if manifest else 1
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -254,6 +279,31 @@ def build_parser() -> argparse.ArgumentParser:
     grade.add_argument("--memory", type=_size, default=1 << 30, help="memory per exercise (default 1G)")
     grade.add_argument("--jobs", type=int, help="students graded at once (default: the CPUs)")
     grade.set_defaults(func=_grade)
+
+    collect = sub.add_parser(
+        "collect",
+        help="collect every student's ~/lecture12 at a deadline into OUT (instructor-only) for grading",
+        description=(
+            "Wait for the deadline by this machine's clock, then copy each student's course folder into OUT "
+            "(mode 0700) with a manifest (sha256, size, the time the hub took each file). Links, devices "
+            "and files the student does not own are refused, and listed. With --late-until, a second "
+            "snapshot then; a student whose notebooks changed is graded from it and reported late."
+        ),
+    )
+    collect.add_argument("out", metavar="OUT", help="a new or empty folder")
+    collect.add_argument("--deadline", metavar="ISO", help="e.g. 2026-12-17T14:00Z (default: now)")
+    collect.add_argument("--late-until", metavar="ISO", help="take a late snapshot then (late work allowed)")
+    collect.add_argument("--state", metavar="DIR", help="the hub's state folder (its students)")
+    collect.add_argument(
+        "--student",
+        action="append",
+        metavar="USER",
+        help="collect this Unix user (repeatable; default: the hub's)",
+    )
+    collect.add_argument(
+        "--cap", type=_size, default=50 << 20, help="bytes copied per student at most (default 50M)"
+    )
+    collect.set_defaults(func=_collect)
 
     report = sub.add_parser(
         "report",

@@ -1,0 +1,85 @@
+"""Real Unix users for the collect and return tests, made and removed by the test (needs root).
+
+Run those tests under the hub lock (``flock /tmp/l12-hub.lock .venv/bin/python -m pytest ...``) so two
+sessions never make users at the same time. The homes live under a fresh world-traversable folder in /tmp
+(a student's process must be able to reach its own home), each home mode 0700 like the hub makes them
+(:func:`lecture12.hub.accounts.ensure_user`). Nothing here is a test.
+"""
+
+from __future__ import annotations
+
+import os
+import pwd
+import secrets
+import shutil
+import subprocess
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from lecture12.hub import accounts
+from lecture12.hub.course import COURSE_FOLDER
+
+#: an interpreter every user can run (the checkout's venv may sit in a home others cannot enter)
+SYSTEM_PYTHON = "/usr/bin/python3"
+
+
+def root_or_skip():
+    import pytest
+
+    if os.geteuid() != 0 or not shutil.which("useradd") or not os.access(SYSTEM_PYTHON, os.X_OK):
+        pytest.skip("needs root, useradd and /usr/bin/python3 (real Unix users are made)")
+
+
+@contextmanager
+def class_users(count: int):
+    """Make ``count`` students (``l12t<random>-<i>``) with a course folder each; yield their pwd entries."""
+    base = Path(tempfile.mkdtemp(prefix="l12-users-"))
+    base.chmod(0o755)
+    state = base / "state"
+    state.mkdir(mode=0o700)
+    tag = secrets.token_hex(3)
+    try:
+        entries = []
+        for i in range(count):
+            entry = accounts.ensure_user(f"l12t{tag}-{i}", home_root=base / "home", state_dir=state)
+            entries.append(entry)
+            run_as(entry, f"import os; os.makedirs({COURSE_FOLDER!r})")
+        yield entries
+    finally:
+        accounts.remove_created_users(state)
+        shutil.rmtree(base, ignore_errors=True)
+
+
+def run_as(
+    entry: pwd.struct_passwd, code: str, *, check: bool = True, stdin: str = ""
+) -> subprocess.CompletedProcess:
+    """Run Python ``code`` as the student (uid, gid, no other groups), in their home."""
+    return subprocess.run(
+        [SYSTEM_PYTHON, "-c", code],
+        input=stdin,
+        user=entry.pw_uid,
+        group=entry.pw_gid,
+        extra_groups=[],
+        cwd=entry.pw_dir,
+        env={"HOME": entry.pw_dir, "PATH": "/usr/bin:/bin"},
+        capture_output=True,
+        text=True,
+        check=check,
+        timeout=60,
+    )
+
+
+def write_as(entry: pwd.struct_passwd, relative: str, text: str, *, mtime: float | None = None) -> None:
+    """Write ``~/lecture12/relative`` as the student (and set its mtime, as a student can)."""
+    path = Path(entry.pw_dir) / COURSE_FOLDER / relative
+    code = (
+        f"import os, sys; p = {str(path)!r}; os.makedirs(os.path.dirname(p), exist_ok=True); "
+        "open(p, 'w').write(sys.stdin.read())"
+    )
+    if mtime is not None:
+        code += f"; os.utime(p, ({mtime!r}, {mtime!r}))"
+    run_as(entry, code, stdin=text)
+
+
+__all__ = ["SYSTEM_PYTHON", "class_users", "root_or_skip", "run_as", "write_as"]
