@@ -166,6 +166,19 @@ def _collect(args: argparse.Namespace) -> int:
     return 0 if manifest else 1
 
 
+def _return(args: argparse.Namespace) -> int:
+    from lecture12.hub import handback
+    from lecture12.report import ReportError
+
+    if os.geteuid() != 0:
+        raise SystemExit("lecture12 return: must run as root (it writes as each student)")
+    try:
+        problems = handback.return_feedback(args.graded_out, collection=args.collection, log=print)
+    except (ReportError, OSError, ValueError) as error:
+        raise SystemExit(f"lecture12 return: {error}") from None
+    return 1 if any(problems.values()) else 0
+
+
 def _report(args: argparse.Namespace) -> int:
     from lecture12 import report
 
@@ -304,6 +317,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--cap", type=_size, default=50 << 20, help="bytes copied per student at most (default 50M)"
     )
     collect.set_defaults(func=_collect)
+
+    give = sub.add_parser(
+        "return",
+        help="write each student's feedback into ~/lecture12/feedback/ as that student (mode 0600)",
+    )
+    give.add_argument("graded_out", metavar="GRADED_OUT", help="the folder `lecture12 grade --out` wrote")
+    give.add_argument("--collection", metavar="DIR", help="the folder `lecture12 collect` wrote (late work)")
+    give.set_defaults(func=_return)
 
     report = sub.add_parser(
         "report",

@@ -1,0 +1,101 @@
+"""`lecture12 return GRADED_OUT`: each student's feedback in their own course folder, owned by them, 0600,
+unreadable by another student, and never written through a student's link. Real Unix users are made and
+removed (run under the hub lock, see class_users).
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+import pytest
+from class_users import class_users, root_or_skip, run_as
+
+from lecture12 import cli
+from lecture12.grade import Row, write_reports
+from lecture12.hub.course import COURSE_FOLDER
+from lecture12.hub.handback import return_feedback
+
+MESSAGE = (
+    "off-by-one: positions must have 11 entries (x0 first, then one position after each step) "
+    "for steps = 10, got 10"
+)
+HINT = "each step: u = -kp p - kd v - ki I; record u; then I <- I + p dt"
+
+
+@pytest.fixture(autouse=True)
+def as_root():
+    root_or_skip()
+
+
+def graded_for(names, root: Path) -> Path:
+    rows = []
+    for name in names:
+        rows += [
+            Row(name, "03_pid.ipynb", "pid_loop", 0.0, 2.0, "failed", f"{MESSAGE}\nhint: {HINT}"),
+            Row(name, "05_eigenvalues.ipynb", "closed_loop_matrix", 1.0, 1.0, "passed", "A - B K on 4 cases"),
+            Row(
+                name, "05_eigenvalues.ipynb", "is_exponentially_stable", 0.0, 1.0, "tampered", "patched numpy"
+            ),
+        ]
+    write_reports(root / "graded", rows)
+    return root / "graded"
+
+
+def test_feedback_is_the_students_own_and_no_one_elses(tmp_path):
+    with class_users(2) as (alice, bob):
+        graded = graded_for([alice.pw_name, bob.pw_name], tmp_path)
+        problems = return_feedback(graded, log=lambda _: None)
+        assert problems == {alice.pw_name: [], bob.pw_name: []}
+        path = Path(alice.pw_dir) / COURSE_FOLDER / "feedback" / "03_pid.md"
+        info = path.stat()
+        assert (info.st_uid, info.st_gid, stat.S_IMODE(info.st_mode)) == (alice.pw_uid, alice.pw_gid, 0o600)
+        assert stat.S_IMODE(path.parent.stat().st_mode) == 0o700 and path.parent.stat().st_uid == alice.pw_uid
+        # alice reads it in her own process
+        text = run_as(alice, f"print(open({str(path)!r}).read())").stdout
+        assert "## pid_loop: failed (0 / 2)" in text and "Score: 0 / 2" in text
+        assert MESSAGE in text and f"hint: {HINT}" in text
+        assert "The grader's cases: not all passed (their values are not shown here)." in text
+        other = (Path(alice.pw_dir) / COURSE_FOLDER / "feedback" / "05_eigenvalues.md").read_text()
+        assert "## closed_loop_matrix: passed (1 / 1)" in other and "all passed" in other
+        assert "## is_exponentially_stable: tampered (0 / 1)" in other and "patched numpy" in other
+        # bob's process cannot read it, even with the home made world-traversable
+        os.chmod(alice.pw_dir, 0o711)
+        try:
+            attempt = run_as(
+                bob,
+                f"try:\n    open({str(path)!r}).read()\n"
+                "except PermissionError:\n    print('PermissionError')",
+            )
+        finally:
+            os.chmod(alice.pw_dir, 0o700)
+        assert attempt.stdout.strip() == "PermissionError"
+
+
+def test_a_students_link_cannot_redirect_the_write(tmp_path):
+    with class_users(3) as (mallory, victim, linker):
+        victim_course = Path(victim.pw_dir) / COURSE_FOLDER
+        target = tmp_path / "root-owned.md"
+        target.write_text("root's file\n")
+        # mallory: feedback/ is a link into the victim's course folder
+        run_as(mallory, f"import os; os.symlink({str(victim_course)!r}, {COURSE_FOLDER + '/feedback'!r})")
+        # linker: feedback/03_pid.md is a link to a root-owned file
+        run_as(
+            linker,
+            f"import os; os.mkdir({COURSE_FOLDER + '/feedback'!r}); "
+            f"os.symlink({str(target)!r}, {COURSE_FOLDER + '/feedback/03_pid.md'!r})",
+        )
+        graded = graded_for([mallory.pw_name, linker.pw_name], tmp_path)
+        problems = return_feedback(graded, log=lambda _: None)
+        assert len(problems[mallory.pw_name]) == 1 and "feedback: refused" in problems[mallory.pw_name][0]
+        assert list(victim_course.iterdir()) == []
+        assert problems[linker.pw_name] == ["feedback/03_pid.md: refused (Too many levels of symbolic links)"]
+        assert target.read_text() == "root's file\n"
+        assert (Path(linker.pw_dir) / COURSE_FOLDER / "feedback" / "05_eigenvalues.md").is_file()
+
+
+def test_cli_return_names_an_unknown_student(tmp_path, capsys):
+    graded = graded_for(["no-such-user-l12"], tmp_path)
+    assert cli.main(["return", str(graded)]) == 1
+    assert "no-such-user-l12: student 'no-such-user-l12': no such Unix user" in capsys.readouterr().out
