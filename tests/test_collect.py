@@ -16,9 +16,11 @@ import pytest
 from class_users import class_users, root_or_skip, run_as, write_as
 
 from lecture12 import cli
+from lecture12.grade import Row, write_reports
 from lecture12.grade.inputs import find_submissions
 from lecture12.hub.collect import GRADED, CollectError, Student, collect
 from lecture12.hub.course import COURSE_FOLDER
+from lecture12.report import load_class
 
 pytestmark = pytest.mark.usefixtures("as_root")
 NOTEBOOK = '{"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5, "version": %d}'
@@ -121,6 +123,10 @@ def test_a_change_after_the_deadline_with_the_mtime_set_back_is_late_not_on_time
     with class_users(2) as (late, punctual):
         write_as(late, "03_pid.ipynb", NOTEBOOK % 1)
         write_as(punctual, "03_pid.ipynb", NOTEBOOK % 7)
+        record = dict(student=punctual.pw_name, chapter=3, question=0, choice=3, correct=True, first=True)
+        write_as(
+            punctual, "quiz-records.jsonl", json.dumps({**record, "time": "2026-12-17T10:00:00Z"}) + "\n"
+        )
         before = (Path(late.pw_dir) / COURSE_FOLDER / "03_pid.ipynb").stat().st_mtime
         now = datetime.now(timezone.utc)
         deadline, late_until = now + timedelta(seconds=3), now + timedelta(seconds=6)
@@ -154,6 +160,13 @@ def test_a_change_after_the_deadline_with_the_mtime_set_back_is_late_not_on_time
         on_time = manifest["students"][punctual.pw_name]
         assert on_time["late"] == [] and on_time["graded_from"] == "on-time"
         assert (out / GRADED / punctual.pw_name / "03_pid.ipynb").read_text() == NOTEBOOK % 7
+
+        # the class report reads who was late, and the quiz records, from this collection
+        rows = [Row(s.name, "03_pid.ipynb", "pid_loop", 2.0, 2.0, "passed", "ok") for s in students]
+        write_reports(tmp_path / "graded", rows)
+        data = load_class(tmp_path / "graded", collection=out)
+        assert data.late == {late.pw_name: {"03_pid.ipynb"}}
+        assert [(r.student, r.choice) for r in data.quiz] == [(punctual.pw_name, 3)]
 
         # a collection that runs only now, for that deadline, knows the file changed after it (ctime)
         again = collect(tmp_path / "again", students, deadline=deadline, log=lambda _: None)

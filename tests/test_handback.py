@@ -6,7 +6,9 @@ removed (run under the hub lock, see class_users).
 from __future__ import annotations
 
 import os
+import shutil
 import stat
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -74,25 +76,40 @@ def test_feedback_is_the_students_own_and_no_one_elses(tmp_path):
 
 
 def test_a_students_link_cannot_redirect_the_write(tmp_path):
-    with class_users(3) as (mallory, victim, linker):
-        victim_course = Path(victim.pw_dir) / COURSE_FOLDER
-        target = tmp_path / "root-owned.md"
-        target.write_text("root's file\n")
-        # mallory: feedback/ is a link into the victim's course folder
-        run_as(mallory, f"import os; os.symlink({str(victim_course)!r}, {COURSE_FOLDER + '/feedback'!r})")
-        # linker: feedback/03_pid.md is a link to a root-owned file
-        run_as(
-            linker,
-            f"import os; os.mkdir({COURSE_FOLDER + '/feedback'!r}); "
-            f"os.symlink({str(target)!r}, {COURSE_FOLDER + '/feedback/03_pid.md'!r})",
-        )
-        graded = graded_for([mallory.pw_name, linker.pw_name], tmp_path)
-        problems = return_feedback(graded, log=lambda _: None)
-        assert len(problems[mallory.pw_name]) == 1 and "feedback: refused" in problems[mallory.pw_name][0]
-        assert list(victim_course.iterdir()) == []
-        assert problems[linker.pw_name] == ["feedback/03_pid.md: refused (Too many levels of symbolic links)"]
-        assert target.read_text() == "root's file\n"
-        assert (Path(linker.pw_dir) / COURSE_FOLDER / "feedback" / "05_eigenvalues.md").is_file()
+    shared = Path(tempfile.mkdtemp(prefix="l12-shared-"))
+    shared.chmod(0o1777)  # a folder every user may write, like /tmp
+    try:
+        with class_users(4) as (mallory, victim, linker, redirector):
+            check_links(tmp_path, shared, mallory, victim, linker, redirector)
+    finally:
+        shutil.rmtree(shared)
+
+
+def check_links(tmp_path, shared, mallory, victim, linker, redirector):
+    victim_course = Path(victim.pw_dir) / COURSE_FOLDER
+    target = tmp_path / "root-owned.md"
+    target.write_text("root's file\n")
+    # mallory: feedback/ is a link into the victim's course folder
+    run_as(mallory, f"import os; os.symlink({str(victim_course)!r}, {COURSE_FOLDER + '/feedback'!r})")
+    # redirector: feedback/ is a link to a folder everyone can read and write (their feedback for all)
+    run_as(redirector, f"import os; os.symlink({str(shared)!r}, {COURSE_FOLDER + '/feedback'!r})")
+    # linker: feedback/03_pid.md is a link to a root-owned file
+    run_as(
+        linker,
+        f"import os; os.mkdir({COURSE_FOLDER + '/feedback'!r}); "
+        f"os.symlink({str(target)!r}, {COURSE_FOLDER + '/feedback/03_pid.md'!r})",
+    )
+    graded = graded_for([mallory.pw_name, linker.pw_name, redirector.pw_name], tmp_path)
+    problems = return_feedback(graded, log=lambda _: None)
+    assert len(problems[mallory.pw_name]) == 1 and "feedback: refused" in problems[mallory.pw_name][0]
+    assert list(victim_course.iterdir()) == []
+    assert problems[redirector.pw_name] == [
+        f"~/{COURSE_FOLDER}/feedback: refused (Too many levels of symbolic links: a link is not followed)"
+    ]
+    assert list(shared.iterdir()) == []
+    assert problems[linker.pw_name] == ["feedback/03_pid.md: refused (Too many levels of symbolic links)"]
+    assert target.read_text() == "root's file\n"
+    assert (Path(linker.pw_dir) / COURSE_FOLDER / "feedback" / "05_eigenvalues.md").is_file()
 
 
 def test_cli_return_names_an_unknown_student(tmp_path, capsys):

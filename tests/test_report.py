@@ -146,9 +146,7 @@ def test_every_score_and_status_number_matches_grades_csv(graded):
     status_rows = table(soup, "status-table")
     header = status_rows[0][1:]
     counts = Counter((line["notebook"], line["exercise"], line["status"]) for line in lines)
-    seen = {line["status"] for line in lines}
-    assert header == [s for s in STATUSES if s in seen] + ["late"]
-    assert set(STATUSES) <= set(header)
+    assert header == [*STATUSES, "late"]
     late_rows = {(s, nb) for s, notebooks in graded["late"].items() for nb in notebooks}
     for (notebook, exercise), row in zip(exercises, status_rows[1:], strict=True):
         assert row[0] == f"{notebook}: {exercise}"

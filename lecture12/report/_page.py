@@ -11,7 +11,8 @@ from collections import Counter
 from dataclasses import dataclass
 
 from lecture12 import _quizbank, plots
-from lecture12.report._data import ClassData, file_question
+from lecture12.grade import STATUSES
+from lecture12.report._data import LATE, ClassData, file_question
 
 __all__ = ["QuizStat", "quiz_stats", "render"]
 
@@ -127,9 +128,10 @@ def _scores_section(data: ClassData) -> str:
 
 def _status_section(data: ClassData) -> str:
     counts = data.status_counts()
-    statuses = data.statuses()
+    statuses = [*STATUSES, LATE]  # every column, a zero is news too ("nobody tampered")
+    drawn = data.statuses()
     labels = [f"{notebook[:2]} {exercise}" for notebook, exercise in counts]
-    figure = plots.status_counts(labels, [dict(c) for c in counts.values()], statuses)
+    figure = plots.status_counts(labels, [dict(c) for c in counts.values()], drawn)
     alt_parts = [
         f"{label}: " + ", ".join(f"{c[s]} {s}" for s in statuses if c[s])
         for label, c in zip(labels, counts.values(), strict=True)
@@ -145,8 +147,6 @@ def _status_section(data: ClassData) -> str:
     note = (
         "<p><i>late</i> counts the students whose graded notebook was taken after the deadline (they are "
         "also counted under their grade's status).</p>"
-        if "late" in statuses
-        else ""
     )
     return (
         '<section aria-labelledby="statuses"><h2 id="statuses">Status per exercise</h2>'

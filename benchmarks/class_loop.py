@@ -1,0 +1,214 @@
+"""The class loop, timed: collect, grade, return and report for a synthetic class of real Unix users, and
+nbgrader's exchange (``submit``, then the instructor's ``collect`` + ``autograde`` + ``generate_feedback``)
+on the first students of the same class, in the same run. Needs root (it makes and removes the users; run it
+under the hub lock: ``flock /tmp/l12-hub.lock python benchmarks/class_loop.py``).
+
+The class is ``benchmarks/grade_class.py``'s (the grading bank's mix, seed 12), one course folder per user,
+with a quiz-records file each. Every step of ours runs as the ``lecture12`` command in a child process, and
+its peak memory is that child's (and its descendants') maximum RSS from ``wait4``. nbgrader's steps run the
+same way, one command per chapter. Its ``submit`` is the students' side and is not counted.
+
+Usage: ``python benchmarks/class_loop.py [--students 200] [--nbgrader-students 20] [--chapters 3]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import secrets
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from grade_class import build_class  # noqa: E402
+
+from lecture12.chapter import course_notebooks  # noqa: E402
+from lecture12.hub import accounts  # noqa: E402
+from lecture12.hub.course import COURSE_FOLDER  # noqa: E402
+
+LECTURE12 = [sys.executable, "-m", "lecture12.cli"]
+ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+
+
+def timed(command: list[str], *, cwd=None, env=None) -> tuple[float, float, int]:
+    """Run ``command``; return (seconds, peak RSS in MiB of it and its descendants, exit status)."""
+    start = time.perf_counter()
+    child = subprocess.Popen(
+        command, cwd=cwd, env=env or ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    _, status, usage = os.wait4(child.pid, 0)
+    child.returncode = os.waitstatus_to_exitcode(status)
+    seconds = time.perf_counter() - start
+    if child.returncode not in (0, 1):
+        print(f"  {' '.join(command[:4])}... exited {child.returncode}: {child.stderr.read()[-400:]}")
+    child.stderr.close()
+    return seconds, usage.ru_maxrss / 1024, child.returncode
+
+
+def quiz_lines(student: str, rng: random.Random) -> str:
+    lines = []
+    for chapter in range(10):
+        questions = json.loads((ROOT / "lecture12" / "quizzes" / f"chapter_{chapter:02d}.json").read_text())
+        for index, question in enumerate(questions["questions"]):
+            choice = rng.choice([question["answer"]] * 2 + [0, 1, 2, 3])
+            lines.append(
+                json.dumps(
+                    dict(
+                        student=student,
+                        chapter=chapter,
+                        question=index,
+                        choice=choice,
+                        correct=choice == question["answer"],
+                        first=True,
+                        time="2026-12-17T10:00:00Z",
+                    )
+                )
+            )
+    return "\n".join(lines) + "\n"
+
+
+def make_users(class_dir: Path, base: Path, count: int) -> list:
+    """One Unix user per synthetic student, their notebooks in ~/lecture12 (owned by them)."""
+    tag = secrets.token_hex(2)
+    rng = random.Random(3)
+    users = []
+    for number, folder in enumerate(sorted(class_dir.iterdir())[:count]):
+        entry = accounts.ensure_user(
+            f"l12b{tag}-{number:03d}", home_root=base / "home", state_dir=base / "state"
+        )
+        course = Path(entry.pw_dir) / COURSE_FOLDER
+        shutil.copytree(folder, course)
+        (course / "quiz-records.jsonl").write_text(quiz_lines(entry.pw_name, rng))
+        for path in [course, *course.rglob("*")]:
+            os.chown(path, entry.pw_uid, entry.pw_gid)
+        users.append((folder.name, entry))
+    return users
+
+
+def nbgrader_loop(work: Path, users, chapters: list[int], timeout: int) -> dict:
+    """nbgrader's exchange for ``users`` x ``chapters``; the instructor's steps timed."""
+    course = work / "nbgrader-course"
+    exchange = work / "exchange"
+    exchange.mkdir(mode=0o777)
+    exchange.chmod(0o777)
+    config = (
+        "c = get_config()\nc.CourseDirectory.course_id = 'bench'\n"
+        f"c.Exchange.root = {str(exchange)!r}\nc.ExecutePreprocessor.timeout = {timeout}\n"
+    )
+    (course / "source").mkdir(parents=True)
+    (course / "nbgrader_config.py").write_text(config)
+    nbgrader = [sys.executable, "-m", "nbgrader"]
+    path = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
+    env = dict(ENV, PATH=path)
+    paths = course_notebooks()
+    notebooks = 0
+    for number in chapters:
+        source = paths[number]
+        (course / "source" / source.stem).mkdir()
+        shutil.copy(source, course / "source" / source.stem / source.name)
+        subprocess.run([*nbgrader, "db", "assignment", "add", source.stem], cwd=course, env=env, check=True)
+        subprocess.run(
+            [*nbgrader, "generate_assignment", source.stem, "--force"], cwd=course, env=env, check=True
+        )
+        subprocess.run(
+            [*nbgrader, "release_assignment", source.stem, "--force"], cwd=course, env=env, check=True
+        )
+        for name, entry in users:
+            submitted = Path(entry.pw_dir) / COURSE_FOLDER / source.name
+            if not submitted.exists():
+                continue
+            home = work / "nbgrader-students" / name
+            (home / source.stem).mkdir(parents=True, exist_ok=True)
+            (home / "nbgrader_config.py").write_text(config)
+            shutil.copy(submitted, home / source.stem / source.name)
+            subprocess.run(
+                [*nbgrader, "submit", source.stem, "--course", "bench"],
+                cwd=home,
+                env=dict(env, USER=name, LOGNAME=name),
+                check=True,
+                capture_output=True,
+            )
+            notebooks += 1
+    steps = {}
+    for step, extra in (("collect", []), ("autograde", ["--force"]), ("generate_feedback", ["--force"])):
+        seconds, peak = 0.0, 0.0
+        for number in chapters:
+            took, rss, _ = timed([*nbgrader, step, paths[number].stem, *extra], cwd=course, env=env)
+            seconds, peak = seconds + took, max(peak, rss)
+        steps[step] = (seconds, peak)
+    return {"steps": steps, "notebooks": notebooks}
+
+
+def our_loop(work: Path, users, label: str) -> dict:
+    out, graded = work / f"collected-{label}", work / f"graded-{label}"
+    students = [arg for _, entry in users for arg in ("--student", entry.pw_name)]
+    steps = {}
+    steps["collect"] = timed([*LECTURE12, "collect", str(out), *students])
+    steps["grade"] = timed([*LECTURE12, "grade", str(out / "submissions"), "--out", str(graded)])
+    steps["return"] = timed([*LECTURE12, "return", str(graded), "--collection", str(out)])
+    steps["report"] = timed([*LECTURE12, "report", str(graded), "--collection", str(out)])
+    notebooks = sum(1 for _ in (out / "submissions").glob("*/*.ipynb"))
+    return {"steps": steps, "notebooks": notebooks}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--students", type=int, default=200)
+    parser.add_argument("--nbgrader-students", type=int, default=20)
+    parser.add_argument("--chapters", type=int, nargs="+", default=[3], help="chapters nbgrader grades")
+    parser.add_argument("--timeout", type=int, default=10)
+    args = parser.parse_args(argv)
+    if os.geteuid() != 0:
+        raise SystemExit("class_loop.py: run as root (it makes Unix users)")
+    work = Path(tempfile.mkdtemp(prefix="lecture12-loop-"))
+    work.chmod(0o755)
+    try:
+        build_class(work / "class", args.students)
+        (work / "state").mkdir(mode=0o700)
+        start = time.perf_counter()
+        users = make_users(work / "class", work, args.students)
+        print(f"{len(users)} Unix users with their course folders in {time.perf_counter() - start:.1f} s")
+        print(f"load average before: {os.getloadavg()}")
+        whole = our_loop(work, users, "class")
+        print(f"lecture12, {len(users)} students x 10 chapters ({whole['notebooks']} notebooks):")
+        for step, (seconds, peak, status) in whole["steps"].items():
+            print(f"  {step:18s} {seconds:7.1f} s  peak RSS {peak:6.0f} MiB  exit {status}")
+        subset = users[: args.nbgrader_students]
+        theirs = nbgrader_loop(work, subset, args.chapters, args.timeout)
+        ours = our_loop(work, subset, "subset")
+        print(
+            f"same {len(subset)} students: nbgrader on chapters {args.chapters} "
+            f"({theirs['notebooks']} notebooks)"
+        )
+        for step, (seconds, peak) in theirs["steps"].items():
+            print(f"  nbgrader {step:18s} {seconds:7.1f} s  peak RSS {peak:6.0f} MiB")
+        print(f"  lecture12 on those students, all 10 chapters ({ours['notebooks']} notebooks):")
+        for step, (seconds, peak, status) in ours["steps"].items():
+            print(f"  lecture12 {step:17s} {seconds:7.1f} s  peak RSS {peak:6.0f} MiB  exit {status}")
+        ours_total = sum(ours["steps"][step][0] for step in ("collect", "grade", "return"))
+        theirs_total = sum(s for s, _ in theirs["steps"].values())
+        print(
+            f"  per notebook, collect+grade+return: "
+            f"lecture12 {ours_total / ours['notebooks'] * 1000:.0f} ms, nbgrader collect+autograde+"
+            f"generate_feedback {theirs_total / theirs['notebooks'] * 1000:.0f} ms: "
+            f"{theirs_total / theirs['notebooks'] / (ours_total / ours['notebooks']):.1f}x"
+        )
+        print(f"load average after: {os.getloadavg()}")
+    finally:
+        removed = accounts.remove_created_users(work / "state")
+        shutil.rmtree(work, ignore_errors=True)
+        print(f"removed {len(removed)} users")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
