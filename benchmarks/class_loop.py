@@ -39,19 +39,33 @@ LECTURE12 = [sys.executable, "-m", "lecture12.cli"]
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
 
 
-def timed(command: list[str], *, cwd=None, env=None) -> tuple[float, float, int]:
-    """Run ``command``; return (seconds, peak RSS in MiB of it and its descendants, exit status)."""
-    start = time.perf_counter()
-    child = subprocess.Popen(
-        command, cwd=cwd, env=env or ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
-    )
-    _, status, usage = os.wait4(child.pid, 0)
-    child.returncode = os.waitstatus_to_exitcode(status)
-    seconds = time.perf_counter() - start
-    if child.returncode not in (0, 1):
-        print(f"  {' '.join(command[:4])}... exited {child.returncode}: {child.stderr.read()[-400:]}")
-    child.stderr.close()
-    return seconds, usage.ru_maxrss / 1024, child.returncode
+#: runs the command under a small interpreter and reports the largest process's peak RSS and the CPU time of
+#: it and its descendants (measured from the benchmark process itself, a fork would inherit its 170 MiB)
+_WRAP = """import json, resource, subprocess, sys
+done = subprocess.run(sys.argv[2:], stdout=subprocess.DEVNULL)
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+with open(sys.argv[1], "w") as out:
+    json.dump([usage.ru_maxrss, usage.ru_utime + usage.ru_stime, done.returncode], out)
+"""
+
+
+def timed(command: list[str], *, cwd=None, env=None) -> tuple[float, float, int, float]:
+    """Run ``command``; return (wall seconds, peak RSS in MiB of its largest process, exit status, CPU
+    seconds of it and its descendants)."""
+    with tempfile.NamedTemporaryFile(suffix=".json") as report:
+        start = time.perf_counter()
+        done = subprocess.run(
+            ["/usr/bin/python3", "-c", _WRAP, report.name, *command],
+            cwd=cwd,
+            env=env or ENV,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        seconds = time.perf_counter() - start
+        maxrss, cpu, status = json.loads(Path(report.name).read_text())
+    if status not in (0, 1) or done.returncode:
+        print(f"  {' '.join(command[:4])}... exited {status}: {done.stderr[-400:]}")
+    return seconds, maxrss / 1024, status, cpu
 
 
 def quiz_lines(student: str, rng: random.Random) -> str:
@@ -140,11 +154,11 @@ def nbgrader_loop(work: Path, users, chapters: list[int], timeout: int) -> dict:
             notebooks += 1
     steps = {}
     for step, extra in (("collect", []), ("autograde", ["--force"]), ("generate_feedback", ["--force"])):
-        seconds, peak = 0.0, 0.0
+        seconds, peak, cpu = 0.0, 0.0, 0.0
         for number in chapters:
-            took, rss, _ = timed([*nbgrader, step, paths[number].stem, *extra], cwd=course, env=env)
-            seconds, peak = seconds + took, max(peak, rss)
-        steps[step] = (seconds, peak)
+            took, rss, _, used = timed([*nbgrader, step, paths[number].stem, *extra], cwd=course, env=env)
+            seconds, peak, cpu = seconds + took, max(peak, rss), cpu + used
+        steps[step] = (seconds, peak, 0, cpu)
     return {"steps": steps, "notebooks": notebooks}
 
 
@@ -180,8 +194,10 @@ def main(argv=None) -> int:
         print(f"load average before: {os.getloadavg()}")
         whole = our_loop(work, users, "class")
         print(f"lecture12, {len(users)} students x 10 chapters ({whole['notebooks']} notebooks):")
-        for step, (seconds, peak, status) in whole["steps"].items():
-            print(f"  {step:18s} {seconds:7.1f} s  peak RSS {peak:6.0f} MiB  exit {status}")
+        for step, (seconds, peak, status, cpu) in whole["steps"].items():
+            print(
+                f"  {step:18s} {seconds:7.1f} s wall {cpu:6.1f} s CPU peak RSS {peak:4.0f} MiB exit {status}"
+            )
         subset = users[: args.nbgrader_students]
         theirs = nbgrader_loop(work, subset, args.chapters, args.timeout)
         ours = our_loop(work, subset, "subset")
@@ -189,13 +205,13 @@ def main(argv=None) -> int:
             f"same {len(subset)} students: nbgrader on chapters {args.chapters} "
             f"({theirs['notebooks']} notebooks)"
         )
-        for step, (seconds, peak) in theirs["steps"].items():
-            print(f"  nbgrader {step:18s} {seconds:7.1f} s  peak RSS {peak:6.0f} MiB")
+        for step, (seconds, peak, _, cpu) in theirs["steps"].items():
+            print(f"  nbgrader {step:18s} {seconds:7.1f} s wall {cpu:7.1f} s CPU  peak RSS {peak:6.0f} MiB")
         print(f"  lecture12 on those students, all 10 chapters ({ours['notebooks']} notebooks):")
-        for step, (seconds, peak, status) in ours["steps"].items():
-            print(f"  lecture12 {step:17s} {seconds:7.1f} s  peak RSS {peak:6.0f} MiB  exit {status}")
+        for step, (seconds, peak, _, cpu) in ours["steps"].items():
+            print(f"  lecture12 {step:17s} {seconds:7.1f} s wall {cpu:7.1f} s CPU  peak RSS {peak:6.0f} MiB")
         ours_total = sum(ours["steps"][step][0] for step in ("collect", "grade", "return"))
-        theirs_total = sum(s for s, _ in theirs["steps"].values())
+        theirs_total = sum(step[0] for step in theirs["steps"].values())
         print(
             f"  per notebook, collect+grade+return: "
             f"lecture12 {ours_total / ours['notebooks'] * 1000:.0f} ms, nbgrader collect+autograde+"

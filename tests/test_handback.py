@@ -103,8 +103,9 @@ def check_links(tmp_path, shared, mallory, victim, linker, redirector):
     problems = return_feedback(graded, log=lambda _: None)
     assert len(problems[mallory.pw_name]) == 1 and "feedback: refused" in problems[mallory.pw_name][0]
     assert list(victim_course.iterdir()) == []
+    # O_NOFOLLOW | O_DIRECTORY on a link: ENOTDIR ("Not a directory")
     assert problems[redirector.pw_name] == [
-        f"~/{COURSE_FOLDER}/feedback: refused (Too many levels of symbolic links: a link is not followed)"
+        f"~/{COURSE_FOLDER}/feedback: refused (Not a directory: a link is not followed)"
     ]
     assert list(shared.iterdir()) == []
     assert problems[linker.pw_name] == ["feedback/03_pid.md: refused (Too many levels of symbolic links)"]

@@ -216,7 +216,10 @@ def return_feedback(graded_out, *, collection=None, log=print) -> dict[str, list
     late = {}
     if collection is not None:
         manifest = json.loads((Path(collection) / "manifest.json").read_text(encoding="utf-8"))
-        late = {name: set(e.get("late", ())) for name, e in manifest.get("students", {}).items()}
+        late = {
+            name: {Path(path).name for path in entry.get("late", ())}
+            for name, entry in manifest.get("students", {}).items()
+        }
     problems: dict[str, list[str]] = {}
     for student, files in feedback_files(graded_out, late=late).items():
         try:
