@@ -224,6 +224,8 @@ def score_distribution(panels: dict[str, dict[float, int]], maxima: dict[str, fl
 def status_counts(labels: list[str], counts: list[dict[str, int]], statuses: list[str]) -> Figure:
     """One horizontal bar per exercise, split into the number of students with each status.
 
+    ``late`` is not a grade: it is drawn as a thin bar of its own under the exercise's bar.
+
     Parameters
     ----------
     labels : list of str
@@ -233,14 +235,19 @@ def status_counts(labels: list[str], counts: list[dict[str, int]], statuses: lis
     statuses : list of str
         The statuses to draw, in legend order (keys of :data:`STATUS_STYLE`).
     """
-    figure = new_figure(7.6, 0.9 + 0.34 * len(labels))
+    figure = new_figure(7.6, 1.2 + 0.45 * len(labels))
     ax = figure.subplots()
-    rows = np.arange(len(labels))
+    rows = np.arange(len(labels)) * 1.4
     left = np.zeros(len(labels))
     for status in statuses:
         widths = np.array([float(c.get(status, 0)) for c in counts])
         color, hatch = STATUS_STYLE.get(status, (COLORS["target"], "++"))
-        ax.barh(rows, widths, left=left, color=color, hatch=hatch, edgecolor="white", label=status)
+        if status == "late":  # not a grade: a thin bar of its own under the exercise's, from 0
+            ax.barh(rows + 0.5, widths, height=0.22, color=color, label="late (also counted in its grade)")
+            continue
+        ax.barh(
+            rows, widths, height=0.7, left=left, color=color, hatch=hatch, edgecolor="white", label=status
+        )
         left += widths
     ax.set_yticks(rows, labels, fontsize=SMALL_FONT)
     ax.invert_yaxis()
