@@ -200,7 +200,7 @@ def main(argv=None) -> int:
             )
         subset = users[: args.nbgrader_students]
         theirs = nbgrader_loop(work, subset, args.chapters, args.timeout)
-        ours = our_loop(work, subset, "subset")
+        ours = whole if len(subset) == len(users) else our_loop(work, subset, "subset")
         print(
             f"same {len(subset)} students: nbgrader on chapters {args.chapters} "
             f"({theirs['notebooks']} notebooks)"
