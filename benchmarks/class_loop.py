@@ -145,7 +145,7 @@ def nbgrader_loop(work: Path, users, chapters: list[int], timeout: int) -> dict:
             (home / "nbgrader_config.py").write_text(config)
             shutil.copy(submitted, home / source.stem / source.name)
             subprocess.run(
-                [*nbgrader, "submit", source.stem, "--course", "bench"],
+                [*nbgrader, "submit", source.stem, "--course", "bench", f"--student={name}"],
                 cwd=home,
                 env=dict(env, USER=name, LOGNAME=name),
                 check=True,
@@ -153,12 +153,20 @@ def nbgrader_loop(work: Path, users, chapters: list[int], timeout: int) -> dict:
             )
             notebooks += 1
     steps = {}
-    for step, extra in (("collect", []), ("autograde", ["--force"]), ("generate_feedback", ["--force"])):
+    # --create: the students are not in nbgrader's database yet (autograde skips them without it)
+    for step, extra in (
+        ("collect", []),
+        ("autograde", ["--create", "--force"]),
+        ("generate_feedback", ["--force"]),
+    ):
         seconds, peak, cpu = 0.0, 0.0, 0.0
         for number in chapters:
             took, rss, _, used = timed([*nbgrader, step, paths[number].stem, *extra], cwd=course, env=env)
             seconds, peak, cpu = seconds + took, max(peak, rss), cpu + used
         steps[step] = (seconds, peak, 0, cpu)
+    graded = len(list((course / "autograded").glob("*/*/*.ipynb")))
+    feedback = len(list((course / "feedback").glob("*/*/*.html")))
+    print(f"  nbgrader: {notebooks} submitted, {graded} autograded, {feedback} feedback files")
     return {"steps": steps, "notebooks": notebooks}
 
 
