@@ -162,9 +162,7 @@ def _size(text: str) -> int:
             return int(float(text[:-1]) * units[text[-1].upper()])
         return int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--memory: expected a size such as 1G or 512M, got {text!r}"
-        ) from None
+        raise argparse.ArgumentTypeError(f"expected a size such as 1G or 512M, got {text!r}") from None
 
 
 def _grade(args: argparse.Namespace) -> int:
@@ -187,6 +185,62 @@ def _grade(args: argparse.Namespace) -> int:
     except (grade.GradeError, ValueError) as error:
         raise SystemExit(f"lecture12 grade: {error}") from None
     print(f"wrote {Path(args.out) / 'grades.csv'} ({len(rows)} rows)")
+    return 0
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from lecture12.hub import collect, launch
+
+    try:
+        deadline = collect.parse_time(args.deadline, "--deadline") if args.deadline else None
+        late_until = collect.parse_time(args.late_until, "--late-until") if args.late_until else None
+        if args.student:
+            students = [collect.Student.of(name) for name in args.student]
+        else:
+            state = Path(args.state) if args.state else launch.default_state()
+            students = collect.class_students(state / "hub")
+            if not students:
+                raise collect.CollectError(
+                    f"--state {state}: the hub has created no students (or pass --student)"
+                )
+        manifest = collect.collect(
+            args.out, students, deadline=deadline, late_until=late_until, cap=args.cap, log=print
+        )
+    except collect.CollectError as error:
+        raise SystemExit(f"lecture12 collect: {error}") from None
+    print(
+        f"wrote {Path(args.out) / 'manifest.json'}; "
+        f"grade with: lecture12 grade {Path(args.out) / collect.GRADED} --out GRADED_OUT"
+    )
+    return 0 if manifest else 1
+
+
+def _return(args: argparse.Namespace) -> int:
+    from lecture12.hub import handback
+    from lecture12.report import ReportError
+
+    if os.geteuid() != 0:
+        raise SystemExit("lecture12 return: must run as root (it writes as each student)")
+    try:
+        problems = handback.return_feedback(args.graded_out, collection=args.collection, log=print)
+    except (ReportError, OSError, ValueError) as error:
+        raise SystemExit(f"lecture12 return: {error}") from None
+    return 1 if any(problems.values()) else 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from lecture12 import report
+
+    try:
+        page = report.build_report(
+            args.graded_out,
+            out=args.out,
+            collection=args.collection,
+            quiz_records=args.quiz_records,
+        )
+    except report.ReportError as error:
+        raise SystemExit(f"lecture12 report: {error}") from None
+    print(f"wrote {page} (and canvas.csv, moodle.csv beside it)")
     return 0
 
 
@@ -350,6 +404,61 @@ def build_parser() -> argparse.ArgumentParser:
         help="run student code WITHOUT isolation (bubblewrap); only for code you trust; warns every run",
     )
     grade.set_defaults(func=_grade)
+
+    collect = sub.add_parser(
+        "collect",
+        help="collect every student's ~/lecture12 at a deadline into OUT (instructor-only) for grading",
+        description=(
+            "Wait for the deadline by this machine's clock, then copy each student's course folder into OUT "
+            "(mode 0700) with a manifest (sha256, size, the time the hub took each file). Links, devices "
+            "and files the student does not own are refused, and listed. With --late-until, a second "
+            "snapshot then; a student whose notebooks changed is graded from it and reported late."
+        ),
+    )
+    collect.add_argument("out", metavar="OUT", help="a new or empty folder")
+    collect.add_argument("--deadline", metavar="ISO", help="e.g. 2026-12-17T14:00Z (default: now)")
+    collect.add_argument("--late-until", metavar="ISO", help="take a late snapshot then (late work allowed)")
+    collect.add_argument("--state", metavar="DIR", help="the hub's state folder (its students)")
+    collect.add_argument(
+        "--student",
+        action="append",
+        metavar="USER",
+        help="collect this Unix user (repeatable; default: the hub's)",
+    )
+    collect.add_argument(
+        "--cap", type=_size, default=50 << 20, help="bytes copied per student at most (default 50M)"
+    )
+    collect.set_defaults(func=_collect)
+
+    give = sub.add_parser(
+        "return",
+        help="write each student's feedback into ~/lecture12/feedback/ as that student (mode 0600)",
+    )
+    give.add_argument("graded_out", metavar="GRADED_OUT", help="the folder `lecture12 grade --out` wrote")
+    give.add_argument("--collection", metavar="DIR", help="the folder `lecture12 collect` wrote (late work)")
+    give.set_defaults(func=_return)
+
+    report = sub.add_parser(
+        "report",
+        help="the class report of a graded class (report.html) and its Canvas and Moodle exports",
+    )
+    report.add_argument("graded_out", metavar="GRADED_OUT", help="the folder `lecture12 grade --out` wrote")
+    report.add_argument(
+        "--out", metavar="DIR", help="where report.html and the exports go (default GRADED_OUT)"
+    )
+    report.add_argument(
+        "--collection",
+        metavar="DIR",
+        help="the folder `lecture12 collect` wrote: late work, and each student's quiz-records.jsonl",
+    )
+    report.add_argument(
+        "--quiz-records",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="the hub's own quiz records, JSON Lines (repeatable); a bad line is an error",
+    )
+    report.set_defaults(func=_report)
     return parser
 
 
