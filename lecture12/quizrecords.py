@@ -27,7 +27,7 @@ __all__ = ["RECORDS_FILE", "QuizRecord", "QuizRecordError", "append_record", "re
 
 #: the self-check records' file name, in the notebook's folder
 RECORDS_FILE = "quiz-records.jsonl"
-_TIME = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}\.\d{6}Z$")
+_TIME = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}(\.\d{1,6})?Z$")
 _FIELDS = {
     "student": str,
     "chapter": int,
@@ -65,14 +65,16 @@ class QuizRecord:
             value = getattr(self, name)
             # bool is an int in Python: a count field must not take True, a flag must be a real bool
             if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
-                raise QuizRecordError(f"{name} must be {kind.__name__}, got {value!r}")
+                raise QuizRecordError(f"field {name!r} must be {kind.__name__}, got {value!r}")
         if not self.student:
-            raise QuizRecordError("student must not be empty")
+            raise QuizRecordError("field 'student' must not be empty")
         for name in ("chapter", "question", "choice"):
             if getattr(self, name) < 0:
-                raise QuizRecordError(f"{name} must be >= 0, got {getattr(self, name)}")
+                raise QuizRecordError(f"field {name!r} must be >= 0, got {getattr(self, name)}")
         if not _TIME.match(self.time):
-            raise QuizRecordError(f"time must be UTC as YYYY-MM-DDTHH:MM:SS.ffffffZ, got {self.time!r}")
+            raise QuizRecordError(
+                f"field 'time' must be UTC as YYYY-MM-DDTHH:MM:SS[.ffffff]Z, got {self.time!r}"
+            )
 
     def to_json(self) -> str:
         """Return the record as one line of JSON (no newline)."""
@@ -90,9 +92,11 @@ class QuizRecord:
         if not isinstance(data, dict):
             raise QuizRecordError(f"a record must be a JSON object, got {type(data).__name__}")
         missing = [name for name in _FIELDS if name not in data]
+        if missing:
+            raise QuizRecordError(f"missing field {missing[0]!r}")
         unknown = sorted(set(data) - set(_FIELDS))
-        if missing or unknown:
-            raise QuizRecordError(f"missing fields {missing}, unknown fields {unknown}")
+        if unknown:
+            raise QuizRecordError(f"unknown field {unknown[0]!r}")
         return cls(**data)
 
 

@@ -523,10 +523,10 @@ def test_a_bad_records_line_is_named(tmp_path):
     path = tmp_path / "records.jsonl"
     for bad, message in [
         ("{nope", "not JSON"),
-        (good.replace('"first": true', '"first": 1'), "first must be bool"),
-        (good.replace('"chapter": 3', '"chapter": true'), "chapter must be int"),
-        (good.replace("13:05:09.123456Z", "13:05:09"), "time must be UTC"),
-        (good.replace('"choice": 1, ', ""), "missing fields ['choice']"),
+        (good.replace('"first": true', '"first": 1'), "field 'first' must be bool"),
+        (good.replace('"chapter": 3', '"chapter": true'), "field 'chapter' must be int"),
+        (good.replace("13:05:09.123456Z", "13:05:09"), "field 'time' must be UTC"),
+        (good.replace('"choice": 1, ', ""), "missing field 'choice'"),
     ]:
         path.write_text(f"{good}\n\n{bad}\n")
         with pytest.raises(QuizRecordError, match=rf"records.jsonl:3: .*{re.escape(message)}"):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from lecture12 import _quizbank
 from lecture12.grade import COLUMNS, STATUSES
+from lecture12.quizrecords import RECORDS_FILE, QuizRecord
 
 __all__ = [
     "QUIZ_FILE",
@@ -29,18 +30,9 @@ __all__ = [
 ]
 
 #: the file in a student's course folder (and so in the collected snapshot) that holds their quiz records
-QUIZ_FILE = "quiz-records.jsonl"
+QUIZ_FILE = RECORDS_FILE
 #: the extra status the report counts from the collection's manifest (a late snapshot was graded)
 LATE = "late"
-_RECORD_FIELDS = {
-    "student": str,
-    "chapter": int,
-    "question": int,
-    "choice": int,
-    "correct": bool,
-    "first": bool,
-}
-_TIME = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}(\.\d+)?Z$")
 _CHAPTER = re.compile(r"^(\d{2})_")
 
 
@@ -59,37 +51,6 @@ class GradeRow:
     max_score: float
     status: str
     feedback: str
-
-
-@dataclass(frozen=True)
-class QuizRecord:
-    """One answer a student gave to a quiz question.
-
-    Attributes
-    ----------
-    student : str
-        Who answered.
-    chapter : int
-        The chapter, 0 to 9.
-    question : int
-        0-based index into the chapter file's ``questions``.
-    choice : int
-        0-based index into that question's ``choices``, in file order.
-    correct : bool
-        Whether the choice is the right one (as the quiz widget judged it).
-    first : bool
-        Whether this was the student's first answer to the question.
-    time : str
-        When, in UTC (ISO 8601 with ``Z``).
-    """
-
-    student: str
-    chapter: int
-    question: int
-    choice: int
-    correct: bool
-    first: bool
-    time: str
 
 
 @dataclass
@@ -203,44 +164,29 @@ def read_grades(path) -> list[GradeRow]:
 
 
 def _check_record(data, source: str) -> QuizRecord:
-    if not isinstance(data, dict):
-        raise ValueError(f"expected a JSON object, got {type(data).__name__}")
-    expected = {**_RECORD_FIELDS, "time": str}
-    missing = [name for name in expected if name not in data]
-    if missing:
-        raise ValueError(f"missing field {missing[0]!r}")
-    unknown = sorted(set(data) - set(expected))
-    if unknown:
-        raise ValueError(f"unknown field {unknown[0]!r}")
-    for name, kind in expected.items():
-        value = data[name]
-        if kind is int and (isinstance(value, bool) or not isinstance(value, int)):
-            raise ValueError(f"field {name!r} must be an integer, got {value!r}")
-        if not isinstance(value, kind):
-            raise ValueError(f"field {name!r} must be {kind.__name__}, got {value!r}")
-    if not _TIME.match(data["time"]):
-        raise ValueError(f"field 'time' must be UTC ISO 8601 ending in Z, got {data['time']!r}")
+    """Return the record in ``data``, its fields checked by QuizRecord and its indices by the quiz bank."""
+    record = QuizRecord.from_dict(data)  # names a missing, unknown or mistyped field
     try:
-        datetime.fromisoformat(data["time"].replace("Z", "+00:00"))
+        datetime.fromisoformat(record.time.replace("Z", "+00:00"))
     except ValueError:
-        raise ValueError(f"field 'time' is not a real date and time: {data['time']!r}") from None
-    if data["chapter"] not in _quizbank.CHAPTERS:
-        raise ValueError(f"field 'chapter' must be 0..9, got {data['chapter']}")
-    questions = _file_questions(data["chapter"])
-    if not 0 <= data["question"] < len(questions):
+        raise ValueError(f"field 'time' is not a real date and time: {record.time!r}") from None
+    if record.chapter not in _quizbank.CHAPTERS:
+        raise ValueError(f"field 'chapter' must be 0..9, got {record.chapter}")
+    questions = _file_questions(record.chapter)
+    if not 0 <= record.question < len(questions):
         raise ValueError(
-            f"field 'question' must be 0..{len(questions) - 1} for chapter {data['chapter']}, "
-            f"got {data['question']}"
+            f"field 'question' must be 0..{len(questions) - 1} for chapter {record.chapter}, "
+            f"got {record.question}"
         )
-    if not 0 <= data["choice"] < _quizbank.N_CHOICES:
-        raise ValueError(f"field 'choice' must be 0..{_quizbank.N_CHOICES - 1}, got {data['choice']}")
-    right = questions[data["question"]]["answer"]
-    if data["correct"] != (data["choice"] == right):
+    if not 0 <= record.choice < _quizbank.N_CHOICES:
+        raise ValueError(f"field 'choice' must be 0..{_quizbank.N_CHOICES - 1}, got {record.choice}")
+    right = questions[record.question]["answer"]
+    if record.correct != (record.choice == right):
         raise ValueError(
-            f"field 'correct' is {data['correct']} but choice {data['choice']} is "
-            f"{'not ' * (data['choice'] != right)}the answer"
+            f"field 'correct' is {record.correct} but choice {record.choice} is "
+            f"{'not ' * (record.choice != right)}the answer"
         )
-    return QuizRecord(**data)
+    return record
 
 
 _QUESTIONS: dict[int, list[dict]] = {}
