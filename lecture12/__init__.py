@@ -10,6 +10,7 @@ scipy and python-control.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import sys
 import types
 from typing import TYPE_CHECKING
@@ -94,13 +95,19 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    """Import the module that defines public ``name`` on first use, and keep the name (PEP 562)."""
+    """Import the module that defines public ``name`` on first use, and keep the name (PEP 562).
+
+    A submodule's name (``lecture12.laws``, ``lecture12.stability``) imports that submodule, as the eager
+    package did for the modules its re-exports came from.
+    """
     source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module 'lecture12' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"lecture12.{source}"), name)
-    globals()[name] = value
-    return value
+    if source is not None:
+        value = getattr(importlib.import_module(f"lecture12.{source}"), name)
+        globals()[name] = value
+        return value
+    if name.isidentifier() and not name.startswith("__") and importlib.util.find_spec(f"lecture12.{name}"):
+        return importlib.import_module(f"lecture12.{name}")
+    raise AttributeError(f"module 'lecture12' has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:

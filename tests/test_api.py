@@ -29,6 +29,20 @@ def test_the_lazy_api_lists_every_name_and_refuses_others():
         lecture12.lqrr  # noqa: B018 - the attribute access is the test
 
 
+def test_a_submodule_is_an_attribute_of_the_fresh_package_as_it_was_when_it_loaded_eagerly():
+    """``l12.laws.riccati_recursion`` in a notebook or a solution works right after ``import lecture12``."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import lecture12 as l12; "
+        "print(l12.laws.riccati_recursion is l12.riccati_recursion, l12.stability.__name__, "
+        "callable(l12.simulate), callable(l12.linearize))"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["True", "lecture12.stability", "True", "True"]
+
+
 # Parameters with a default that are the data of the computation rather than options, and may be passed
 # by position: the PID gains after kp, the operating point (as in linearize(f, x_e, u_e)), a model's
 # physical parameters and a signal's parameters. Every other defaulted parameter is keyword-only.

@@ -16,7 +16,6 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
-from lecture12._quizbank import QUIZ_DIR
 from lecture12.hub import accounts, course, exposure
 from lecture12.hub.config import Secrets, render_config
 from lecture12.hub.limits import Limits, default_limits
@@ -427,6 +426,8 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
     quiz.mkdir(mode=0o700, exist_ok=True)
     quiz.chmod(0o700)
     shutil.rmtree(quiz / "bank", ignore_errors=True)
+    from lecture12._quizbank import QUIZ_DIR  # here, not at the top: a student's server imports this package
+
     shutil.copytree(QUIZ_DIR, quiz / "bank")
     config.write_text(
         render_config(
