@@ -121,12 +121,24 @@ def table(soup, name: str) -> list[list[str]]:
 
 
 def test_every_score_and_status_number_matches_grades_csv(graded):
+    check_score_and_status_numbers(graded)
+
+
+def check_score_and_status_numbers(graded) -> None:
+    """Every score and status count on the page against ``grades.csv`` (and ``graded["late"]``).
+
+    ``graded`` holds ``dir`` (the graded folder), ``soup`` (the page) and ``late`` (student -> notebooks
+    handed in late). Shared with tests/test_class_loop.py, which checks the page a real class loop made.
+    """
     lines = gradebook(graded)
     soup = graded["soup"]
     students = {line["student"] for line in lines}
     exercises = list(dict.fromkeys((line["notebook"], line["exercise"]) for line in lines))
+    chapters = {line["notebook"] for line in lines}
     summary = soup.find(id="summary").get_text()
-    assert summary.startswith(f"{len(students)} students, 3 chapters, {len(exercises)} exercises")
+    assert summary.startswith(
+        f"{len(students)} students, {len(chapters)} chapters, {len(exercises)} exercises"
+    )
 
     per_chapter: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(lambda: [0.0, 0.0]))
     for line in lines:
@@ -169,6 +181,15 @@ def test_every_score_and_status_number_matches_grades_csv(graded):
 
 
 def test_the_checker_messages_and_absent_students_match_grades_csv(graded):
+    listed = check_messages_and_absent_students(graded)
+    assert STUDENTS[-1] in listed["03_pid.ipynb"]
+
+
+def check_messages_and_absent_students(graded) -> dict[str, list[str]]:
+    """The checker messages with their counts, and the absent students, against ``grades.csv``.
+
+    Returns the absent students as listed on the page (notebook -> names).
+    """
     lines = gradebook(graded)
     soup = graded["soup"]
     section = soup.find("section", attrs={"aria-labelledby": "messages"})
@@ -203,7 +224,7 @@ def test_the_checker_messages_and_absent_students_match_grades_csv(graded):
         listed[notebook] = names.split(", ")
         assert int(count) == len(listed[notebook])
     assert listed == dict(absent)
-    assert STUDENTS[-1] in listed["03_pid.ipynb"]
+    return listed
 
 
 def test_quiz_rates_and_the_most_picked_wrong_choice_with_its_feedback(graded):
