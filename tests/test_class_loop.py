@@ -235,6 +235,8 @@ def test_hand_out_solve_collect_grade_return_and_report_on_the_real_hub(tmp_path
             finally:
                 chromium.close()
         assert "pid_loop: passed" in text and "right answer on every case" in text, text
+        assert "check_pid_loop: passed" in text and "match the discrete PID loop" in text, text  # the checker
+        assert "The grader's cases: all passed" in text, text
         assert "collected at the deadline" in text, text
 
         late_by_student = {n: e["late"] for n, e in manifest["students"].items() if e["late"]}
