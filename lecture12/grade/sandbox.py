@@ -102,8 +102,10 @@ def _mounts(edition: Path, limits: Limits) -> list[str]:
     """Return the sandbox's mounts: system and Python read-only, the edition, a tmpfs; nothing else."""
     import lecture12
 
-    made = {"/"}
-    args: list[str] = []
+    # The tmpfs first: a checkout (and so its venv) may itself live under /tmp, and a bind made before
+    # the tmpfs would be hidden by it; binds under /tmp then land inside the tmpfs.
+    made = {"/", "/tmp"}
+    args: list[str] = ["--perms", "01777", "--size", str(limits.tmpfs), "--tmpfs", "/tmp"]
 
     def parents(path: str) -> None:
         parts = Path(path).parts
@@ -137,7 +139,6 @@ def _mounts(edition: Path, limits: Limits) -> list[str]:
     bind(str(edition / "lecture12"), package)  # over the real package, wherever Python would look
     bind(str(edition / "l12sandbox"), "/opt/l12sandbox/l12sandbox")
     args += ["--proc", "/proc", "--dev", "/dev"]
-    args += ["--perms", "01777", "--size", str(limits.tmpfs), "--tmpfs", "/tmp"]
     return args
 
 

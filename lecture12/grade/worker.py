@@ -242,15 +242,18 @@ def _kill_the_rest(child: int, sandboxed: bool) -> None:
 
 
 def _wipe(folder: str) -> None:
-    import shutil
-
-    for name in os.listdir(folder):
-        path = os.path.join(folder, name)
-        if os.path.isdir(path) and not os.path.islink(path):
-            shutil.rmtree(path, ignore_errors=True)
-        else:
+    """Empty ``folder``, leaving the read-only mounts inside it alone (a venv under /tmp is one)."""
+    with os.scandir(folder) as entries:
+        for entry in entries:
+            if entry.is_dir(follow_symlinks=False):
+                if os.path.ismount(entry.path):
+                    continue
+                _wipe(entry.path)
+                remove = os.rmdir  # fails, and stays, where a mount is inside
+            else:
+                remove = os.unlink
             try:
-                os.unlink(path)
+                remove(entry.path)
             except OSError:
                 pass
 
