@@ -96,7 +96,7 @@ def make_users(class_dir: Path, base: Path, count: int) -> list:
     rng = random.Random(3)
     users = []
     for number, folder in enumerate(sorted(class_dir.iterdir())[:count]):
-        entry = accounts.ensure_user(
+        entry, _ = accounts.ensure_user(
             f"l12b{tag}-{number:03d}", home_root=base / "home", state_dir=base / "state"
         )
         course = Path(entry.pw_dir) / COURSE_FOLDER

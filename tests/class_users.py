@@ -42,7 +42,7 @@ def class_users(count: int):
     try:
         entries = []
         for i in range(count):
-            entry = accounts.ensure_user(f"l12t{tag}-{i}", home_root=base / "home", state_dir=state)
+            entry, _ = accounts.ensure_user(f"l12t{tag}-{i}", home_root=base / "home", state_dir=state)
             entries.append(entry)
             run_as(entry, f"import os; os.makedirs({COURSE_FOLDER!r})")
         yield entries

@@ -38,7 +38,7 @@ def graded_for(names, root: Path) -> Path:
             Row(name, "03_pid.ipynb", "pid_loop", 0.0, 2.0, "failed", f"{MESSAGE}\nhint: {HINT}"),
             Row(name, "05_eigenvalues.ipynb", "closed_loop_matrix", 1.0, 1.0, "passed", "A - B K on 4 cases"),
             Row(
-                name, "05_eigenvalues.ipynb", "is_exponentially_stable", 0.0, 1.0, "tampered", "patched numpy"
+                name, "05_eigenvalues.ipynb", "is_exponentially_stable", 0.0, 1.0, "timeout", "ran past 10 s"
             ),
         ]
     write_reports(root / "graded", rows)
@@ -61,7 +61,7 @@ def test_feedback_is_the_students_own_and_no_one_elses(tmp_path):
         assert "The grader's cases: not all passed (their values are not shown here)." in text
         other = (Path(alice.pw_dir) / COURSE_FOLDER / "feedback" / "05_eigenvalues.md").read_text()
         assert "## closed_loop_matrix: passed (1 / 1)" in other and "all passed" in other
-        assert "## is_exponentially_stable: tampered (0 / 1)" in other and "patched numpy" in other
+        assert "## is_exponentially_stable: timeout (0 / 1)" in other and "ran past 10 s" in other
         # bob's process cannot read it, even with the home made world-traversable
         os.chmod(alice.pw_dir, 0o711)
         try:
@@ -117,3 +117,10 @@ def test_cli_return_names_an_unknown_student(tmp_path, capsys):
     graded = graded_for(["no-such-user-l12"], tmp_path)
     assert cli.main(["return", str(graded)]) == 1
     assert "no-such-user-l12: student 'no-such-user-l12': no such Unix user" in capsys.readouterr().out
+
+
+def test_every_grading_status_has_a_meaning_for_the_student():
+    from lecture12.grade import STATUSES
+    from lecture12.hub.handback import MEANING
+
+    assert set(MEANING) == set(STATUSES)

@@ -38,7 +38,6 @@ MEANING = {
     "not attempted": "the function is still the stub of the student edition.",
     "error": "your code raised an error before the checker could judge it.",
     "timeout": "your code ran past the time limit.",
-    "tampered": "your code changed the course, the checker or the grader's view of it; it scores 0.",
     "delegated": "your code called the library function the exercise asks you to write; it scores 0.",
     "missing": "the grader found no notebook of yours for this chapter.",
 }
