@@ -15,13 +15,12 @@ from datetime import datetime
 from pathlib import Path
 
 from lecture12 import _quizbank
-from lecture12.grade import COLUMNS, STATUSES
+from lecture12.grade import COLUMNS, STATUSES, Row
 from lecture12.quizrecords import RECORDS_FILE, QuizRecord
 
 __all__ = [
     "QUIZ_FILE",
     "ClassData",
-    "GradeRow",
     "QuizRecord",
     "ReportError",
     "load_class",
@@ -40,26 +39,13 @@ class ReportError(ValueError):
     """The report cannot be made: a missing or malformed ``grades.csv``, manifest or quiz record."""
 
 
-@dataclass(frozen=True)
-class GradeRow:
-    """One line of ``grades.csv`` (see :data:`lecture12.grade.COLUMNS`)."""
-
-    student: str
-    notebook: str
-    exercise: str
-    score: float
-    max_score: float
-    status: str
-    feedback: str
-
-
 @dataclass
 class ClassData:
     """A graded class: the gradebook rows, who was late, the quiz records, and what was skipped.
 
     Attributes
     ----------
-    rows : list of GradeRow
+    rows : list of Row
         ``grades.csv`` in file order.
     late : dict
         ``late[student]`` is the set of notebook names whose graded copy came from a late snapshot.
@@ -69,7 +55,7 @@ class ClassData:
         Inputs that were skipped, each naming the file and line.
     """
 
-    rows: list[GradeRow]
+    rows: list[Row]
     late: dict[str, set[str]] = field(default_factory=dict)
     quiz: list[QuizRecord] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
@@ -134,7 +120,7 @@ class ClassData:
         return out
 
 
-def read_grades(path) -> list[GradeRow]:
+def read_grades(path) -> list[Row]:
     """Read ``grades.csv`` as ``lecture12 grade`` writes it; a bad line is a :class:`ReportError`."""
     path = Path(path)
     if not path.is_file():
@@ -159,7 +145,7 @@ def read_grades(path) -> list[GradeRow]:
                 raise ReportError(
                     f"{path}: line {number}: status {data['status']!r} is not one of {', '.join(STATUSES)}"
                 )
-            rows.append(GradeRow(**{**data, "score": score, "max_score": max_score}))
+            rows.append(Row(**{**data, "score": score, "max_score": max_score}))
     return rows
 
 
