@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from widget_helpers import curve
 
 import lecture12 as l12
 from lecture12 import widgets
@@ -26,16 +27,6 @@ def cell(chapter: int, cell_id: str) -> str:
         if entry.id == cell_id:
             return entry.source
     raise KeyError(f"{path.name} has no cell {cell_id}")
-
-
-def curve(widget, label: str) -> tuple[np.ndarray, np.ndarray]:
-    """The data of the line with this legend label, as the widget last drew it."""
-    for axes in widget.figure.axes:
-        for line in axes.get_lines():
-            if line.get_label() == label:
-                t, y = line.get_data()
-                return np.asarray(t, dtype=float), np.asarray(y, dtype=float)
-    raise KeyError(label)
 
 
 def settling_time(t: np.ndarray, x: np.ndarray, start: float, band: float = 0.02) -> float:

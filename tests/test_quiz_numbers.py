@@ -6,6 +6,7 @@ may; a prediction question's right choice must agree with what the widget's own 
 
 import numpy as np
 import pytest
+from widget_helpers import curve
 
 import lecture12 as l12
 from lecture12 import quiz, widgets
@@ -16,16 +17,6 @@ DOUBLE = l12.double_integrator()
 
 def _question(chapter: int, number: int) -> quiz.Question:
     return quiz.load(chapter).questions[number - 1]
-
-
-def curve(widget, label: str) -> tuple[np.ndarray, np.ndarray]:
-    """The data of the line with this legend label, as the widget last drew it."""
-    for axes in widget.figure.axes:
-        for line in axes.get_lines():
-            if line.get_label() == label:
-                t, y = line.get_data()
-                return np.asarray(t, dtype=float), np.asarray(y, dtype=float)
-    raise KeyError(label)
 
 
 def lqr_preview_command() -> str:

@@ -82,6 +82,15 @@ def line_xy(line):
     return np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
 
 
+def curve(widget, label: str) -> tuple[np.ndarray, np.ndarray]:
+    """The data of the line with this legend label, as the widget last drew it."""
+    for axes in widget.figure.axes:
+        for line in axes.get_lines():
+            if line.get_label() == label:
+                return line_xy(line)
+    raise KeyError(label)
+
+
 def offsets_as_complex(scatter) -> np.ndarray:
     points = np.asarray(scatter.get_offsets(), dtype=float)
     return np.sort_complex(points[:, 0] + 1j * points[:, 1])
