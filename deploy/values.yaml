@@ -6,20 +6,64 @@
 # Sizing (README, "Kubernetes"): memory per student was measured with benchmarks/class_load.py.
 
 hub:
+  image:
+    # deploy/Dockerfile's `hub` stage: the chart's hub image plus lecture12 with its quiz key, for the quiz
+    # service below. It holds the quiz answers: keep it in a registry the students cannot pull from.
+    name: registry.example.org/lecture12-hub
+    tag: "0.1.0"
   config:
     JupyterHub:
-      # each student sets a password on first login; only the names below may log in
-      authenticator_class: firstuseauthenticator.FirstUseAuthenticator
-    FirstUseAuthenticator:
-      create_users: false
-      min_password_length: 8
+      # accounts that a classmate cannot claim: a student signs up with a password, and the account stays
+      # locked until the instructor approves it at /hub/authorize (README, "Kubernetes": approve a name only
+      # once its student has confirmed, in person or through the LMS, that they signed it up)
+      authenticator_class: nativeauthenticator.NativeAuthenticator
+    NativeAuthenticator:
+      open_signup: false
+      minimum_password_length: 10
+      check_common_password: true
+      allowed_failed_logins: 5
+      seconds_before_next_try: 600
     Authenticator:
       admin_users:
         - instructor
-      # the roster: one entry a student
+      # the roster: one entry a student (and the instructor, who signs up first and is an admin at once)
       allowed_users:
+        - instructor
         - student1
         - student2
+    Spawner:
+      # each server's JUPYTERHUB_API_TOKEN (its kernels inherit it) may call the quiz service, and no more
+      server_token_scopes:
+        - users:activity!user
+        - access:servers!server
+        - access:services!service=quiz
+  # what a student (role `user`) may do: their own things, and call the quiz service
+  loadRoles:
+    user:
+      scopes:
+        - self
+        - access:services!service=quiz
+  # the quiz service (lecture12/hub/quizservice.py), started by the hub in its pod: it checks the answers
+  # with the full bank of the hub image and appends each answer, under the hub's user name, to
+  # records.jsonl on the hub's persistent volume (/srv/jupyterhub, the chart's hub-db-dir)
+  services:
+    quiz:
+      url: http://hub:10101
+      command:
+        - python3
+        - -m
+        - lecture12.hub.quizservice
+        - --ip=0.0.0.0
+        - --records=/srv/jupyterhub/quiz/records.jsonl
+  # the students' pods reach it at the hub's Kubernetes Service, port 10101
+  service:
+    extraPorts:
+      - name: quiz
+        port: 10101
+        targetPort: 10101
+  networkPolicy:
+    allowedIngressPorts:
+      - 10101
 
 singleuser:
   image:
@@ -31,6 +75,17 @@ singleuser:
   defaultUrl: /lab/tree/lecture12
   extraEnv:
     OPENBLAS_NUM_THREADS: "1"
+    # where the kernels send a quiz answer (the image's bank has no key: lecture12.quiz asks the service)
+    LECTURE12_QUIZ_URL: http://hub:10101/services/quiz/
+  # the chart lets a student's pod reach the hub's port 8081 only: the quiz service's port too
+  networkPolicy:
+    egress:
+      - to:
+          - podSelector:
+              matchLabels:
+                app.kubernetes.io/component: hub
+        ports:
+          - port: 10101
   # measured (benchmarks/RESULTS.md, "Class load"): see README for the numbers behind these
   memory:
     guarantee: 400M

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import re
 import shutil
@@ -86,6 +87,19 @@ def test_the_image_pins_every_dependency_of_pyproject_inside_its_range():
         assert requirement.specifier.contains(pins[name], prereleases=False), (name, pins[name], requirement)
 
 
+def _stages() -> dict[str, str]:
+    """The Dockerfile's stages by name: ``{name: text}``, each from its ``FROM`` line."""
+    text = (DEPLOY / "Dockerfile").read_text()
+    parts = re.split(r"^(?=FROM )", text, flags=re.M)[1:]
+    return {re.match(r"FROM \S+ AS (\S+)", part)[1]: part for part in parts}
+
+
+#: the students' image's install step, as tests/test_student_reach.py reproduces it
+STUDENT_INSTALL = (
+    "LECTURE12_QUIZ_KEY=service pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt"
+)
+
+
 def test_the_dockerfile_installs_the_package_with_those_pins_and_bakes_the_edition():
     text = (DEPLOY / "Dockerfile").read_text()
     instructions = [
@@ -93,14 +107,47 @@ def test_the_dockerfile_installs_the_package_with_those_pins_and_bakes_the_editi
     ]
     known = {"FROM", "ENV", "RUN", "COPY", "USER", "WORKDIR", "EXPOSE", "ENTRYPOINT", "CMD", "ARG", "LABEL"}
     assert instructions[0] == "FROM" and set(instructions) <= known, instructions
-    base = re.search(r"^FROM (\S+)", text, re.M)[1]
+    stages = _stages()
+    assert list(stages) == ["hub", "singleuser"]  # the students' image is the last: a plain build makes it
+    student = stages["singleuser"]
+    base = re.search(r"^FROM (\S+)", student, re.M)[1]
     assert re.fullmatch(r"python:\d+\.\d+\.\d+-slim-\w+", base), f"base image not pinned to a release: {base}"
-    assert "pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt" in text
+    # the quiz bank without its key, as `make hub-env` builds the hub's venv: the service checks answers
+    assert STUDENT_INSTALL in student
     # the student edition, as a git repo, from the build context's instructor notebooks (deleted after)
-    assert "lecture12 --notebooks /tmp/lecture12/notebooks hub --publish --state /srv/lecture12" in text
-    assert "rm -rf /tmp/lecture12" in text
-    assert "LECTURE12_COURSE_REPO=/srv/lecture12/course.git" in text
-    assert 'CMD ["python", "-m", "lecture12.hub.course"]' in text
+    assert "lecture12 --notebooks /tmp/lecture12/notebooks hub --publish --state /srv/lecture12" in student
+    assert "rm -rf /tmp/lecture12" in student
+    assert "LECTURE12_COURSE_REPO=/srv/lecture12/course.git" in student
+    assert 'CMD ["python", "-m", "lecture12.hub.course"]' in student
+
+
+def test_the_hub_image_is_the_charts_own_hub_with_the_quiz_key_for_the_service():
+    hub = _stages()["hub"]
+    base = re.search(r"^FROM (\S+)", hub, re.M)[1]
+    assert re.fullmatch(r"quay\.io/jupyterhub/k8s-hub:\d+\.\d+\.\d+", base), base
+    install = (
+        "pip install --no-cache-dir --no-deps /tmp/lecture12 numpy -c /tmp/lecture12/deploy/constraints.txt"
+    )
+    assert "LECTURE12_QUIZ_KEY" not in hub and install in hub
+    assert "rm -rf /tmp/lecture12" in hub
+    # the chart's hub runs JupyterHub 5.5.0, the version the students' image pins too
+    values = (DEPLOY / "values.yaml").read_text()
+    assert f"appVersion, i.e. the hub's JupyterHub, {_pins()['jupyterhub']}" in values
+    assert (
+        base.endswith(":4.4.0") and "k8s-hub 4.4.0: JupyterHub 5.5.0" in (DEPLOY / "Dockerfile").read_text()
+    )
+
+
+def test_the_quiz_service_needs_nothing_the_hub_image_lacks():
+    """The hub image installs lecture12 and numpy with ``--no-deps``: the service imports only the standard
+    library, JupyterHub and what JupyterHub itself imports, and numpy."""
+    probe = (
+        "import sys; before = set(sys.modules); import jupyterhub.services.auth, tornado.web; "
+        "hub = set(sys.modules); import lecture12.hub.quizservice; "
+        "print(sorted({m.split('.')[0] for m in set(sys.modules) - hub} - set(sys.stdlib_module_names)))"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "['lecture12', 'numpy']", done.stdout
 
 
 def test_the_values_use_only_keys_the_chart_knows():
@@ -111,6 +158,119 @@ def test_the_values_use_only_keys_the_chart_knows():
     assert values["singleuser"]["cmd"] == ["python", "-m", "lecture12.hub.course"]
     jupyterhub = _pins()["jupyterhub"]
     assert f"appVersion, i.e. the hub's JupyterHub, {jupyterhub}" in (DEPLOY / "values.yaml").read_text()
+
+
+def _values() -> dict:
+    return yaml.safe_load((DEPLOY / "values.yaml").read_text())
+
+
+def test_no_classmate_can_claim_an_account():
+    """Issue 18 §2: a real authenticator whose accounts a classmate who knows the name cannot take:
+    NativeAuthenticator with the instructor's approval of every sign-up; never FirstUseAuthenticator (the
+    first to log in with a roster name sets its password)."""
+    config = _values()["hub"]["config"]
+    assert config["JupyterHub"]["authenticator_class"] == "nativeauthenticator.NativeAuthenticator"
+    assert config["NativeAuthenticator"]["open_signup"] is False
+    assert "firstuse" not in (DEPLOY / "values.yaml").read_text().lower()
+    assert config["Authenticator"]["admin_users"] and config["Authenticator"]["allowed_users"]
+
+
+def test_every_hub_config_entry_is_a_trait_of_its_class():
+    """``hub.config.<Class>.<name>`` becomes ``c.<Class>.<name>``: a misspelt name would be ignored with a
+    warning, so an option like ``open_signup`` must be a real configurable trait of the installed class."""
+    from jupyterhub.app import JupyterHub
+    from jupyterhub.auth import Authenticator
+    from jupyterhub.spawner import Spawner
+    from nativeauthenticator import NativeAuthenticator
+
+    classes = {c.__name__: c for c in (JupyterHub, Authenticator, Spawner, NativeAuthenticator)}
+    config = _values()["hub"]["config"]
+    assert set(config) <= set(classes), set(config) - set(classes)
+    for name, options in config.items():
+        traits = classes[name].class_traits(config=True)
+        assert set(options) <= set(traits), (name, set(options) - set(traits))
+    assert not {"open_singup"} <= set(NativeAuthenticator.class_traits(config=True))
+
+
+def test_the_values_run_the_quiz_service_and_the_students_pods_reach_it():
+    """The students' image has no quiz key (``LECTURE12_QUIZ_KEY=service``): the hub runs the quiz service,
+    its port is open from the students' pods to the hub's, their kernels are told where it is, and their
+    server token may call it. (What Kubernetes does with these is not run here.)"""
+    from urllib.parse import urlparse
+
+    from lecture12.hub import quizservice
+
+    values = _values()
+    hub, singleuser = values["hub"], values["singleuser"]
+    service = hub["services"][quizservice.NAME]
+    url = urlparse(service["url"])
+    assert url.hostname == "hub" and url.port  # the hub's Kubernetes Service (fullnameOverride unset)
+    assert service["command"][:3] == ["python3", "-m", "lecture12.hub.quizservice"]
+    assert "--records=/srv/jupyterhub/quiz/records.jsonl" in service["command"]  # the hub's volume
+    assert {"name": "quiz", "port": url.port, "targetPort": url.port} in hub["service"]["extraPorts"]
+    assert url.port in hub["networkPolicy"]["allowedIngressPorts"]
+    (egress,) = singleuser["networkPolicy"]["egress"]
+    assert egress["ports"] == [{"port": url.port}]
+    assert egress["to"] == [{"podSelector": {"matchLabels": {"app.kubernetes.io/component": "hub"}}}]
+    assert singleuser["extraEnv"]["LECTURE12_QUIZ_URL"] == f"{service['url']}/services/{quizservice.NAME}/"
+    scope = f"access:services!service={quizservice.NAME}"
+    assert scope in hub["config"]["Spawner"]["server_token_scopes"]
+    assert scope in hub["loadRoles"]["user"]["scopes"] and "self" in hub["loadRoles"]["user"]["scopes"]
+
+
+def test_the_quiz_services_command_starts_with_the_installed_bank_and_makes_its_folder(tmp_path):
+    """The command of ``hub.services.quiz``, run here with this checkout's bank (which carries the key, as
+    the hub image's does): it makes the records' folder and answers; a request without a hub token is
+    refused. With a bank without its key it exits with a message naming ``--bank``."""
+    import socket
+    import time
+    import urllib.error
+    import urllib.request
+
+    command = _values()["hub"]["services"]["quiz"]["command"]
+    records = tmp_path / "volume" / "quiz" / "records.jsonl"
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    argv = [sys.executable, *command[1:], f"--records={records}", "--ip=127.0.0.1"]
+    env = {
+        **os.environ,
+        "JUPYTERHUB_SERVICE_URL": f"http://hub:{port}",
+        "JUPYTERHUB_SERVICE_PREFIX": "/services/quiz/",
+        "JUPYTERHUB_API_TOKEN": "not-a-real-token",
+        "JUPYTERHUB_API_URL": "http://127.0.0.1:9/hub/api",
+    }
+    service = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        for _ in range(100):
+            try:
+                request = urllib.request.Request(f"http://127.0.0.1:{port}/services/quiz/check", b"{}")
+                urllib.request.urlopen(request, timeout=5)
+            except urllib.error.HTTPError as error:
+                status = error.code
+                break
+            except OSError:
+                assert service.poll() is None, service.stdout.read().decode()[-2000:]
+                time.sleep(0.2)
+        else:
+            raise AssertionError("the quiz service did not answer")
+        assert status == 403  # no token: HubAuth refuses before the bank is asked
+        assert records.parent.is_dir() and (records.parent.stat().st_mode & 0o777) == 0o700
+    finally:
+        service.kill()
+        service.wait()
+        service.stdout.close()
+    keyless = tmp_path / "keyless"
+    keyless.mkdir()
+    from lecture12 import _quizbank
+
+    for path in sorted(_quizbank.QUIZ_DIR.glob("chapter_*.json")):
+        (keyless / path.name).write_text(json.dumps(_quizbank.strip_key(json.loads(path.read_text()))))
+    refused = subprocess.run(
+        [*argv, f"--bank={keyless}"], env=env, capture_output=True, text=True, timeout=60
+    )
+    assert refused.returncode == 2 and "--bank:" in refused.stderr and "no key" in refused.stderr
+    assert "Traceback" not in refused.stderr
 
 
 def test_a_misspelled_key_is_caught():

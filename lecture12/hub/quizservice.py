@@ -112,16 +112,32 @@ class QuizHandler(HubAuthenticated, web.RequestHandler):
 
 
 def main(argv=None) -> None:
-    """Run the service where the hub says (``JUPYTERHUB_SERVICE_URL``, ``JUPYTERHUB_SERVICE_PREFIX``)."""
+    """Run the service where the hub says (``JUPYTERHUB_SERVICE_URL``, ``JUPYTERHUB_SERVICE_PREFIX``).
+
+    ``--bank`` defaults to the installed package's own bank, which must then carry its key (on Zero to
+    JupyterHub: the hub image of ``deploy/Dockerfile``); ``--ip`` binds another address than the URL's host
+    (in a pod, the URL names the hub's Kubernetes Service, which the pod cannot bind). The records' folder
+    is made (mode 0700) when missing.
+    """
     parser = argparse.ArgumentParser(prog="python -m lecture12.hub.quizservice", description=__doc__)
-    parser.add_argument("--bank", required=True, help="the folder of the full quiz files")
+    parser.add_argument(
+        "--bank",
+        default=str(_quizbank.QUIZ_DIR),
+        help="the folder of the full quiz files (default: the installed package's, %(default)s)",
+    )
     parser.add_argument("--records", required=True, help="the JSON Lines file of the records")
+    parser.add_argument("--ip", help="the address to listen on (default: the host of JUPYTERHUB_SERVICE_URL)")
     args = parser.parse_args(argv)
-    bank = QuizBank(Path(args.bank), Path(args.records))
+    records = Path(args.records)
+    records.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    try:
+        bank = QuizBank(Path(args.bank), records)
+    except _quizbank.QuizDataError as error:
+        parser.error(f"--bank: {error}")
     url = urlparse(os.environ["JUPYTERHUB_SERVICE_URL"])
     prefix = os.environ.get("JUPYTERHUB_SERVICE_PREFIX", f"/services/{NAME}/")
     app = web.Application([(rf"{prefix}(check|reveal)", QuizHandler, {"bank": bank})])
-    app.listen(url.port, url.hostname)
+    app.listen(url.port, args.ip if args.ip is not None else url.hostname)
     ioloop.IOLoop.current().start()
 
 
