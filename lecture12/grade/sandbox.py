@@ -5,8 +5,11 @@ A :class:`Slot` starts one sandbox with ``bwrap`` (Debian package ``bubblewrap``
 sees the system's ``/usr``, Python's prefix and the venv read-only, the sandbox edition of lecture12
 (:mod:`lecture12.grade.edition`) where ``import lecture12`` looks, and a fresh tmpfs as ``/tmp``, the only
 writable place. It does not see the submissions, the output folder, the instructor notebooks or the
-repository. The environment is cleared; it dies with the grader. Run as root, bwrap drops to the
-unprivileged ``nobody`` inside; run as another user, it uses unprivileged user namespaces.
+repository. The environment is cleared; it dies with the grader. Run as root, the worker drops at once to a
+uid of its slot's own (:func:`slot_uids`: no account, no other process): the kernel counts processes
+(``RLIMIT_NPROC``) per uid, so a student who holds every process one slot may have leaves the student of
+another slot theirs. Run as another user, bwrap uses an unprivileged user namespace per slot, in which the
+kernel counts the slot's processes apart from every other.
 
 :meth:`Slot.exercise` runs one exercise: it hands the worker two fresh pipes, sends the job (the import
 cell, the solution cells, the limits) and returns a :class:`Session` whose :meth:`Session.call` sends one
@@ -32,11 +35,13 @@ from pathlib import Path
 from lecture12.grade import plain
 from lecture12.grade.inputs import GradeError
 
-__all__ = ["Broken", "Limits", "Session", "Slot", "available"]
+__all__ = ["Broken", "Limits", "Session", "Slot", "available", "slot_uids"]
 
 #: the largest message read back from a sandbox
 RESULT_LIMIT = 32 << 20
 NOBODY = 65534
+#: as root, the slots' uids are looked for from here up (far above any account's and container ranges')
+SLOT_UID_BASE = 0x4C310000
 BWRAP = "/usr/bin/bwrap"
 HOW_TO_FIX = (
     "install bubblewrap (as root: apt-get install bubblewrap) and, when not root, allow unprivileged user "
@@ -91,10 +96,34 @@ def available() -> str:
     return ""
 
 
+def slot_uids(count: int) -> list[int]:
+    """Return ``count`` distinct uids for the slots of one run, each used by no account and no process.
+
+    Only root's sandboxes use them (the worker drops to its slot's uid); without root each slot has its own
+    user namespace instead. The search starts at an offset of this process's id, so that two graders running
+    at once pick apart.
+    """
+    import pwd
+
+    taken = {entry.pw_uid for entry in pwd.getpwall()}
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            uid_line = next(line for line in status.read_text().splitlines() if line.startswith("Uid:"))
+        except (OSError, StopIteration):
+            continue
+        taken.update(int(uid) for uid in uid_line.split()[1:])
+    uids, uid = [], SLOT_UID_BASE + (os.getpid() % 4096) * 1024
+    while len(uids) < count:
+        if uid not in taken:
+            uids.append(uid)
+        uid += 1
+    return uids
+
+
 def _namespaces() -> list[str]:
     flags = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
     if os.geteuid() == 0:
-        return [*flags, "--cap-add", "CAP_SETUID,CAP_SETGID"]  # the worker drops to nobody at once
+        return [*flags, "--cap-add", "CAP_SETUID,CAP_SETGID"]  # the worker drops to its slot's uid at once
     return [*flags, "--unshare-user"]
 
 
@@ -137,6 +166,12 @@ def _mounts(edition: Path, limits: Limits) -> list[str]:
             bind(prefix)
     package = str(Path(lecture12.__file__).resolve().parent)
     bind(str(edition / "lecture12"), package)  # over the real package, wherever Python would look
+    # and over any other copy on the path (a checkout on PYTHONPATH beside an installed one): the sandbox's
+    # Python imports the first it finds, and a student could read or import each of them
+    for entry in sys.path:
+        other = Path(entry or os.getcwd()) / "lecture12"
+        if (other / "__init__.py").is_file() and str(other.resolve()) not in made:
+            bind(str(edition / "lecture12"), str(other.resolve()))
     bind(str(edition / "l12sandbox"), "/opt/l12sandbox/l12sandbox")
     args += ["--proc", "/proc", "--dev", "/dev"]
     return args
@@ -160,9 +195,9 @@ def _environment(control_fd: int, path: str, uid: int = NOBODY, isolated: bool =
     }
 
 
-def command(edition: Path, limits: Limits, control_fd: int) -> list[str]:
-    """Return the bwrap command line of one sandbox running the worker."""
-    env = _environment(control_fd, "/opt/l12sandbox")
+def command(edition: Path, limits: Limits, control_fd: int, uid: int = NOBODY) -> list[str]:
+    """Return the bwrap command line of one sandbox running the worker (as ``uid``, when root)."""
+    env = _environment(control_fd, "/opt/l12sandbox", uid)
     setenv = [item for key, value in env.items() for item in ("--setenv", key, value)]
     python = str(Path(sys.prefix) / "bin" / "python")
     return [
@@ -199,10 +234,10 @@ def _read_line(sock: socket.socket, deadline: float, limit: int = 4096) -> dict 
 
 
 class Slot:
-    """One sandbox, restarted when it dies; runs one exercise at a time."""
+    """One sandbox, restarted when it dies; runs one exercise at a time (as ``uid``, when root)."""
 
-    def __init__(self, edition: Path, limits: Limits, *, isolated: bool = True):
-        self.edition, self.limits, self.isolated = edition, limits, isolated
+    def __init__(self, edition: Path, limits: Limits, *, isolated: bool = True, uid: int = NOBODY):
+        self.edition, self.limits, self.isolated, self.uid = edition, limits, isolated, uid
         self.process: subprocess.Popen | None = None
         self.control: socket.socket | None = None
         self.scratch: str | None = None
@@ -214,7 +249,10 @@ class Slot:
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # one message per send
         os.set_inheritable(theirs.fileno(), True)
         if self.isolated:
-            argv, env = command(self.edition, self.limits, theirs.fileno()), None
+            # bwrap itself gets no environment of the grader's either: without root, its pid 1 inside the
+            # sandbox is the student's own uid, and /proc/1/environ would show it
+            argv = command(self.edition, self.limits, theirs.fileno(), self.uid)
+            env = {"PATH": "/usr/bin:/bin"}
         else:  # --no-sandbox: the same worker, without namespaces, as the grader's own user
             argv = [str(Path(sys.prefix) / "bin" / "python"), "-s", "-m", "l12sandbox.worker"]
             env = _environment(theirs.fileno(), str(self.edition), uid=os.getuid(), isolated=False)
