@@ -1,10 +1,11 @@
 """Issue 18 §1: nothing in a student's environment gives a reference solution away.
 
 The search (``tests/student_reach.py``) runs as a student's uid (``nobody`` here) over the file tree of
-``deploy/Dockerfile``'s install step, reproduced without Docker: ``pip install '.[hub]' -c
-deploy/constraints.txt`` into a fresh world-readable venv, then ``lecture12 hub --publish`` into its
-``/srv/lecture12``. The hub's own environment is searched in ``tests/test_hub.py``. What counts as a
-reference-solution line is in ``tests/solution_lines.py``.
+``deploy/Dockerfile``'s install step for the students' image, reproduced without Docker:
+``LECTURE12_QUIZ_KEY=service pip install '.[hub]' -c deploy/constraints.txt`` into a fresh world-readable
+venv, then ``lecture12 hub --publish`` into its ``/srv/lecture12``. It finds no reference-solution line and
+no quiz answer key (the hub's quiz service checks the answers). The hub's own environment is searched in
+``tests/test_hub.py``. What counts as a reference-solution line or the key is in ``tests/solution_lines.py``.
 """
 
 from __future__ import annotations
@@ -12,14 +13,20 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
 import pytest
 import solution_lines
 import student_reach
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the students' image's install step (deploy/Dockerfile), reproduced below
+INSTALL_STEP = (
+    "LECTURE12_QUIZ_KEY=service pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt"
+)
 
 
 def test_the_lines_shared_with_the_package_are_exactly_the_pinned_ones():
@@ -32,7 +39,8 @@ def test_the_lines_shared_with_the_package_are_exactly_the_pinned_ones():
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="searching as a student's uid needs root")
-def test_the_images_install_step_leaves_no_solution_in_a_students_reach():
+def test_the_images_install_step_leaves_no_solution_and_no_quiz_key_in_a_students_reach():
+    assert INSTALL_STEP in (ROOT / "deploy" / "Dockerfile").read_text()
     base = Path(tempfile.mkdtemp(prefix="lecture12-image-"))
     try:
         base.chmod(0o755)
@@ -42,16 +50,27 @@ def test_the_images_install_step_leaves_no_solution_in_a_students_reach():
         )
         shutil.copytree(ROOT, source, ignore=junk)
         venv, srv = base / "venv", base / "srv" / "lecture12"
-        subprocess.run(["/usr/bin/python3", "-m", "venv", str(venv)], check=True)
-        pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet"]
-        env = {**os.environ, "PIP_DISABLE_PIP_VERSION_CHECK": "1"}
+        # no pip of its own: this pip installs into it (--python), which saves ensurepip's seconds
+        subprocess.run(["/usr/bin/python3", "-m", "venv", "--without-pip", str(venv)], check=True)
+        pip = [sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "--quiet"]
+        env = {**os.environ, "PIP_DISABLE_PIP_VERSION_CHECK": "1", "LECTURE12_QUIZ_KEY": "service"}
         env.pop("PYTHONPATH", None)
+        # The install step in two parts, with the same requirements and pins: first every dependency of
+        # '.[hub]' and of the build, then the package itself, built without an isolated build environment
+        # (the build's numpy, scipy, matplotlib and control are the ones just installed, not a second copy)
+        project = tomllib.loads((source / "pyproject.toml").read_text())
+        requirements = [
+            *project["project"]["dependencies"],
+            *project["project"]["optional-dependencies"]["hub"],
+            *project["build-system"]["requires"],
+        ]
+        constraints = ["-c", str(source / "deploy" / "constraints.txt")]
+        subprocess.run([*pip, *requirements, *constraints], check=True, env=env, timeout=1200)
         subprocess.run(
-            [*pip, f"{source}[hub]", "-c", str(source / "deploy" / "constraints.txt")],
-            check=True,
-            env=env,
-            timeout=1200,
+            [*pip, "--no-deps", "--no-build-isolation", str(source)], check=True, env=env, timeout=600
         )
+        check = [sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "check"]
+        subprocess.run(check, check=True, env=env, capture_output=True)  # what '.[hub]' would resolve to
         lecture12 = str(venv / "bin" / "lecture12")
         publish = [lecture12, "--notebooks", str(source / "notebooks"), "hub", "--publish", f"--state={srv}"]
         subprocess.run(publish, check=True, env=env, cwd=base, timeout=300, capture_output=True)
@@ -71,7 +90,11 @@ def test_the_images_install_step_leaves_no_solution_in_a_students_reach():
         )
         assert tools.stdout.strip() == "[]"  # the image holds the course, not our tools
         secrets = solution_lines.secret_lines()
-        result = student_reach.search_as("nobody", [base], secrets)
+        key = solution_lines.quiz_key()  # every choice's feedback says whether it is right
+        assert len(secrets) >= 25 and len(key) >= 150
+        (bank,) = base.glob("venv/lib/python3*/site-packages/lecture12/quizzes")
+        assert len(list(bank.glob("chapter_*.json"))) == 10  # the bank is there, without its key
+        result = student_reach.search_as("nobody", [base], {**secrets, **key})
         assert result["found"] == [], result["found"]
         assert result["files"] > 10_000 and result["gits"] == 1, result  # the venv and course.git searched
     finally:
