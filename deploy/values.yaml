@@ -24,13 +24,14 @@ hub:
       allowed_failed_logins: 5
       seconds_before_next_try: 600
     Authenticator:
+      # NativeAuthenticator authorizes an admin's sign-up by itself: sign up as the instructor before the
+      # class has the address
       admin_users:
         - instructor
-      # the roster: one entry a student (and the instructor, who signs up first and is an admin at once)
-      allowed_users:
-        - instructor
-        - student1
-        - student2
+      # no roster (allowed_users): NativeAuthenticator would authorize every name on it at sign-up, so the
+      # first to sign up with a classmate's name would have the account. Every sign-up waits for approval;
+      # whoever the instructor approved may log in.
+      allow_all: true
     Spawner:
       # each server's JUPYTERHUB_API_TOKEN (its kernels inherit it) may call the quiz service, and no more
       server_token_scopes:

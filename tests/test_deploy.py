@@ -172,7 +172,39 @@ def test_no_classmate_can_claim_an_account():
     assert config["JupyterHub"]["authenticator_class"] == "nativeauthenticator.NativeAuthenticator"
     assert config["NativeAuthenticator"]["open_signup"] is False
     assert "firstuse" not in (DEPLOY / "values.yaml").read_text().lower()
-    assert config["Authenticator"]["admin_users"] and config["Authenticator"]["allowed_users"]
+    # NativeAuthenticator authorizes every allowed_users name at sign-up, without the instructor
+    assert "allowed_users" not in config["Authenticator"] and config["Authenticator"]["allow_all"] is True
+    assert config["Authenticator"]["admin_users"]
+
+
+def test_a_sign_up_under_a_classmates_name_logs_in_only_once_the_instructor_approves():
+    """The real NativeAuthenticator with the values' options and a database of its own: whoever signs up
+    first under ``student1`` cannot log in until the instructor approves; with a roster (``allowed_users``)
+    it could at once, which is why the values set none."""
+    import asyncio
+
+    from jupyterhub import orm
+    from nativeauthenticator import NativeAuthenticator
+    from nativeauthenticator.orm import UserInfo
+    from traitlets.config import Config
+
+    options = _values()["hub"]["config"]
+
+    def sign_up_and_log_in(extra: dict, approve: bool = False):
+        config = Config({k: options[k] for k in ("Authenticator", "NativeAuthenticator")})
+        config.merge(Config(extra))
+        db = orm.new_session_factory("sqlite://")()
+        authenticator = NativeAuthenticator(config=config, db=db)
+        password = "a-classmates-guess-9271"
+        assert authenticator.create_user("student1", password) is not None
+        if approve:
+            UserInfo.change_authorization(db, "student1")
+        data = {"username": "student1", "password": password}
+        return asyncio.run(authenticator.authenticate(None, data))
+
+    assert sign_up_and_log_in({}) is None  # waits at /hub/authorize
+    assert sign_up_and_log_in({}, approve=True) == "student1"
+    assert sign_up_and_log_in({"Authenticator": {"allowed_users": {"student1"}}}) == "student1"
 
 
 def test_every_hub_config_entry_is_a_trait_of_its_class():
