@@ -7,8 +7,9 @@ kernel websocket, then drags the chapter's demo slider the way a hand does: a st
 every student's bursts at once). The client is what JupyterLab 4 is on the wire: the kernel websocket's
 ``v1.kernel.websocket.jupyter.org`` protocol, and ipywidgets' message throttle (at most one ``update`` of a
 model in flight until the kernel's idle for it; steps made meanwhile wait in a buffer, latest value wins).
-The round trip of a step ends when the widget's new image (``FigureView.value``, the PNG as a data URL)
-arrives for a message that carried that step or a later one.
+The round trip of a step ends when the widget's new image (``FigureView.value``, the key of the frame shown;
+a new frame's PNG comes just before it as a binary custom message) arrives for a message that carried that
+step or a later one.
 
 Measured, for N = 1, 5, 10, 20, 40 students at once (one hub, the same run):
 
@@ -141,8 +142,8 @@ class Student:
                     if s.get("_model_name") in ("FloatSliderModel", "IntSliderModel")
                     or (s.get("_model_name") == "AnyModel" and {"min", "max", "step", "value"} <= s.keys())
                 ]
-                # the figure: lecture12's FigureView, an anywidget whose `value` is the PNG data URL (empty
-                # when the comm opens: the first image comes in an update) beside its `alt` and `status`
+                # the figure: lecture12's FigureView, an anywidget whose `value` names the frame shown (empty
+                # when the comm opens: the first comes in an update) beside its `alt` and `status`
                 images = [
                     c
                     for c, s in new.items()
@@ -422,7 +423,8 @@ def main_storm(args) -> int:
 
 
 #: ``--floor``: the demo's controls and FigureView, each change answered at once with one of two real frames
-#: of the chapter's demo (the same size on the wire), drawn before the drag; no live view, no scene
+#: of the chapter's demo (the same size on the wire: the PNG as a binary message, then the key), drawn
+#: before the drag; no live view, no scene
 FLOOR_CELLS = [
     """
 from lecture12 import widgets
@@ -433,15 +435,17 @@ demo = widgets.pid_cart()
 frames = []
 for kp in (2.0, 2.1):
     demo.controls["kp"].value = kp
-    frames.append((demo.image.value, demo.image.alt, demo.image.status))
+    frames.append((demo.image.value, demo.png, demo.image.alt, demo.image.status))
 control = control_for(slider("Kp (stiffness)", 2.0, 0.5, 6.0, 0.1))
 figure = FigureView()
-figure.value, figure.alt, figure.status = frames[0]
+figure.value, _, figure.alt, figure.status = frames[0]
 
 
 def answer(change):
+    key, png, alt, status = frames[round(change["new"] * 10) % 2]
+    figure.send({"frame": key, "alt": alt, "status": status}, buffers=[png])  # as a new frame goes
     with figure.hold_sync():
-        figure.value, figure.alt, figure.status = frames[round(change["new"] * 10) % 2]
+        figure.value, figure.alt, figure.status = key, alt, status
 
 
 control.observe(answer, names="value")

@@ -502,7 +502,7 @@ async def open_demo(kernel: Kernel, factory: str = "pid_cart") -> tuple[str, str
     """Show chapter 3's demo (``lecture12.widgets.<factory>()``) in ``kernel``: ``(slider, image, state)``.
 
     The slider is the labelled slider (an anywidget with min/max/step/value), the image lecture12's
-    FigureView (an anywidget whose ``value`` is the PNG data URL); ``state`` is the slider's first state.
+    FigureView (an anywidget whose ``value`` names the frame shown); ``state`` is the slider's first state.
     """
     before = set(kernel.comms)
     code = f"from IPython.display import display\nfrom lecture12 import widgets\ndisplay(widgets.{factory}())"

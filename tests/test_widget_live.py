@@ -4,7 +4,6 @@ ahead that equal the frames rendered live, the controls made from the declaratio
 from __future__ import annotations
 
 import asyncio
-import base64
 
 import ipywidgets
 import numpy as np
@@ -158,13 +157,13 @@ def test_a_frame_rendered_ahead_equals_the_frame_rendered_live(name):
         await settle(widget)
 
     asyncio.run(move())
-    cached = {key: base64.b64decode(url.split(",", 1)[1]) for key, (url, _, _) in widget._cache.items()}
-    assert len(cached) > 2, "nothing was rendered ahead"
-    for key, png in cached.items():
+    held = widget.held_frames()
+    assert len(held) > 2, "nothing was rendered ahead"
+    for values, png in held:
         fresh = getattr(widgets, name)()
-        for param, value in key:
+        for param, value in values.items():
             fresh.controls[param].value = value  # each refreshes synchronously; the last one counts
-        np.testing.assert_array_equal(pixels(png), pixels(fresh.png), err_msg=f"{name} at {key}")
+        np.testing.assert_array_equal(pixels(png), pixels(fresh.png), err_msg=f"{name} at {values}")
 
 
 def test_png_bytes_is_lossless():

@@ -1,12 +1,16 @@
-"""The live view of a scene in JupyterLab: controls, scheduling, the frame cache, rendering ahead, errors.
+"""The live view of a scene in JupyterLab: controls, scheduling, frames on the page, rendering ahead, errors.
 
 :class:`Interactive` wraps a :class:`~lecture12.widgets.scene.Scene`. Its controls are made from the
 scene's parameter declarations by :func:`control_for`, the one place that maps a declaration to a control.
-The figure goes to the page as a PNG ``data:`` URL in :class:`FigureView` (an ``<img>`` whose ``alt`` is the
-scene's text alternative for the values shown, and the status line as a polite ARIA live region): Chromium
-paints a data URL a frame sooner than the blob URL of ``ipywidgets.Image`` (measured).
 
-Scheduling (what makes a slider feel instant; measured in ``benchmarks/slider_latency.py``):
+The kernel draws; the page keeps what was drawn. Every frame the kernel renders goes to the page once, as
+a binary PNG under its key, the controls' places on their grids (:func:`frame_key`), with its text
+alternative and status line (:class:`FigureView`). When a slider moves to a value whose frame the page
+holds, the page shows it at once, with no kernel round trip; the value still reaches Python (held back
+during a drag to one message every 250 ms, exact when the drag ends), so ``widget.controls["k"].value``
+is the truth. The page keeps at most ``FigureView.budget`` bytes of frames per widget (8 MiB).
+
+Scheduling in the kernel:
 
 - A change that comes from the browser (the control's ``set_state``, see :class:`BrowserAware`) does not
   render inside the message handler. It marks the view dirty and schedules one refresh on the kernel's
@@ -14,20 +18,21 @@ Scheduling (what makes a slider feel instant; measured in ``benchmarks/slider_la
 - A change made in Python (``controls["k"].value = 2`` in a cell or a test) refreshes synchronously;
   :meth:`Interactive.flush` runs a scheduled refresh now.
 - After a slider moved in the browser, the frames of its neighbouring steps are rendered ahead, one per
-  event-loop turn while the kernel is idle, into a small cache keyed by the values. The next step of the
-  hand is then a cache hit. This relies on the scene being pure; a scene that is not sets ``pure = False``.
-  Nothing is rendered ahead without a browser (headless runs).
+  event-loop turn while the kernel is idle, and sent to the page. The next step of the hand is then
+  painted by the page. This relies on the scene being pure; a scene that is not sets ``pure = False``
+  (and the page keeps no frames for it). Nothing is rendered ahead without a browser (headless runs).
 - A frame from the cache moves the image, not the scene's artists. They are brought to the controls' values
-  only when code reads the figure (``scene``, ``figure``, ``render``), not after every drag step: on a hub
-  with a class dragging at once, that per-step ``update`` was a fifth of a kernel's work.
+  only when code reads the figure (``scene``, ``figure``, ``render``), not after every drag step.
 """
 
 from __future__ import annotations
 
 import asyncio
 import html
+import json
+import math
+import secrets
 import traceback
-from base64 import b64decode, b64encode
 from collections import OrderedDict
 from importlib.resources import files
 from typing import Any, ClassVar
@@ -37,23 +42,45 @@ import ipywidgets
 import traitlets
 
 from lecture12.widgets import controls, export
-from lecture12.widgets.params import Param, neighbours, quantize
+from lecture12.widgets.params import Param, neighbours
 from lecture12.widgets.scene import Frame, Scene
 
-__all__ = ["BrowserAware", "FigureView", "Interactive", "control_for"]
+__all__ = ["BrowserAware", "FigureView", "Interactive", "control_for", "frame_key"]
 
-DATA_URL = "data:image/png;base64,"
 _WEB = files("lecture12.widgets") / "web"
 
 
 class FigureView(anywidget.AnyWidget):
-    """The figure (``value``: a PNG data URL, ``alt``: its text alternative) and the status line."""
+    """The figure on the page: the frames the kernel sent, the one shown, its text alternative, its status.
+
+    Each frame goes to the page once, as a custom message whose binary buffer is the PNG (no base64 inside
+    JSON), under its key (:func:`frame_key`). The page keeps them per widget, least recently shown first
+    out, within ``budget`` bytes of PNG (8 MiB by default: about 250 frames of a course figure). When a
+    control moves to a value whose frame is held, the page shows that frame, its ``alt`` and its status at
+    once, without a kernel round trip (``web/figure.js``). ``value`` is the key of the frame the kernel
+    shows; ``alt`` and ``status`` come with it, so a screen reader hears the same either way.
+    """
 
     _esm = (_WEB / "figure.js").read_text(encoding="utf-8")
     _css = (_WEB / "figure.css").read_text(encoding="utf-8")
+    #: the key of the frame shown (sent before, as a custom message)
     value = traitlets.Unicode("").tag(sync=True)
     alt = traitlets.Unicode("").tag(sync=True)
     status = traitlets.Unicode("").tag(sync=True)
+    #: the controls whose values key the frames, and what each is ("range", "bool", "choice"); no kinds:
+    #: the page keeps no frames for the controls (a scene that is not pure)
+    controls = traitlets.List(traitlets.Instance(ipywidgets.Widget)).tag(
+        sync=True, **ipywidgets.widget_serialization
+    )
+    kinds = traitlets.List(traitlets.Unicode()).tag(sync=True)
+    #: bytes of PNG the page keeps for this widget
+    budget = traitlets.Int(8 * 2**20).tag(sync=True)
+    #: names this widget's frames on the page (all views of one widget share them)
+    uid = traitlets.Unicode().tag(sync=True)
+
+    @traitlets.default("uid")
+    def _new_uid(self):
+        return secrets.token_hex(8)
 
 
 class BrowserAware:
@@ -130,7 +157,7 @@ class Interactive:
     precompute: ClassVar[int] = 6
     #: seconds the hand must rest before frames are rendered ahead (during a drag, live frames come first)
     precompute_delay: ClassVar[float] = 0.03
-    #: how many rendered frames (data URL, status, text alternative) a view keeps
+    #: how many rendered frames (PNG, status, text alternative) the kernel keeps per view
     cache_size: ClassVar[int] = 128
 
     def __init__(self, scene: Scene):
@@ -141,17 +168,26 @@ class Interactive:
         self.update = scene.update
         if not scene.pure:
             self.precompute = 0
-        self._cache: OrderedDict = OrderedDict()
+        self._cache: OrderedDict = OrderedDict()  # key -> (png, status, alt)
+        self._held: dict = {}  # key -> (values, png), for held_frames
         self._scheduled = False  # a browser change is not shown yet
         self._wakeup = None  # the event-loop callback that will show it
         self._ahead: list[dict] = []  # values to render ahead, nearest first
         self._ahead_handle = None
         self._figure_values = None  # the values the scene's artists were last updated for
+        self._png = b""  # the frame shown
+        self._on_page: OrderedDict = OrderedDict()  # key -> bytes of the frames sent to the page
+        self._off_grid = 0  # numbers the frames of values off the controls' grids (never found again)
         self.controls: dict[str, ipywidgets.ValueWidget] = {
             name: control_for(param) for name, param in scene.params.items()
         }
         self.status_text = ""
-        self.image = FigureView()
+        self.image = FigureView(
+            controls=list(self.controls.values()),
+            kinds=[_kind(control) for control in self.controls.values()] if scene.pure else [],
+        )
+        self.image.on_msg(self._on_page_message)
+        self.image.observe(self._trim_page, names="budget")
         self.status = ipywidgets.HTML()  # an error and its traceback, shown under the figure
         for control in self.controls.values():
             control.observe(self._on_change, names="value")
@@ -192,7 +228,7 @@ class Interactive:
     @property
     def png(self) -> bytes:
         """The PNG the widget shows now."""
-        return b64decode(self.image.value[len(DATA_URL) :])
+        return self._png
 
     @property
     def alt_text(self) -> str:
@@ -219,6 +255,10 @@ class Interactive:
             except Exception:  # noqa: BLE001 - the live refresh shows the error
                 pass
 
+    def held_frames(self) -> list[tuple[dict, bytes]]:
+        """List the frames the kernel holds (rendered live or ahead) as ``(values, png)``, oldest first."""
+        return [(values, png) for values, png in self._held.values()]
+
     def invalidate(self) -> None:
         """Redraw the scene's background on the next render."""
         self._scene.invalidate()
@@ -238,17 +278,21 @@ class Interactive:
     def _refresh(self, *, use_cache: bool) -> str:
         self._scheduled = False
         values = self.values
-        key = _cache_key(values)
+        key = self._key()
         try:
             hit = self._cache.get(key) if use_cache and key is not None else None
             if hit is None:
-                url, status, alt = self._render_frame(values, key)
+                png, status, alt = self._render_frame(values, key)
             else:
                 self._cache.move_to_end(key)
-                url, status, alt = hit
-            self.status_text = status
+                png, status, alt = hit
+            if key is None:  # a value off its grid: a frame of its own, never found again
+                self._off_grid += 1
+                key = f"off-grid {self._off_grid}"
+            self._send_frame(key, png, status, alt)
+            self._png, self.status_text = png, status
             with self.image.hold_sync():
-                self.image.value, self.image.alt, self.image.status = url, alt, status
+                self.image.value, self.image.alt, self.image.status = key, alt, status
             self.status.value = ""
         except Exception as error:  # shown to the student, not swallowed
             self.status_text = f"error: {type(error).__name__}: {error}"
@@ -260,18 +304,64 @@ class Interactive:
             )
         return self.status_text
 
-    def _render_frame(self, values: dict, key) -> tuple[str, str, str]:
-        """``update`` + ``render`` for ``values`` as (data URL, status, alt), cached under ``key``."""
+    def _key(self, values: dict | None = None) -> str | None:
+        """Return the page's key of the frame for ``values`` (default: the controls'), or None if none."""
+        if not self._scene.pure:
+            return None
+        return frame_key(self.controls, values)
+
+    def _render_frame(self, values: dict, key) -> tuple[bytes, str, str]:
+        """``update`` + ``render`` for ``values`` as (PNG, status, alt), cached under ``key``."""
         status = self.update(**values)
         self._figure_values = values
-        url = DATA_URL + b64encode(self._scene.render()).decode()
-        entry = (url, status, self._scene.describe(values, status))
+        entry = (self._scene.render(), status, self._scene.describe(values, status))
         if key is not None and self.cache_size > 0:
             self._cache[key] = entry
+            self._held[key] = (values, entry[0])
             self._cache.move_to_end(key)
             while len(self._cache) > self.cache_size:
-                self._cache.popitem(last=False)
+                dropped, _ = self._cache.popitem(last=False)
+                self._held.pop(dropped, None)
         return entry
+
+    # --- the frames on the page -------------------------------------------------------------------------
+
+    def _send_frame(self, key: str, png: bytes, status: str, alt: str) -> None:
+        """Send a frame to the page, once: a custom message with the PNG as its binary buffer.
+
+        The kernel keeps the page's budget the way the page does (least recently shown out), so it resends
+        what the page has dropped; if the two ever disagree, the page asks (``want``).
+        """
+        if key in self._on_page:
+            self._on_page.move_to_end(key)
+            return
+        self.image.send({"frame": key, "alt": alt, "status": status}, buffers=[png])
+        self._on_page[key] = len(png)
+        self._trim_page()
+
+    def _trim_page(self, _change=None) -> None:
+        held = sum(self._on_page.values())
+        while held > self.image.budget and len(self._on_page) > 1:
+            _, size = self._on_page.popitem(last=False)
+            held -= size
+
+    def _on_page_message(self, _widget, content, _buffers) -> None:
+        """Answer the page: a frame it asks for, or the frames around the controls' values once it opened.
+
+        The page asks for a frame it dropped, or one sent before it opened.
+        """
+        if isinstance(content, dict) and content.get("opened"):
+            self._ahead_when_idle()
+            return
+        key = content.get("want") if isinstance(content, dict) else None
+        if not isinstance(key, str):
+            return
+        entry = self._cache.get(key)
+        if entry is None and key == self.image.value:
+            entry = (self._png, self.image.status, self.image.alt)
+        if entry is not None:
+            self._on_page.pop(key, None)
+            self._send_frame(key, *entry)
 
     def _on_change(self, change) -> None:
         owner = change["owner"]
@@ -296,12 +386,29 @@ class Interactive:
 
     # --- rendering ahead --------------------------------------------------------------------------------
 
-    def _plan_ahead(self, control) -> None:
-        """Queue the neighbouring steps of the control that moved, nearest first."""
-        name = next((n for n, c in self.controls.items() if c is control), None)
-        steps = neighbours(self._scene.params[name], control.value, self.precompute) if name else []
+    def _plan_ahead(self, control=None) -> None:
+        """Queue the neighbouring steps along each slider, those of the control that moved first.
+
+        ``precompute`` steps on each side along the control that moved (nearest first), then
+        ``precompute // 3`` along each of the others; without a control, ``precompute`` along each.
+        """
         base = self.values
-        self._ahead = [{**base, name: value} for value in steps]
+        moved = next((n for n, c in self.controls.items() if c is control), None)
+        self._ahead = []
+        for name in sorted(self.controls, key=lambda n: n != moved):
+            count = self.precompute if moved in (None, name) else self.precompute // 3
+            steps = neighbours(self._scene.params[name], base[name], count)
+            self._ahead += [{**base, name: value} for value in steps]
+
+    def _ahead_when_idle(self) -> None:
+        """Render ahead around the controls' values once the kernel is idle (a page opened the figure)."""
+        loop = _running_loop()
+        if loop is None or not self.precompute:
+            return
+        self._plan_ahead()
+        if self._ahead_handle is not None:
+            self._ahead_handle.cancel()
+        self._ahead_handle = loop.call_later(self.precompute_delay, self._render_ahead, loop)
 
     def _render_ahead(self, loop) -> None:
         """Render one queued frame, then yield to the event loop (slider messages come first)."""
@@ -310,11 +417,11 @@ class Interactive:
             return
         while self._ahead:
             values = self._ahead.pop(0)
-            key = _cache_key(values)
-            if key is None or key in self._cache:
+            key = self._key(values)
+            if key is None or (key in self._cache and key in self._on_page):
                 continue
             try:
-                self._render_frame(values, key)
+                self._send_frame(key, *(self._cache.get(key) or self._render_frame(values, key)))
             except Exception:  # noqa: BLE001 - the live refresh shows the error when the hand gets there
                 pass
             break
@@ -350,10 +457,38 @@ def _running_loop():
         return None
 
 
-def _cache_key(values: dict):
-    key = tuple((name, quantize(value)) for name, value in values.items())
-    try:
-        hash(key)
-    except TypeError:
-        return None
-    return key
+def _kind(control) -> str:
+    if isinstance(control, controls._Range):
+        return "range"
+    if isinstance(control, ipywidgets.Checkbox):
+        return "bool"
+    return "choice"
+
+
+def frame_key(controls_by_name: dict, values: dict | None = None) -> str | None:
+    """Return the key of a frame on the page: each control's place on its grid, as ``web/figure.js`` has it.
+
+    A slider gives its step index (or ``"max"`` at a maximum that is not a whole number of steps), a
+    checkbox ``true``/``false``, a choice its option's index; ``values`` (by name) replace the controls'
+    own. A value off its slider's grid has no key (None): only the kernel can draw it.
+    """
+    parts: list = []
+    for name, control in controls_by_name.items():
+        value = control.value if values is None else values[name]
+        kind = _kind(control)
+        if kind == "range":
+            base = getattr(control, "base", None)
+            position = math.log(value) / math.log(base) if base else value
+            index = math.floor((position - control.min) / control.step + 0.5)
+            if abs(position - (control.min + index * control.step)) <= 1e-6 * control.step:
+                parts.append(index)
+            elif abs(position - control.max) <= 1e-6 * control.step:
+                parts.append("max")
+            else:
+                return None
+        elif kind == "bool":
+            parts.append(bool(value))
+        else:
+            options = [option for _, option in control.options] if values is not None else None
+            parts.append(control.index if options is None else options.index(value))
+    return json.dumps(parts, separators=(",", ":"))

@@ -68,19 +68,41 @@ function render({ model, el }) {
     readout.style.display = model.get("readout") ? "" : "none";
   }
 
-  function send() {
-    const value = fromPosition(Number(input.value));
-    if (value === model.get("value")) return;
-    model.set("value", value);
+  // A value whose frame the live figure holds is painted by the page (figure.js marks the `set` as
+  // served); its message to the kernel is then held back during a drag, at most one every HOLD ms, and
+  // the value where the drag ends (the range input's "change": a key press, a mouse release) is sent at
+  // once, so Python always ends up with the truth. Any other value is sent at once, as before.
+  const HOLD = 250;
+  let pending = false;
+  let timer = null;
+  let last = 0;
+  function save() {
+    if (timer !== null) clearTimeout(timer);
+    timer = null;
+    pending = false;
+    last = performance.now();
     model.save_changes();
-    input.setAttribute("aria-valuetext", valueText(value));
-    readout.textContent = valueText(value);
+  }
+
+  function send(final) {
+    const value = fromPosition(Number(input.value));
+    if (value !== model.get("value")) {
+      const options = {};
+      model.set("value", value, options);
+      input.setAttribute("aria-valuetext", valueText(value));
+      readout.textContent = valueText(value);
+      pending = true;
+      if (!options.served) final = true;
+    }
+    if (!pending) return;
+    if (final) save();
+    else if (timer === null) timer = setTimeout(save, Math.max(0, HOLD - (performance.now() - last)));
   }
 
   input.addEventListener("input", () => {
-    if (model.get("continuous_update")) send();
+    if (model.get("continuous_update")) send(false);
   });
-  input.addEventListener("change", send);
+  input.addEventListener("change", () => send(true));
   // The keys that move a range input must not also move JupyterLab's cell selection or reveal.js's slide.
   const own = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown", "Home", "End"]);
   input.addEventListener("keydown", (event) => {

@@ -1,0 +1,238 @@
+"""The frames on the page (issue 21), in real JupyterLab + Chromium: what the kernel drew stays on the page.
+
+One notebook with chapter 2's widget. After a few key steps, the kernel is made busy (a ``time.sleep`` run
+through the page's kernel connection): key steps back over the visited values still change the picture,
+its alt text and the status live region at once, while the kernel is still busy, so no kernel round trip
+was needed. A step to a value never drawn waits for the kernel. Then Python has the last value (the
+truth), a change made in Python shows on the page, and a fast mouse drag over visited values sends fewer
+messages to the kernel than it visits values. Skipped when /usr/bin/chromium is missing, except under
+``CI=true``.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from pathlib import Path
+
+import browser
+import pytest
+
+pytestmark = pytest.mark.browser
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+
+_KERNEL = "() => window.jupyterapp.shell.currentWidget.sessionContext.session.kernel"
+
+# run code in the notebook's kernel without a cell; window.__done[id] = its stdout once it has finished
+_EXECUTE = f"""([id, code]) => {{
+  const kernel = ({_KERNEL})();
+  window.__done = window.__done || {{}};
+  let out = '';
+  const future = kernel.requestExecute({{code, store_history: false}});
+  future.onIOPub = msg => {{ if (msg.header.msg_type === 'stream') out += msg.content.text; }};
+  future.done.then(() => {{ window.__done[id] = out; }});
+}}"""
+
+# every comm message the page sends to the kernel, counted
+_COUNT = f"""() => {{
+  const kernel = ({_KERNEL})();
+  window.__sent = 0;
+  window.__log = [];
+  kernel.anyMessage.connect((_, args) => {{
+    if (args.direction === 'send' && args.msg.header.msg_type === 'comm_msg') {{
+      window.__sent += 1;
+      window.__log.push(performance.now().toFixed(0) + ' ' + JSON.stringify(args.msg.content.data));
+    }}
+  }});
+}}"""
+
+
+def _notebook(folder: Path) -> None:
+    import nbformat
+
+    cells = [nbformat.v4.new_code_cell("from lecture12 import widgets\nw = widgets.p_gain()\nw")]
+    notebook = nbformat.v4.new_notebook(cells=cells)
+    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(notebook, folder / "frames.ipynb")
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    playwright_api = browser.playwright_or_skip()
+    folder = tmp_path_factory.mktemp("frames")
+    _notebook(folder)
+    with browser.LabServer(folder) as server, playwright_api.sync_playwright() as p:
+        chromium = browser.launch_chromium(p)
+        try:
+            page = chromium.new_page(viewport={"width": 1100, "height": 800})
+            browser.open_notebook(page, server, "frames.ipynb")
+            browser.run_all_cells(page)
+            assert not browser.errors_on_page(page)
+            page.evaluate(_COUNT)
+            yield page
+        finally:
+            chromium.close()
+
+
+def _run(page, code: str, *, wait: bool = True, timeout: float = 60.0) -> str | None:
+    """Run ``code`` in the kernel; with ``wait``, return its stdout once it has finished."""
+    run_id = f"run{time.monotonic_ns()}"
+    page.evaluate(_EXECUTE, [run_id, code])
+    if not wait:
+        return run_id
+    page.wait_for_function(f"() => window.__done && '{run_id}' in window.__done", timeout=timeout * 1000)
+    return page.evaluate(f"() => window.__done['{run_id}']")
+
+
+def _kernel_status(page) -> str:
+    return page.evaluate(f"() => ({_KERNEL})().status")
+
+
+def _shown(page) -> dict:
+    image = page.locator("img.lecture12-image")
+    return {
+        "src": image.get_attribute("src"),
+        "alt": image.get_attribute("alt"),
+        "status": page.locator(".lecture12-status").inner_text(),
+        "slider": page.locator(".lecture12-slider input[type=range]").input_value(),
+    }
+
+
+def _gain(text: str) -> str:
+    """The gain the alt text names ("Gain k = 1.1")."""
+    found = re.search(r"Gain k = ([0-9.]+)", text)
+    assert found, text
+    return found.group(1)
+
+
+def _press(page, key: str, before: dict, *, timeout: float = 10.0) -> dict:
+    """Press ``key`` on the slider and wait until the picture changed; return what is shown then."""
+    slider = page.locator(".lecture12-slider input[type=range]")
+    slider.focus()
+    page.keyboard.press(key)
+    page.wait_for_function(
+        "src => document.querySelector('img.lecture12-image').getAttribute('src') !== src",
+        arg=before["src"],
+        timeout=timeout * 1000,
+    )
+    return _shown(page)
+
+
+def test_visited_values_are_painted_by_the_page_while_the_kernel_is_busy(page):
+    shown = _shown(page)
+    assert _gain(shown["alt"]) == "0.8" and shown["alt"].endswith(shown["status"])
+    visited = [shown]
+    for key in ["ArrowRight"] * 3:  # 0.9, 1.0, 1.1: each drawn by the kernel and sent to the page
+        visited.append(_press(page, key, visited[-1]))
+    assert [_gain(v["alt"]) for v in visited] == ["0.8", "0.9", "1", "1.1"]
+    browser.wait_idle(page)
+
+    sleeping = _run(page, "import time; time.sleep(12)", wait=False)
+    page.wait_for_function(f"() => ({_KERNEL})().status === 'busy'")
+    started = time.monotonic()
+    back = []
+    for _ in range(3):  # back over the visited values: the page paints them
+        back.append(_press(page, "ArrowLeft", back[-1] if back else visited[-1], timeout=3.0))
+    assert time.monotonic() - started < 6.0 and _kernel_status(page) == "busy"
+    for now, then in zip(back, reversed(visited[:-1]), strict=True):
+        assert (now["src"], now["alt"], now["status"]) == (then["src"], then["alt"], then["status"])
+        assert now["alt"].endswith(": " + now["status"])
+        assert f"k = {float(_gain(now['alt'])):.2f}" in now["status"]
+
+    # a value the kernel never drew waits for the kernel
+    page.locator(".lecture12-slider input[type=range]").focus()
+    page.keyboard.press("End")
+    page.wait_for_timeout(1000)
+    assert _kernel_status(page) == "busy" and _shown(page)["src"] == back[-1]["src"]
+    page.wait_for_function(f"() => window.__done && '{sleeping}' in window.__done", timeout=30_000)
+    page.wait_for_function(
+        "() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 5')", timeout=20_000
+    )
+    last = _shown(page)
+    assert last["alt"].endswith(": " + last["status"]) and "k = 5.00" in last["status"]
+    browser.wait_idle(page)
+    # the kernel got every value: the last one is the truth in Python
+    assert _run(page, "print(w.controls['k'].value, w.alt_text == w.image.alt)").split() == ["5.0", "True"]
+
+    # a change made in Python shows on the page, a visited value as a value never drawn
+    for value in (0.9, 2.5):
+        _run(page, f"w.controls['k'].value = {value}")
+        page.wait_for_function(
+            "v => document.querySelector('img.lecture12-image').alt.includes('Gain k = ' + v)",
+            arg=f"{value:g}",
+        )
+        now = _shown(page)
+        assert f"k = {value:.2f}" in now["status"] and now["slider"] == f"{value:g}"
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.locator(".lecture12-interactive").screenshot(path=str(ARTIFACTS / "frames-on-the-page.png"))
+
+
+def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
+    browser.wait_idle(page)
+    slider = page.locator(".lecture12-slider input[type=range]")
+    box = slider.bounding_box()
+    y = box["y"] + box["height"] / 2
+    # the thumb's track runs 0.1..5.0 over the input's width (less a thumb's width at each end)
+    x_of = lambda k: box["x"] + 8 + (box["width"] - 16) * (k - 0.1) / 4.9  # noqa: E731
+    _run(page, "w.controls['k'].value = 2.5")
+    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 2.5')")
+    shown = _shown(page)
+    for _ in range(5):  # 2.6 .. 3.0, each a key step, so the kernel draws them
+        shown = _press(page, "ArrowRight", shown)
+    assert _gain(shown["alt"]) == "3"
+    browser.wait_idle(page)
+
+    page.evaluate(
+        """() => { window.__alts = [];
+        const image = document.querySelector('img.lecture12-image');
+        new MutationObserver(() => window.__alts.push(image.alt))
+          .observe(image, {attributes: true, attributeFilter: ['alt']}); }"""
+    )
+    page.mouse.move(x_of(3.0), y)
+    page.mouse.down()
+    sent = page.evaluate("() => window.__sent")
+    started = time.monotonic()
+    for i in range(24):  # back and forth over 2.5..3.0 in about 0.6 s
+        page.mouse.move(x_of(2.5 + 0.5 * abs(((i * 0.25) % 2) - 1)), y)
+        page.wait_for_timeout(25)
+    during = page.evaluate("() => window.__sent") - sent
+    seconds = time.monotonic() - started
+    alts = page.evaluate("() => window.__alts")
+    page.mouse.up()
+    # the picture and its alt text followed the hand, over every visited value, in the page
+    assert len(alts) >= 12 and len({_gain(alt) for alt in alts}) >= 5, alts
+    # ... and the kernel heard of it at most every 250 ms, fewer times than the picture changed
+    report = (during, len(alts), seconds, page.evaluate("() => window.__log.slice(-8)"))
+    assert during <= seconds / 0.25 + 2 and during < len(alts) / 2, report
+    final = _shown(page)
+    browser.wait_idle(page)
+    # the drag's end reached Python exactly
+    value = _run(page, "print(w.controls['k'].value)").strip()
+    assert f"{float(value):g}" == final["slider"] and f"Gain k = {float(value):.3g}" in final["alt"]
+
+
+def test_the_page_keeps_its_frames_within_the_widgets_budget(page):
+    browser.wait_idle(page)
+    figure = page.locator(".lecture12-figure")
+    held = lambda: (int(figure.get_attribute("data-frames")), int(figure.get_attribute("data-frame-bytes")))  # noqa: E731
+    frames, size = held()
+    assert frames >= 8 and size > 100_000  # what was drawn and rendered ahead so far is on the page
+    budget = 100_000  # four or five frames of this figure
+    _run(page, f"w.image.budget = {budget}\nw.controls['k'].value = 1.0")
+    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 1:')")
+    try:
+        shown = _shown(page)
+        for key in ["ArrowRight"] * 8 + ["ArrowLeft"] * 8:  # out to 1.8 and back: frames dropped, asked again
+            now = _press(page, key, shown)
+            step = 0.1 if key == "ArrowRight" else -0.1
+            assert float(_gain(now["alt"])) == pytest.approx(float(_gain(shown["alt"])) + step)
+            assert now["alt"].endswith(": " + now["status"])
+            frames, size = held()
+            assert size <= budget and 1 <= frames <= 5, (frames, size)
+            shown = now
+        browser.wait_idle(page)
+        frames, size = held()
+        assert size <= budget and 1 <= frames <= 5, (frames, size)
+    finally:
+        _run(page, "w.image.budget = 8 * 2**20")
