@@ -12,6 +12,9 @@ so only medians and ratios to a same-run reference mean anything):
    backend). Also a fast drag: many key presses 16 ms apart; it reports how many figures were painted,
    when the last one was and whether it shows the final value.
 2. Kernel side (``--kernel``): ``update(**params)`` and ``render()`` time of every widget over its slider.
+   ``--visited``: a drag over values already visited (the frames are on the page), against the floor on
+   the same page, directly and through a TCP relay on 127.0.0.1 that adds ``2 * --link-delay`` ms of round
+   trip between browser and server.
 3. Headless course (``--headless``): every ``notebooks/NN_*.ipynb`` executed with nbclient, against the
    floor of executing a notebook that only imports ``lecture12``.
 
@@ -387,6 +390,167 @@ def final_figure_matches(cell, name: str, moved: str) -> bool:
     return False
 
 
+# --- 1b. a drag over values already visited, on a fast and on a slow link -------------------------------
+
+
+class DelayRelay:
+    """A TCP relay on 127.0.0.1 that delays every chunk by ``delay`` seconds each way (netem is not here).
+
+    The browser talks to ``port``; the relay talks to ``target`` (the Lab server). Each direction keeps its
+    order, and a chunk is written ``delay`` after it was read, so a round trip grows by ``2 * delay``.
+    """
+
+    def __init__(self, target: int, delay: float):
+        import asyncio
+        import threading
+
+        self.target, self.delay = target, delay
+        self.loop = asyncio.new_event_loop()
+        ready = threading.Event()
+
+        async def serve():
+            self.server = await asyncio.start_server(self._connect, "127.0.0.1", 0)
+            self.port = self.server.sockets[0].getsockname()[1]
+            ready.set()
+
+        self.thread = threading.Thread(target=self.loop.run_forever, daemon=True)
+        self.thread.start()
+        asyncio.run_coroutine_threadsafe(serve(), self.loop)
+        if not ready.wait(10):
+            raise RuntimeError("the delaying relay did not start")
+
+    async def _connect(self, reader, writer):
+        import asyncio
+
+        upstream_reader, upstream_writer = await asyncio.open_connection("127.0.0.1", self.target)
+        await asyncio.gather(
+            self._pipe(reader, upstream_writer), self._pipe(upstream_reader, writer), return_exceptions=True
+        )
+
+    async def _pipe(self, reader, writer):
+        import asyncio
+
+        queue: asyncio.Queue = asyncio.Queue()
+
+        async def deliver():
+            while True:
+                due, chunk = await queue.get()
+                if chunk is None:
+                    break
+                await asyncio.sleep(max(0.0, due - self.loop.time()))
+                writer.write(chunk)
+                await writer.drain()
+            writer.close()
+
+        sender = asyncio.ensure_future(deliver())
+        try:
+            while chunk := await reader.read(65536):
+                queue.put_nowait((self.loop.time() + self.delay, chunk))
+        finally:
+            queue.put_nowait((self.loop.time() + self.delay, None))
+            await sender
+
+    def close(self) -> None:
+        self.loop.call_soon_threadsafe(self.server.close)
+        self.loop.call_soon_threadsafe(self.loop.stop)
+        self.thread.join(5)
+
+
+def pattern_keys(page, handle, run: int = 5):
+    """A keyboard actuator that goes ``run`` steps right, then ``run`` left, and again: the same values."""
+    sequence = ["ArrowRight"] * run + ["ArrowLeft"] * run
+    pressed = [0]
+
+    def act() -> None:
+        handle.focus()
+        page.keyboard.press(sequence[pressed[0] % len(sequence)])
+        pressed[0] += 1
+
+    return act
+
+
+def visited_latency(names, steps: int, artifacts: Path, *, delay: float = 0.05) -> dict:
+    """Slider to pixels over values already visited, beside the floor, directly and through a relay.
+
+    One Lab server, two copies of one notebook (the floor's cell and each widget): the first page talks to
+    Lab directly, the second through a :class:`DelayRelay` adding ``2 * delay`` of round trip. On each
+    page, each slider first visits 5 steps right and 5 back (the kernel draws them), then ``steps`` key
+    presses go over the same values, 250 ms apart; the floor (ipywidgets slider -> HTML label) is measured
+    the same way on the same page.
+    """
+    import nbformat
+    from playwright.sync_api import sync_playwright
+
+    cells = [
+        nbformat.v4.new_code_cell("import ipywidgets as W\nfrom lecture12 import widgets"),
+        nbformat.v4.new_code_cell(FLOOR_CELL),
+    ]
+    cells += [nbformat.v4.new_code_cell(f"widgets.{name}()") for name in names]
+    notebook = nbformat.v4.new_notebook(cells=cells)
+    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    results: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for copy in ("direct", "slow"):
+            nbformat.write(notebook, Path(tmp) / f"{copy}.ipynb")
+        with browser.LabServer(tmp) as server, sync_playwright() as p:
+            relay = DelayRelay(server.port, delay)
+            chromium = browser.launch_chromium(p)
+            try:
+                for link in ("direct", "slow"):
+                    page = chromium.new_page(viewport={"width": 1280, "height": 1000})
+                    if link == "slow":
+                        server.port, direct_port = relay.port, server.port
+                    try:
+                        browser.open_notebook(page, server, f"{link}.ipynb", timeout=180)
+                    finally:
+                        if link == "slow":
+                            server.port = direct_port
+                    browser.run_all_cells(page)
+                    page.wait_for_timeout(1500)
+                    errors = browser.errors_on_page(page)
+                    if errors:
+                        raise RuntimeError("the benchmark notebook failed:\n" + "\n".join(errors))
+                    for index, label in enumerate(["floor", *names], start=1):
+                        cell = browser.cell_locator(page, index)
+                        cell.scroll_into_view_if_needed()
+                        handle = cell.locator(browser.SLIDER_HANDLES).first
+                        watched = ".widget-html" if label == "floor" else ".jp-Cell-outputArea"
+                        kind = "text" if label == "floor" else "img"
+                        browser.install_probe(page, cell.locator(watched).first.element_handle(), kind)
+                        act = pattern_keys(page, handle)
+                        try:
+                            browser.step_latencies(page, act, 10, timeout=5.0, gap=0.25)  # the visit
+                        except TimeoutError as error:
+                            cell.screenshot(
+                                path=str(artifacts / f"visited-{link}-{_file_name(label)}-timeout.png")
+                            )
+                            raise TimeoutError(f"{link} {label}: {error}") from None
+                        browser.wait_idle(page, settle=0.5)
+                        measured = browser.step_latencies(page, act, steps, timeout=5.0, gap=0.25)
+                        row = results.setdefault(label, {})
+                        row[link] = measured["latencies"]
+                        p50 = statistics.median(measured["latencies"])
+                        print(f"{link} {label}: p50 {p50:.1f} ms", file=sys.stderr)
+                        cell.screenshot(path=str(artifacts / f"visited-{link}-{_file_name(label)}.png"))
+                    page.close()
+            finally:
+                chromium.close()
+                relay.close()
+    floor = {link: results["floor"][link] for link in ("direct", "slow")}
+    out = {"delay_ms": 2000 * delay, "rows": {}}
+    for label, row in results.items():
+        stats = {}
+        for link in ("direct", "slow"):
+            stats[f"{link}_p50"] = statistics.median(row[link])
+            stats[f"{link}_p95"] = percentile(row[link], 95)
+            stats[f"{link}_p50_ratio"] = stats[f"{link}_p50"] / statistics.median(floor[link])
+            stats[f"{link}_p95_ratio"] = stats[f"{link}_p95"] / percentile(floor[link], 95)
+        stats["slow_over_direct_p50"] = stats["slow_p50"] / stats["direct_p50"]
+        stats["steps"] = len(row["direct"])
+        out["rows"][label] = stats
+    return out
+
+
 # --- 3. headless course ---------------------------------------------------------------------------------
 
 
@@ -471,6 +635,23 @@ def report(results: dict) -> str:
             ]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
+    if "visited" in results:
+        v = results["visited"]
+        lines += [
+            "A drag over values already visited: keydown -> figure painted, on a direct link and through a "
+            f"relay adding {v['delay_ms']:.0f} ms of round trip (goal: direct p50 <= 0.5x and p95 <= 1x the "
+            "floor; slow p50 within 1.5x of direct)",
+            "| slider | steps | direct p50 ms | direct p95 ms | / floor p50 | / floor p95 | slow p50 ms "
+            "| slow p95 ms | slow / direct p50 |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        ]
+        for name, r in v["rows"].items():
+            lines.append(
+                f"| {name} | {r['steps']} | {r['direct_p50']:.1f} | {r['direct_p95']:.1f} "
+                f"| {r['direct_p50_ratio']:.2f}x | {r['direct_p95_ratio']:.2f}x | {r['slow_p50']:.1f} "
+                f"| {r['slow_p95']:.1f} | {r['slow_over_direct_p50']:.2f}x |"
+            )
+        lines.append("")
     if "headless" in results:
         h = results["headless"]
         lines += [
@@ -491,6 +672,14 @@ def main(argv=None) -> int:
     parser.add_argument("--kernel", action="store_true", help="kernel-side update + render time")
     parser.add_argument("--headless", action="store_true", help="execute the course with nbclient")
     parser.add_argument(
+        "--visited",
+        action="store_true",
+        help="a drag over values already visited, direct and through a delaying relay, beside the floor",
+    )
+    parser.add_argument(
+        "--link-delay", type=float, default=50.0, help="--visited: ms the relay adds each way (default 50)"
+    )
+    parser.add_argument(
         "--nagle",
         action="store_true",
         help="jupyter_server's own kernel websocket (Nagle on), not the one of `lecture12 lab` (TCP_NODELAY)",
@@ -505,7 +694,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--artifacts", type=Path, default=ROOT / "test-artifacts")
     args = parser.parse_args(argv)
-    if not (args.browser or args.kernel or args.headless):
+    if not (args.browser or args.kernel or args.headless or args.visited):
         args.browser = args.kernel = args.headless = True
     names = [n for n in args.widgets.split(",") if n] or available_factories()
     args.artifacts.mkdir(parents=True, exist_ok=True)
@@ -519,6 +708,8 @@ def main(argv=None) -> int:
             results["browser"] = browser_latency(
                 names, args.steps, args.rounds, args.artifacts, nodelay=not args.nagle
             )
+    if args.visited:
+        results["visited"] = visited_latency(names, args.steps, args.artifacts, delay=args.link_delay / 1000)
     if args.headless:
         results["headless"] = headless_course(args.repeats, args.notebooks)
     text = report(results)
