@@ -216,8 +216,8 @@ def test_the_page_keeps_its_frames_within_the_widgets_budget(page):
     browser.wait_idle(page)
     figure = page.locator(".lecture12-figure")
     held = lambda: (int(figure.get_attribute("data-frames")), int(figure.get_attribute("data-frame-bytes")))  # noqa: E731
-    frames, size = held()
-    assert frames >= 8 and size > 100_000  # what was drawn and rendered ahead so far is on the page
+    # what was drawn and rendered ahead (in the kernel's idle time, after the page opened) is on the page
+    page.wait_for_function("() => +document.querySelector('.lecture12-figure').dataset.frameBytes > 200000")
     budget = 100_000  # four or five frames of this figure
     _run(page, f"w.image.budget = {budget}\nw.controls['k'].value = 1.0")
     page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 1:')")
