@@ -23,14 +23,15 @@ import traitlets
 
 __all__ = ["Slider", "IntSlider", "LogSlider"]
 
-_WEB = Path(__file__).resolve().parent / "web"
+#: the widgets' front-end files (``web/``), loaded by anywidget from these paths
+WEB = Path(__file__).resolve().parent / "web"
 
 
 class _Range(anywidget.AnyWidget):
     """What every slider shares: the label, the readout, the front end."""
 
-    _esm = _WEB / "slider.js"
-    _css = _WEB / "slider.css"
+    _esm = WEB / "slider.js"
+    _css = WEB / "slider.css"
 
     description = traitlets.Unicode("", help="the visible label, which is also the accessible name").tag(
         sync=True

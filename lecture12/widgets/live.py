@@ -34,7 +34,6 @@ import math
 import secrets
 import traceback
 from collections import OrderedDict
-from importlib.resources import files
 from typing import Any, ClassVar
 
 import anywidget
@@ -46,8 +45,6 @@ from lecture12.widgets.params import Param, neighbours
 from lecture12.widgets.scene import Frame, Scene
 
 __all__ = ["BrowserAware", "FigureView", "Interactive", "control_for", "frame_key"]
-
-_WEB = files("lecture12.widgets") / "web"
 
 
 class FigureView(anywidget.AnyWidget):
@@ -61,8 +58,9 @@ class FigureView(anywidget.AnyWidget):
     shows; ``alt`` and ``status`` come with it, so a screen reader hears the same either way.
     """
 
-    _esm = (_WEB / "figure.js").read_text(encoding="utf-8")
-    _css = (_WEB / "figure.css").read_text(encoding="utf-8")
+    # the front end from its files, the way anywidget loads them (as the labelled sliders do)
+    _esm = controls.WEB / "figure.js"
+    _css = controls.WEB / "figure.css"
     #: the key of the frame shown (sent before, as a custom message)
     value = traitlets.Unicode("").tag(sync=True)
     alt = traitlets.Unicode("").tag(sync=True)
