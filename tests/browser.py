@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import secrets
 import shutil
 import socket
@@ -484,8 +485,48 @@ AXE = ROOT / "node_modules" / "axe-core" / "axe.min.js"
 WCAG_TAGS = ("wcag2a", "wcag2aa", "wcag21a", "wcag21aa")
 
 
+#: nbconvert's alt text for an image that has none: not a description
+PLACEHOLDER_ALT = "No description has been provided for this image"
+
+#: Violations that are not ours to fix or not real, each with the reason: (rule id, a regular expression
+#: matched against the element's selector and HTML) -> reason. Empty: there are none today.
+FALSE_POSITIVES: dict[tuple[str, str], str] = {}
+
+
 def axe_available() -> bool:
     return AXE.is_file()
+
+
+def require_axe_and_browser():
+    """``playwright.sync_api``; skip without Chromium or axe-core (fail instead under ``CI=true``)."""
+    import pytest
+
+    if not axe_available():
+        message = f"{AXE} is missing (make install runs npm ci)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{message}; CI must run the accessibility tests")
+        pytest.skip(message)
+    return playwright_or_skip()
+
+
+def real_violations(violations: list[dict]) -> list[dict]:
+    """The violations not listed in FALSE_POSITIVES."""
+    return [
+        v
+        for v in violations
+        if not any(
+            rule == v["rule"] and re.search(where, f"{v['target']} {v['html']}")
+            for rule, where in FALSE_POSITIVES
+        )
+    ]
+
+
+def describe_violations(violations: list[dict]) -> str:
+    return "\n".join(
+        f"- {v.get('where', '')} {v['rule']} ({v['impact']}): {v['help']}\n    {v['target']}\n    {v['html']}"
+        f"\n    {v['summary']}"
+        for v in violations
+    )
 
 
 def inject_axe(page) -> None:

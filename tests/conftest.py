@@ -17,3 +17,20 @@ def _close_figures():
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+@pytest.fixture(scope="session")
+def course_decks(tmp_path_factory):
+    """Every chapter's slide deck, built once for the session (the build takes minutes; the slide tests and
+    the accessibility tests read the same decks). ``.decks``, ``.outdir``, ``.seconds``."""
+    import time
+    import types
+    from pathlib import Path
+
+    from lecture12 import slides
+
+    notebooks = Path(__file__).resolve().parent.parent / "notebooks"
+    outdir = tmp_path_factory.mktemp("course-decks")
+    started = time.perf_counter()
+    decks = slides.build(notebooks, outdir)
+    return types.SimpleNamespace(decks=decks, outdir=outdir, seconds=time.perf_counter() - started)

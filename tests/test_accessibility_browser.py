@@ -1,17 +1,16 @@
-"""WCAG 2.1 AA in a real browser (issue 12): axe-core over every slide of every deck and over every chapter's
-outputs in JupyterLab after Run All, the decks' reduced motion and image descriptions, the labelled slider,
-and a keyboard-only pass through chapter 3.
+"""WCAG 2.1 AA in a real browser (issue 12): axe-core over every slide of every deck, the decks' reduced
+motion and image descriptions, the labelled slider, and a keyboard-only pass through chapter 3. (axe over
+every chapter's outputs after Run All is part of the one whole-course walk, ``test_browser_notebooks.py``.)
 
 axe-core 4.14 comes from ./node_modules (``make install`` runs ``npm ci``) and is injected into the page:
 nothing is fetched at run time. The rules are WCAG 2.0 and 2.1, levels A and AA (``browser.WCAG_TAGS``).
-One Chromium for the module; one page per deck; one JupyterLab for every notebook.
+One Chromium for the module; one page per deck; one JupyterLab for the notebooks here.
 Skipped when Chromium or axe-core is missing, except under ``CI=true``, where that is a failure.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 from pathlib import Path
@@ -19,55 +18,17 @@ from pathlib import Path
 import browser
 import pytest
 
-from lecture12 import slides
-
 pytestmark = pytest.mark.browser
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK_DIR = ROOT / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("[0-9][0-9]_*.ipynb"))
 ARTIFACTS = ROOT / "test-artifacts"
-#: nbconvert's alt text for an image that has none: not a description
-PLACEHOLDER_ALT = "No description has been provided for this image"
-
-#: Violations that are not ours to fix or not real, each with the reason: (rule id, a regular expression
-#: matched against the element's selector and HTML) -> reason. Empty: there are none today.
-FALSE_POSITIVES: dict[tuple[str, str], str] = {}
-
-
-def real(violations: list[dict]) -> list[dict]:
-    """The violations not listed in FALSE_POSITIVES."""
-    return [
-        v
-        for v in violations
-        if not any(
-            rule == v["rule"] and re.search(where, f"{v['target']} {v['html']}")
-            for rule, where in FALSE_POSITIVES
-        )
-    ]
-
-
-def describe(violations: list[dict]) -> str:
-    return "\n".join(
-        f"- {v.get('where', '')} {v['rule']} ({v['impact']}): {v['help']}\n    {v['target']}\n    {v['html']}"
-        f"\n    {v['summary']}"
-        for v in violations
-    )
-
-
-def _require_browser():
-    """``playwright.sync_api``; skip without Chromium or axe-core (fail instead under ``CI=true``)."""
-    if not browser.axe_available():
-        message = f"{browser.AXE} is missing (make install runs npm ci)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{message}; CI must run the accessibility tests")
-        pytest.skip(message)
-    return browser.playwright_or_skip()
 
 
 @pytest.fixture(scope="module")
 def chromium():
-    sync_api = _require_browser()
+    sync_api = browser.require_axe_and_browser()
     with sync_api.sync_playwright() as playwright:
         chromium = browser.launch_chromium(playwright)
         yield chromium
@@ -78,8 +39,8 @@ def chromium():
 
 
 @pytest.fixture(scope="module")
-def decks(tmp_path_factory, chromium):
-    built = slides.build(NOTEBOOK_DIR, tmp_path_factory.mktemp("decks"))
+def decks(course_decks, chromium):
+    built = course_decks.decks
     assert len(built) == len(NOTEBOOKS)
     return {Path(deck.path).stem: Path(deck.path) for deck in built}
 
@@ -118,16 +79,20 @@ def test_every_slide_of_the_deck_passes_axe_and_describes_its_images(chromium, d
         for index in range(count):
             assert page.evaluate(_GO_TO_SLIDE, index)
             page.wait_for_timeout(30)
-            for violation in real(browser.run_axe(page)):
+            for violation in browser.real_violations(browser.run_axe(page)):
                 found.append({**violation, "where": f"slide {index + 1}/{count}:"})
         alts = page.evaluate("Array.from(document.querySelectorAll('.slides img'), i => i.alt)")
     finally:
         page.close()
-    assert not found, f"{name}: {len(found)} WCAG violations over {count} slides\n{describe(found)}"
+    assert not found, (
+        f"{name}: {len(found)} WCAG violations over {count} slides\n{browser.describe_violations(found)}"
+    )
     # axe accepts any alt; a figure needs one that says what it shows (nbconvert's placeholder does not)
     assert alts, f"{name}: no figure in the deck"
     for alt in alts:
-        assert alt.strip() and alt != PLACEHOLDER_ALT, f"{name}: an image without a description: {alt!r}"
+        assert alt.strip() and alt != browser.PLACEHOLDER_ALT, (
+            f"{name}: an image without a description: {alt!r}"
+        )
         assert len(alt.split()) >= 4, f"{name}: {alt!r} does not say what the figure shows"
 
 
@@ -224,31 +189,17 @@ def panel_selector(page) -> str:
     return f'[id="{page.evaluate("() => window.jupyterapp.shell.currentWidget.id")}"]'
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[path.stem for path in NOTEBOOKS])
-def test_every_output_of_the_chapter_passes_axe(chromium, lab, path):
-    page = run_notebook(chromium, lab, path.name)
-    try:
-        outputs = f"{panel_selector(page)} .jp-OutputArea"
-        page.wait_for_function(f"() => document.querySelectorAll('{outputs} img').length > 0")
-        found = real(browser.run_axe(page, {"include": [[outputs]]}))
-        alts = page.evaluate(
-            f"Array.from(document.querySelectorAll('{outputs} img'), i => i.getAttribute('alt'))"
-        )
-    finally:
-        page.screenshot(path=str(ARTIFACTS / f"a11y-{path.stem}.png"), full_page=True)
-        page.close()
-        lab.shutdown_kernels()
-    assert not found, f"{path.name}: {len(found)} WCAG violations in the outputs\n{describe(found)}"
-    for alt in alts:
-        assert alt and alt != PLACEHOLDER_ALT and len(alt.split()) >= 4, f"{path.name}: image alt {alt!r}"
-
-
 def test_the_labelled_slider_is_named_and_answers_the_keyboard(chromium, lab):
     page = run_notebook(chromium, lab, "controls.ipynb")
     try:
         sliders = page.locator(".lecture12-slider input[type=range]")
         page.wait_for_function("() => document.querySelectorAll('.lecture12-slider input').length === 3")
-        assert real(browser.run_axe(page, {"include": [[f"{panel_selector(page)} .jp-OutputArea"]]})) == []
+        assert (
+            browser.real_violations(
+                browser.run_axe(page, {"include": [[f"{panel_selector(page)} .jp-OutputArea"]]})
+            )
+            == []
+        )
         # the accessible name is the visible label; the value is read with its units
         gain = page.get_by_role("slider", name="Kd (damping)")
         assert gain.get_attribute("aria-valuetext") == "0.50 N s/m"

@@ -1,8 +1,10 @@
-"""Every chapter notebook in real Chromium + JupyterLab: it runs, its demo answers the keyboard, no errors.
+"""Every chapter notebook in real Chromium + JupyterLab, the course's one whole-course walk: after Run All it
+shows no error, its outputs pass axe-core (WCAG 2.1 AA) with a description on every figure, and its demo
+answers the keyboard.
 
-One JupyterLab server and one browser for the whole session (``tests/browser.py``); each notebook gets a
-fresh page and its kernel is shut down afterwards. Screenshots go to ``test-artifacts/``.
-Skipped when /usr/bin/chromium is missing, except under ``CI=true``, where that is a failure.
+One JupyterLab server and one browser for the module (``tests/browser.py``); each notebook gets a fresh page
+and its kernel is shut down afterwards. Screenshots go to ``test-artifacts/``. Skipped when Chromium or
+axe-core is missing, except under ``CI=true``, where that is a failure.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ def demo_cells(path: Path) -> list[int]:
 
 @pytest.fixture(scope="module")
 def lab():
-    playwright_api = browser.playwright_or_skip()
+    playwright_api = browser.require_axe_and_browser()
     with browser.LabServer(NOTEBOOK_DIR) as server, playwright_api.sync_playwright() as p:
         chromium = browser.launch_chromium(p)
         try:
@@ -54,11 +56,30 @@ def test_notebook_runs_and_its_demo_answers_the_keyboard(lab, path):
         server.shutdown_kernels()
 
 
+def check_outputs_pass_axe(page, path: Path) -> None:
+    """axe-core over the notebook's outputs as Run All left them, and a real description on every figure."""
+    panel = f'[id="{page.evaluate("() => window.jupyterapp.shell.currentWidget.id")}"]'
+    outputs = f"{panel} .jp-OutputArea"
+    page.wait_for_function(f"() => document.querySelectorAll('{outputs} img').length > 0")
+    found = browser.real_violations(browser.run_axe(page, {"include": [[outputs]]}))
+    assert not found, (
+        f"{path.name}: {len(found)} WCAG violations in the outputs\n{browser.describe_violations(found)}"
+    )
+    alts = page.evaluate(
+        f"Array.from(document.querySelectorAll('{outputs} img'), i => i.getAttribute('alt'))"
+    )
+    for alt in alts:
+        assert alt and alt != browser.PLACEHOLDER_ALT and len(alt.split()) >= 4, (
+            f"{path.name}: image alt {alt!r}"
+        )
+
+
 def check_notebook(page, server, path: Path) -> None:
     browser.open_notebook(page, server, path.name)
     browser.run_all_cells(page)
     errors = browser.errors_on_page(page)
     assert not errors, f"{path.name} shows errors:\n" + "\n---\n".join(errors)
+    check_outputs_pass_axe(page, path)
     demos = demo_cells(path)
     assert demos, f"{path.name} has no cell tagged 'demo'"
     for index in demos:

@@ -1,7 +1,8 @@
 """The instructor slide decks: structure, figures, scrubbers, solutions, offline, incremental builds.
 
 Most tests build small synthetic chapters made here with nbformat, so the suite does not depend on chapter
-content; one test builds two of the real chapters, and a slow one builds all of them.
+content; one test checks every real chapter's deck, from the session's one build of the course
+(``course_decks`` in ``conftest.py``, which the accessibility tests read too).
 """
 
 from __future__ import annotations
@@ -543,28 +544,14 @@ def _check_real(decks, chapters) -> None:
             assert sections.notes, f"{deck.path.name}: the quiz answer is not in the speaker notes"
 
 
-@pytest.mark.skipif(len(_real_chapters()) < 2, reason="fewer than two chapter notebooks in notebooks/")
-def test_two_real_chapters_build(tmp_path):
-    chapters = _real_chapters()
-    with_demo = [n for n, path in chapters.items() if _has_tag(path, "demo")] or list(chapters)
-    chosen = (with_demo + [n for n in chapters if n not in with_demo])[:2]
-    decks = slides.build(NOTEBOOKS, tmp_path, chapters=chosen)
-    assert [deck.chapter for deck in decks] == sorted(chosen)
-    _check_real(decks, chapters)
-
-
-@pytest.mark.slow
 @pytest.mark.skipif(not _real_chapters(), reason="no chapter notebooks in notebooks/")
-def test_every_real_chapter_builds(tmp_path):
+def test_every_real_chapter_builds_and_an_unchanged_build_is_skipped(course_decks):
     chapters = _real_chapters()
+    print(f"\nbuilt {len(course_decks.decks)} decks in {course_decks.seconds:.1f} s")
+    assert [deck.chapter for deck in course_decks.decks] == sorted(chapters)
+    _check_real(course_decks.decks, chapters)
     started = time.perf_counter()
-    decks = slides.build(NOTEBOOKS, tmp_path)
-    elapsed = time.perf_counter() - started
-    print(f"\nbuilt {len(decks)} decks in {elapsed:.1f} s: " + ", ".join(f"{d.seconds:.1f}" for d in decks))
-    assert [deck.chapter for deck in decks] == sorted(chapters)
-    _check_real(decks, chapters)
-    started = time.perf_counter()
-    assert not any(deck.built for deck in slides.build(NOTEBOOKS, tmp_path))
+    assert not any(deck.built for deck in slides.build(NOTEBOOKS, course_decks.outdir))
     assert time.perf_counter() - started < 5
 
 
