@@ -117,8 +117,9 @@ def test_nbgrader_generates_autogrades_and_exports_the_course(tmp_path):
         folder = course / "source" / path.stem
         folder.mkdir()
         shutil.copy(path, folder / path.name)
-        _nbgrader(course, "db", "assignment", "add", path.stem)
-        _nbgrader(course, "generate_assignment", path.stem, "--force")
+    # one command for the whole course: nbgrader globs the assignment id and adds each one to its database
+    _nbgrader(course, "generate_assignment", "*", "--force")
+    for path in paths.values():
         assert (course / "release" / path.stem / path.name).exists()
     wrong = {
         "pid_loop": "    return np.zeros(steps + 1), np.zeros(steps)",
@@ -150,7 +151,7 @@ def test_nbgrader_generates_autogrades_and_exports_the_course(tmp_path):
             expected[(path.stem, "wrong")] = (1.0, 2.0)
         else:
             expected[(path.stem, "wrong")] = (0.0, 1.0)
-        _nbgrader(course, "autograde", path.stem, "--create", "--force")
+    _nbgrader(course, "autograde", "*", "--create", "--force")  # every submitted chapter of every student
     _nbgrader(course, "export", "--to", str(course / "grades.csv"))
     with open(course / "grades.csv", newline="") as handle:
         exported = {
