@@ -1,6 +1,7 @@
 """WCAG 2.1 AA in a real browser (issue 12): axe-core over every slide of every deck, the decks' reduced
 motion and image descriptions, the labelled slider, and a keyboard-only pass through chapter 3. (axe over
-every chapter's outputs after Run All is part of the one whole-course walk, ``test_browser_notebooks.py``.)
+every chapter's outputs after Run All is part of the one whole-course walk over the student edition,
+``test_browser_notebooks.py``.)
 
 axe-core 4.14 comes from ./node_modules (``make install`` runs ``npm ci``) and is injected into the page:
 nothing is fetched at run time. The rules are WCAG 2.0 and 2.1, levels A and AA (``browser.WCAG_TAGS``).

@@ -1,95 +1,127 @@
-"""Every chapter notebook in real Chromium + JupyterLab, the course's one whole-course walk: after Run All it
-shows no error, its outputs pass axe-core (WCAG 2.1 AA) with a description on every figure, and its demo
-answers the keyboard.
+"""Every chapter in real Chromium + JupyterLab, as a student gets it: the course's one whole-course walk.
 
-One JupyterLab server and one browser for the module (``tests/browser.py``); each notebook gets a fresh page
-and its kernel is shut down afterwards. Screenshots go to ``test-artifacts/``. Skipped when Chromium or
-axe-core is missing, except under ``CI=true``, where that is a failure.
+Each chapter of the student edition (written by ``lecture12.editions``) is opened and run with Run All, and
+then:
+
+- Run All reaches every cell: each unsolved exercise's check cell shows its hint, and every cell after it
+  still runs; no cell shows a raw error or traceback;
+- the outputs pass axe-core (WCAG 2.1 AA), and every figure has a description;
+- each demo shows one live figure (not also a static image), and its first slider (else toggle buttons,
+  else a checkbox) answers the keyboard with new pixels.
+
+The instructor notebooks run headless under nbval. One JupyterLab server and one browser for the module
+(``tests/browser.py``); each chapter gets a fresh page and its kernel is shut down afterwards. Screenshots
+go to ``test-artifacts/``. Skipped when Chromium or axe-core is missing, except under ``CI=true``, where
+that is a failure.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import browser
 import pytest
 
-from lecture12.chapter import Role, read_chapter
+from lecture12 import checks, editions
+from lecture12.chapter import Role, course_notebooks, read_chapter
 
 pytestmark = pytest.mark.browser
 
 ROOT = Path(__file__).resolve().parents[1]
-# LECTURE12_NOTEBOOK_DIR points the test at another folder of chapter notebooks (while developing)
-NOTEBOOK_DIR = Path(os.environ.get("LECTURE12_NOTEBOOK_DIR", ROOT / "notebooks"))
-NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("[0-9][0-9]_*.ipynb"))
-ERROR_STATUS = ".widget-html span[style*='b00020']"  # how Interactive.refresh shows an exception
 ARTIFACTS = ROOT / "test-artifacts"
+CHAPTERS = course_notebooks()
+ERROR_STATUS = ".widget-html span[style*='b00020']"  # how Interactive.refresh shows an exception
 
-
-def demo_cells(path: Path) -> list[int]:
-    """Indices of the chapter's demo cells, as the chapter model reads them."""
-    return [cell.index for cell in read_chapter(path).cells_with(Role.DEMO)]
+_CELLS = """() => window.jupyterapp.shell.currentWidget.content.widgets.map(cell => ({
+  type: cell.model.type,
+  count: cell.model.type === 'code' ? cell.model.executionCount : null,
+  output: cell.model.type === 'code' ? (cell.node.querySelector('.jp-OutputArea') || {}).innerText || '' : '',
+}))"""
 
 
 @pytest.fixture(scope="module")
-def lab():
+def lab(tmp_path_factory):
     playwright_api = browser.require_axe_and_browser()
-    with browser.LabServer(NOTEBOOK_DIR) as server, playwright_api.sync_playwright() as p:
+    edition = tmp_path_factory.mktemp("student")
+    editions.write_student_edition(ROOT / "notebooks", edition)
+    with browser.LabServer(edition) as server, playwright_api.sync_playwright() as p:
         chromium = browser.launch_chromium(p)
         try:
-            yield server, chromium
+            yield edition, server, chromium
         finally:
             chromium.close()
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs_and_its_demo_answers_the_keyboard(lab, path):
-    server, chromium = lab
+@pytest.mark.parametrize("number", sorted(CHAPTERS), ids=[CHAPTERS[n].stem for n in sorted(CHAPTERS)])
+def test_the_student_runs_the_chapter_reads_it_and_drives_its_demo(lab, number):
+    edition, server, chromium = lab
+    name = CHAPTERS[number].name
+    chapter = read_chapter(edition / name)
     ARTIFACTS.mkdir(exist_ok=True)
     page = chromium.new_page(viewport={"width": 1280, "height": 1000})
     try:
-        check_notebook(page, server, path)
+        browser.open_notebook(page, server, name)
+        browser.run_all_cells(page)
+        check_run_all_reaches_every_cell(page, name, chapter)
+        check_outputs_pass_axe(page, name)
+        check_demos(page, name, chapter)
     finally:
-        page.screenshot(path=str(ARTIFACTS / f"{path.stem}-page.png"), full_page=True)
+        page.screenshot(path=str(ARTIFACTS / f"student-{CHAPTERS[number].stem}.png"), full_page=True)
         page.close()
         server.shutdown_kernels()
 
 
-def check_outputs_pass_axe(page, path: Path) -> None:
-    """axe-core over the notebook's outputs as Run All left them, and a real description on every figure."""
+def check_run_all_reaches_every_cell(page, name: str, chapter) -> None:
+    # Run All stopping at a check cell would leave the cells after it without a count for good
+    browser.wait_all_executed(page, timeout=180)
+    cells = page.evaluate(_CELLS)
+    assert len(cells) == len(chapter.cells)
+    code = [i for i, cell in enumerate(cells) if cell["type"] == "code"]
+    not_run = [i for i in code if not cells[i]["count"]]
+    assert not not_run, f"{name}: Run All left cells {not_run} of {len(code)} code cells unexecuted"
+
+    checked = chapter.cells_with(Role.CHECK)
+    assert checked, f"{name} has no exercise"
+    for cell in checked:
+        hint = checks.HINTS[cell.checker.removeprefix("check_")]
+        shown = cells[cell.index]["output"]
+        assert f"not implemented yet: {hint}" in shown, f"{name} cell {cell.index}: {shown[:300]!r}"
+    errors = browser.errors_on_page(page)
+    assert not errors, f"{name} shows a raw error or traceback:\n" + "\n---\n".join(errors)
+    checks_at = {cell.index for cell in checked}
+    for i in code:
+        if i not in checks_at:
+            assert "CheckFailed" not in cells[i]["output"], f"{name} cell {i}: {cells[i]['output'][:300]!r}"
+            assert "NotImplementedError" not in cells[i]["output"], f"{name} cell {i} needed an exercise"
+
+
+def check_outputs_pass_axe(page, name: str) -> None:
+    """axe-core over the chapter's outputs as Run All left them, and a real description on every figure."""
     panel = f'[id="{page.evaluate("() => window.jupyterapp.shell.currentWidget.id")}"]'
     outputs = f"{panel} .jp-OutputArea"
     page.wait_for_function(f"() => document.querySelectorAll('{outputs} img').length > 0")
     found = browser.real_violations(browser.run_axe(page, {"include": [[outputs]]}))
     assert not found, (
-        f"{path.name}: {len(found)} WCAG violations in the outputs\n{browser.describe_violations(found)}"
+        f"{name}: {len(found)} WCAG violations in the outputs\n{browser.describe_violations(found)}"
     )
     alts = page.evaluate(
         f"Array.from(document.querySelectorAll('{outputs} img'), i => i.getAttribute('alt'))"
     )
     for alt in alts:
-        assert alt and alt != browser.PLACEHOLDER_ALT and len(alt.split()) >= 4, (
-            f"{path.name}: image alt {alt!r}"
-        )
+        assert alt and alt != browser.PLACEHOLDER_ALT and len(alt.split()) >= 4, f"{name}: image alt {alt!r}"
 
 
-def check_notebook(page, server, path: Path) -> None:
-    browser.open_notebook(page, server, path.name)
-    browser.run_all_cells(page)
-    errors = browser.errors_on_page(page)
-    assert not errors, f"{path.name} shows errors:\n" + "\n---\n".join(errors)
-    check_outputs_pass_axe(page, path)
-    demos = demo_cells(path)
-    assert demos, f"{path.name} has no cell tagged 'demo'"
+def check_demos(page, name: str, chapter) -> None:
+    demos = [cell.index for cell in chapter.cells_with(Role.DEMO)]
+    assert demos, f"{name} has no cell tagged 'demo'"
     for index in demos:
         cell = browser.cell_locator(page, index)
         images = cell.locator("img.widget-image")
         inline = cell.locator(".jp-RenderedImage img")
-        assert images.count() == 1, f"{path.name} cell {index}: {images.count()} widget figures, expected one"
-        assert inline.count() == 0, f"{path.name} cell {index}: the figure is also shown as a static image"
+        assert images.count() == 1, f"{name} cell {index}: {images.count()} widget figures, expected one"
+        assert inline.count() == 0, f"{name} cell {index}: the figure is also shown as a static image"
         failed = cell.locator(ERROR_STATUS)
-        assert failed.count() == 0, f"{path.name} cell {index}: {failed.first.inner_text()}"
+        assert failed.count() == 0, f"{name} cell {index}: {failed.first.inner_text()}"
 
     # the first demo with a slider (else toggle buttons, else a checkbox): operate it with the keyboard
     for index in demos:
@@ -104,11 +136,12 @@ def check_notebook(page, server, path: Path) -> None:
             if kind:
                 break
         else:
-            pytest.fail(f"{path.name}: no demo has a slider, toggle buttons or a checkbox")
+            pytest.fail(f"{name}: no demo has a slider, toggle buttons or a checkbox")
+    stem = Path(name).stem
     cell.scroll_into_view_if_needed()
     image = cell.locator("img.widget-image").first
     before_src = image.get_attribute("src")
-    before_png = image.screenshot(path=str(ARTIFACTS / f"{path.stem}-demo-before.png"))
+    before_png = image.screenshot(path=str(ARTIFACTS / f"{stem}-demo-before.png"))
     handle = cell.locator(browser.SLIDER_HANDLES).first if kind == "slider" else None
     state = browser.slider_state(handle) if handle else None
     for _ in range(3 if kind == "slider" else 1):
@@ -117,10 +150,10 @@ def check_notebook(page, server, path: Path) -> None:
         "([img, src]) => img.getAttribute('src') !== src", arg=[image.element_handle(), before_src]
     )
     browser.wait_idle(page, settle=0.5)
-    after_png = image.screenshot(path=str(ARTIFACTS / f"{path.stem}-demo-after.png"))
+    after_png = image.screenshot(path=str(ARTIFACTS / f"{stem}-demo-after.png"))
     if handle:
         assert browser.slider_state(handle)["now"] != state["now"], "the slider did not move"
-    assert after_png != before_png, f"{path.name}: the figure's pixels did not change"
+    assert after_png != before_png, f"{name}: the figure's pixels did not change"
     assert not browser.errors_on_page(page)
     assert cell.locator("img.widget-image").count() == 1
     assert cell.locator(ERROR_STATUS).count() == 0
