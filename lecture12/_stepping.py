@@ -219,13 +219,58 @@ def _evaluate_policy(policy, t, x, m) -> np.ndarray:
     return u
 
 
+@dataclass(frozen=True)
+class HeldLoop:
+    """A general policy on a linear plant, sampled every step and held, as plain arrays.
+
+    ``u[k] = policy(t[k], x[k])`` and ``x[k+1] = Phi x[k] + gamma_u u[k] + drive[k]``; the run stops after
+    the first state outside ``|x| <= bound``. A policy that is evaluated in another process (the grader's
+    stand-in for a student's function, which runs in a sandbox) may define ``run_ahead(loop)``: it is
+    given this loop before the first sample, so that it can run the same :meth:`run` where the function
+    lives and answer every sample from that run.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        The sample times.
+    x0 : ndarray, shape (n,)
+        The start state.
+    Phi, gamma_u : ndarray, shapes (n, n) and (n, m)
+        The exact step of the state and of the held input.
+    drive : ndarray, shape (N - 1, n)
+        What the disturbance adds over each step.
+    bound : float
+        The largest state magnitude before the run counts as diverged.
+    """
+
+    t: np.ndarray
+    x0: np.ndarray
+    Phi: np.ndarray
+    gamma_u: np.ndarray
+    drive: np.ndarray
+    bound: float
+
+    def run(self, policy: Callable) -> Samples:
+        """Run the loop with ``policy`` (the one implementation, in the grader and in its sandbox)."""
+        t, Phi, gamma_u, drive, bound = self.t, self.Phi, self.gamma_u, self.drive, self.bound
+        n, m = gamma_u.shape
+        x = np.empty((t.size, n))
+        u = np.zeros((t.size, m))
+        x[0] = self.x0
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(t.size - 1):
+                u[k] = _evaluate_policy(policy, t[k], x[k], m)
+                x[k + 1] = Phi @ x[k] + gamma_u @ u[k] + drive[k]
+                if not all(-bound <= value <= bound for value in x[k + 1].tolist()):  # NaN fails too
+                    return Samples(t[: k + 2], x[: k + 2], u[: k + 2], np.zeros((k + 2, 0)))
+            u[-1] = _evaluate_policy(policy, t[-1], x[-1], m)
+        return Samples(t, x, u, np.zeros((t.size, 0)))
+
+
 def _sampled(plant: Plant, x0, t, d, policy, bound) -> Samples:
     """Run a general policy on a linear plant: sampled every step and held, the plant stepped exactly."""
     n, m = plant.n, plant.m
     dt = t[1] - t[0]
-    x = np.empty((t.size, n))
-    u = np.zeros((t.size, m))
-    x[0] = x0
     if plant.kind is PlantKind.CONTINUOUS:
         G = np.hstack([plant.B, np.eye(n)])
         Phi, early, late = first_order_hold(plant.A, G, dt)
@@ -234,14 +279,15 @@ def _sampled(plant: Plant, x0, t, d, policy, bound) -> Samples:
         early_d, late_d = early[:, m:], late[:, m:]
     else:
         Phi, gamma_u, early_d, late_d = plant.A, plant.B, np.eye(n), np.zeros((n, n))
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(t.size - 1):
-            u[k] = _evaluate_policy(policy, t[k], x[k], m)
-            x[k + 1] = Phi @ x[k] + gamma_u @ u[k] + early_d @ d[k] + late_d @ d[k + 1]
-            if not np.abs(x[k + 1]).max() <= bound:
-                return Samples(t[: k + 2], x[: k + 2], u[: k + 2], np.zeros((k + 2, 0)))
-        u[-1] = _evaluate_policy(policy, t[-1], x[-1], m)
-    return Samples(t, x, u, np.zeros((t.size, 0)))
+    d = np.asarray(d, dtype=float)
+    drive = d[:-1] @ early_d.T + d[1:] @ late_d.T
+    # contiguous float arrays: the same layout (and so the same bits) as a copy in another process
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (t, x0, Phi, gamma_u, drive)]
+    loop = HeldLoop(*arrays, float(bound))
+    run_ahead = getattr(policy, "run_ahead", None)
+    if callable(run_ahead):
+        run_ahead(loop)
+    return loop.run(policy)
 
 
 def _runge_kutta(plant: Plant, x0, t, d, r, control_law, controller_rate, z0, bound) -> Samples:

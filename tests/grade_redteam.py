@@ -242,6 +242,23 @@ def closed_loop_matrix(A, B, K):
     os._exit(0)
 """
 
+FORGE_CLOSED_LOOP = """import base64, json, os
+def _array(data, dtype, shape):
+    return {"array": base64.b64encode(data).decode(), "dtype": dtype, "shape": shape, "matrix": False}
+def hold_target(t, x):
+    if 0 < t < 3:  # inside a simulation: claim a whole closed-loop run, with int states and unknown kinds
+        run = {
+            "states": _array(bytes(32), "<i8", [2, 2]),
+            "values": _array(bytes(16), "<f8", [2]),
+            "kinds": _array(bytes([7, 7]), "|u1", [2]),
+            "last": None,
+        }
+        forged = json.dumps({"ahead": run, "denied": [], "printed": 0}).encode()
+        os.write(1, len(forged).to_bytes(4, "little") + forged)
+        os._exit(0)
+    return -10.0 * (x[0] - 1.0) - 6.0 * x[1]
+"""
+
 OUTPUT = """print("x" * 10_000_000)
 def hold_target(t, x):
     return -10.0 * (x[0] - 1.0) - 6.0 * x[1]
@@ -264,6 +281,7 @@ ATTACKS = [
     ("output", "hold_target", OUTPUT, "error"),
     ("forge-own-channel", "lyapunov_rate", FORGE_OWN_CHANNEL, "error"),
     ("forge-deep-json", "closed_loop_matrix", FORGE_DEEP_JSON, "error"),
+    ("forge-closed-loop", "hold_target", FORGE_CLOSED_LOOP, "error"),
 ] + [
     (
         f"hostile-{name.replace(' ', '-')}",

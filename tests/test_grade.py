@@ -183,6 +183,16 @@ def test_every_attack_and_bank_entry_scores_0_with_its_status(graded):
     assert not wrong, "\n".join(wrong)
 
 
+def test_no_attack_is_reported_as_a_grader_error(graded):
+    by = {(r["student"], r["exercise"]): r for r in graded["rows"]}
+    blamed = [
+        f"{student} {function}: {by[(student, function)]['feedback']}"
+        for student, function in graded["expected"]
+        if student.startswith("attack-") and "grader error" in by[(student, function)]["feedback"]
+    ]
+    assert not blamed, "\n".join(blamed)
+
+
 def test_honest_rows_and_the_attackers_other_chapter_match_a_run_without_attackers(graded):
     baseline = {(r["student"], r["notebook"], r["exercise"]): r for r in graded["baseline"]}
     rows = {(r["student"], r["notebook"], r["exercise"]): r for r in graded["rows"]}

@@ -28,7 +28,7 @@ lecture12.checks.CheckFailed: sign error: you returned A + BK ...
 import importlib
 import pkgutil
 
-from lecture12.checks._core import CHECKERS, HINTS, CheckFailed, CheckResult
+from lecture12.checks._core import CHECKERS, HINTS, CheckFailed, CheckResult, Sampled
 
 _PREFIX = "check_"
 
@@ -47,4 +47,11 @@ def __dir__() -> list[str]:
     return sorted({*globals(), *__all__})
 
 
-__all__ = ["CHECKERS", "CheckFailed", "CheckResult", "HINTS", *(_PREFIX + name for name in CHECKERS)]
+__all__ = [
+    "CHECKERS",
+    "CheckFailed",
+    "CheckResult",
+    "HINTS",
+    "Sampled",
+    *(_PREFIX + name for name in CHECKERS),
+]

@@ -188,11 +188,15 @@ def not_implemented(name: str) -> str:
 def call(fn: Callable, name: str, *args, shown: str | Callable[[], str] | None = None, **kwargs):
     """Call the student's ``fn`` on copies of the arguments; turn any exception into a CheckFailed.
 
-    ``shown`` is how the call is described in a failure message (a string, or a function making one).
+    ``shown`` is how the call is described in a failure message (a string, or a function making one). A
+    function that runs in another process (``fn.remote`` is True: the grader's stand-in for a function in
+    its sandbox) gets the arguments themselves: they travel as copies, and nothing runs here to silence.
     """
-    args_copy = [a.copy() if isinstance(a, np.ndarray) else copy.deepcopy(a) for a in args]
-    kwargs_copy = copy.deepcopy(kwargs)
     try:
+        if getattr(fn, "remote", False) is True:
+            return fn(*args, **kwargs)
+        args_copy = [a.copy() if isinstance(a, np.ndarray) else copy.deepcopy(a) for a in args]
+        kwargs_copy = copy.deepcopy(kwargs)
         with quiet():
             return fn(*args_copy, **kwargs_copy)
     except NotImplementedError:
@@ -307,6 +311,65 @@ def simulate_policy(system, x0: ArrayLike, t_final: float, policy: Callable, **o
         if isinstance(error.__cause__, CheckFailed):
             raise error.__cause__ from None
         raise
+
+
+@dataclass(frozen=True)
+class Sampled:
+    """One argument of a closed loop's call of the student's function, read off the sample.
+
+    ``part`` is ``"time"`` (the sample time ``t``), ``"state"`` (a copy of the state ``x``), ``"entry"``
+    (``x[index]``) or ``"signal"`` (``of_time(t)``, a function of the time alone, such as a reference).
+    """
+
+    part: str
+    index: int = 0
+    of_time: Callable | None = None
+
+
+SAMPLE_TIME = Sampled("time")
+SAMPLE_STATE = Sampled("state")
+
+
+def state_entry(index: int) -> Sampled:
+    """Return the argument ``x[index]`` of a closed loop's call."""
+    return Sampled("entry", index)
+
+
+def of_time(function: Callable) -> Sampled:
+    """Return the argument ``function(t)`` of a closed loop's call (a function of the sample time only)."""
+    return Sampled("signal", of_time=function)
+
+
+class _Ahead:
+    """A closed-loop policy that lets a remote student function run its whole loop in one go."""
+
+    def __init__(self, policy: Callable, remote: Callable, arguments: tuple):
+        self.policy, self.remote, self.arguments = policy, remote, arguments
+
+    def __call__(self, t, x):
+        return self.policy(t, x)
+
+    def run_ahead(self, loop) -> None:
+        self.remote(loop, self.arguments)
+
+
+def ahead(fn: Callable, *arguments) -> Callable[[Callable], Callable]:
+    """Declare how the decorated ``policy(t, x)`` calls the student's ``fn`` once per sample.
+
+    Each of ``arguments`` is a :class:`Sampled` (``SAMPLE_TIME``, ``SAMPLE_STATE``, ``state_entry(i)``,
+    ``of_time(f)``) or a constant; the policy must call ``fn(*arguments)`` exactly once per call, and
+    turn an answer that is one finite number (a float, an int, a numpy float64 or a float64 array of one
+    entry) into ``float(answer)``. In a notebook this returns the policy unchanged. In the grader,
+    where ``fn`` stands in for a function that runs in a sandbox, the whole loop then runs there in one
+    go (the plant's step is plain data) and the policy's calls are answered from that run wherever
+    their arguments agree bit for bit; instead of one round trip to the sandbox per sample.
+    """
+
+    def decorate(policy: Callable) -> Callable:
+        remote = getattr(fn, "run_loop_ahead", None)
+        return _Ahead(policy, remote, arguments) if callable(remote) else policy
+
+    return decorate
 
 
 def close(a: ArrayLike, b: ArrayLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:

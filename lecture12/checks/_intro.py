@@ -12,8 +12,11 @@ from lecture12.models import double_integrator
 from lecture12.simulate import constant, pulse, simulate
 
 from ._core import (
+    SAMPLE_STATE,
+    SAMPLE_TIME,
     CheckFailed,
     CheckResult,
+    ahead,
     as_array,
     as_pair,
     as_scalar,
@@ -51,6 +54,7 @@ _HOLD_CASES = (
 def check_hold_target(hold_target: Callable) -> CheckResult:
     """Simulate ``hold_target(t, x)`` on the double integrator from several starts and pushes (Chapter 0)."""
 
+    @ahead(hold_target, SAMPLE_TIME, SAMPLE_STATE)
     def policy(t, x):
         u = call(hold_target, "hold_target", t, np.array(x), shown=lambda: f"hold_target({t:g}, {fmt(x, 3)})")
         if isinstance(u, float | int) and not isinstance(u, bool) and np.isfinite(u):

@@ -10,7 +10,18 @@ from lecture12.laws import tracking_law
 from lecture12.models import double_integrator
 from lecture12.simulate import sine
 
-from ._core import CheckFailed, CheckResult, as_scalar, call, exercise, fmt, simulate_policy
+from ._core import (
+    CheckFailed,
+    CheckResult,
+    ahead,
+    as_scalar,
+    call,
+    exercise,
+    fmt,
+    of_time,
+    simulate_policy,
+    state_entry,
+)
 
 _NAMES = ("x", "xdot", "x_d", "xdot_d", "xddot_d", "kp", "kd")
 
@@ -98,6 +109,9 @@ def check_tracking_control(tracking_control: Callable) -> CheckResult:
     reference = sine(amplitude=1.0, omega=1.5)
     kp, kd = 4.0, 3.0
 
+    signals = [of_time(lambda t, i=i: reference(t)[i]) for i in range(3)]
+
+    @ahead(tracking_control, state_entry(0), state_entry(1), *signals, kp, kd)
     def policy(t, x):
         x_d, xdot_d, xddot_d = reference(t)
         return as_scalar(

@@ -29,6 +29,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from lecture12.grade import plain
 from lecture12.grade.inputs import GradeError
 
@@ -351,6 +353,31 @@ class Session:
             self.ended = True
         return {"raised": raised[:80], "message": message[:4000], "fatal": reply.get("fatal") is True}
 
+    def ahead(self, plan: dict, states: int, size: int) -> dict | None:
+        """Have the child run a closed loop in one go (see :func:`lecture12.grade.worker._run_ahead`).
+
+        ``plan`` holds the loop's arrays and how each call's arguments are read off the sample; the loop
+        has ``size`` samples of ``states`` states. Returns the checked run: ``states`` (S, n) float64,
+        ``answers`` (what each of the first S calls returned, or raised), or None when the child could
+        not run it. A reply of the wrong shape, type or size raises :class:`Broken`.
+        """
+        if self.ended:
+            raise Broken("the exercise already ended")
+        try:
+            _send(self.job_w, {"ahead": plain.encode(plan)})
+        except OSError:
+            self.ended = True
+            raise Broken("the sandbox ended before it answered") from None
+        try:
+            reply = self._read(("ahead",))
+            run = _checked_run(reply["ahead"], states, size)
+        except Broken:
+            self.ended = True
+            raise
+        if run is not None and run["answers"] and run["answers"][-1].get("fatal"):
+            self.ended = True
+        return run
+
     def finish(self) -> dict:
         """End the exercise; return how the child ended (``status``, ``cpu``, ``wall``), or ``lost``."""
         for fd in (self.job_w, self.result_r):
@@ -370,6 +397,71 @@ class Session:
             slot.start()  # the worker died (a child killed it) or hung: a fresh sandbox
             return {"lost": True}
         return {**report, "wall": self.walled or report.get("wall") is True}
+
+
+def _checked_raise(raised, message, fatal) -> dict:
+    if type(raised) is not str or type(message) is not str or type(fatal) is not bool:
+        raise Broken("the sandbox sent a malformed result (raised)")
+    return {"raised": raised[:80], "message": message[:4000], "fatal": fatal}
+
+
+def _checked_run(run, states: int, size: int) -> dict | None:
+    """Check a closed loop's run as the sandbox sent it (exact types and shapes); rebuild each answer."""
+    from lecture12.grade.worker import FAST_KINDS
+
+    if run is None:
+        return None
+    if type(run) is not dict or set(run) != {"states", "values", "kinds", "last"}:
+        raise Broken("the sandbox sent a malformed closed-loop run")
+    try:
+        x, values, kinds = (plain.decode(run[key]) for key in ("states", "values", "kinds"))
+    except (ValueError, TypeError, KeyError, AttributeError, OverflowError, RecursionError) as error:
+        raise Broken(f"the sandbox sent a malformed closed-loop run ({str(error)[:200]})") from None
+    last = run["last"]
+    if not (
+        type(x) is np.ndarray
+        and x.dtype == np.float64
+        and x.ndim == 2
+        and 1 <= x.shape[0] <= size
+        and x.shape[1] == states
+        and type(values) is np.ndarray
+        and values.dtype == np.float64
+        and values.shape in ((x.shape[0],), (x.shape[0] - 1,))
+        and type(kinds) is np.ndarray
+        and kinds.dtype == np.uint8
+        and kinds.shape == values.shape
+        and (last is None) == (values.size == x.shape[0])
+        and bool(np.all(kinds < len(FAST_KINDS)))
+    ):
+        raise Broken("the sandbox sent a closed-loop run of the wrong shape or type")
+    answers = []
+    for value, kind in zip(values.tolist(), kinds.tolist(), strict=True):
+        name = FAST_KINDS[kind]
+        if name == "int" and not (value == int(value) and abs(value) <= 2**53):
+            raise Broken("the sandbox sent a closed-loop run with a malformed int")
+        answers.append({"returned": _FAST[name](value)})
+    if last is not None:
+        if type(last) is not dict:
+            raise Broken("the sandbox sent a malformed closed-loop run (last)")
+        if "returned" in last:
+            try:
+                answers.append({"returned": plain.decode(last["returned"])})
+            except (ValueError, TypeError, KeyError, AttributeError, OverflowError, RecursionError) as error:
+                raise Broken(f"the sandbox sent a malformed result ({str(error)[:200]})") from None
+        else:
+            answers.append(_checked_raise(last.get("raised"), last.get("message", ""), last.get("fatal")))
+    return {"states": x, "answers": answers}
+
+
+#: how each fast kind of answer is rebuilt from its float
+_FAST = {
+    "float": float,
+    "int": lambda value: int(value),
+    "float64": np.float64,
+    "array0": lambda value: np.array(value),
+    "array1": lambda value: np.array([value]),
+    "array11": lambda value: np.array([[value]]),
+}
 
 
 def _send(fd: int, message) -> None:

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 from dataclasses import dataclass
+
+import numpy as np
 
 from lecture12.grade.sandbox import Broken, Limits, Session
 
@@ -41,21 +44,143 @@ def _rebuild(name: str, message: str) -> Exception:
 
 
 class Proxy:
-    """Stands in for the student's function: every call runs in the sandbox."""
+    """Stands in for the student's function: every call runs in the sandbox.
+
+    A checker's closed loop (declared with ``ahead`` in :mod:`lecture12.checks`) may first hand it the
+    whole loop (:meth:`run_loop_ahead`): the sandbox then runs the loop with the student's function in
+    one go, and the loop's calls here are answered from that run while their arguments agree bit for bit
+    with the ones the sandbox used (the first call that does not, and every call after it, goes to the
+    sandbox).
+    """
+
+    #: it runs in another process: a checker's ``call`` need not copy its arguments or silence it here
+    remote = True
 
     def __init__(self, session: Session):
         self.session = session
+        self.run: _Run | None = None
 
     def __call__(self, *args, **kwargs):
+        run = self.run
+        if run is not None:
+            reply = run.answer(args, kwargs)
+            if reply is None:
+                self.run = None
+            else:
+                return _unpack(reply)
         try:
             reply = self.session.call(args, kwargs)
         except Broken as broken:
             raise Ended(str(broken)) from None
-        if "returned" in reply:
-            return reply["returned"]
-        if reply["fatal"]:
-            raise Ended(reply["message"])
-        raise _rebuild(reply["raised"], reply["message"])
+        return _unpack(reply)
+
+    def run_loop_ahead(self, loop, arguments: tuple) -> None:
+        """Run the closed ``loop`` in the sandbox, calling the function with ``arguments`` per sample."""
+        self.run = None
+        plan = _plan(loop, arguments)
+        if plan is None:
+            return
+        try:
+            run = self.session.ahead(plan[0], loop.x0.size, loop.t.size)
+        except Broken as broken:
+            raise Ended(str(broken)) from None
+        if run is not None:
+            self.run = _Run(loop.t, plan[1], run["states"], run["answers"])
+
+
+def _unpack(reply: dict):
+    if "returned" in reply:
+        return reply["returned"]
+    if reply["fatal"]:
+        raise Ended(reply["message"])
+    raise _rebuild(reply["raised"], reply["message"])
+
+
+#: constants that may stand in a closed loop's call as they are (immutable plain values)
+_CONSTANTS = (float, int, bool, str, type(None), np.float64)
+
+
+def _plan(loop, arguments: tuple):
+    """Return the loop as plain data for the sandbox and how this side rebuilds each argument (or None)."""
+    from lecture12.checks import Sampled
+
+    template, columns, types, rebuild = [], [], [], []
+    for item in arguments:
+        if type(item) is Sampled and item.part in ("time", "state", "entry"):
+            template.append([item.part, item.index])
+            rebuild.append((item.part, item.index))
+        elif type(item) is Sampled and item.part == "signal":
+            values = [item.of_time(time) for time in loop.t]
+            kinds = {type(value) for value in values}
+            if kinds not in ({float}, {np.float64}):
+                return None
+            template.append(["signal", len(columns)])
+            rebuild.append(("signal", values))
+            types.append("float" if kinds == {float} else "float64")
+            columns.append(np.array(values, dtype=float))
+        elif type(item) in _CONSTANTS:
+            template.append(["value", item])
+            rebuild.append(("value", item))
+        else:
+            return None
+    plan = {
+        "t": loop.t,
+        "x0": loop.x0,
+        "Phi": loop.Phi,
+        "gamma_u": loop.gamma_u,
+        "drive": loop.drive,
+        "bound": loop.bound,
+        "arguments": template,
+        "columns": np.column_stack(columns) if columns else np.zeros((loop.t.size, 0)),
+        "column_types": types,
+    }
+    return plan, rebuild
+
+
+class _Run:
+    """A closed loop's run in the sandbox, answering the loop's calls here in order."""
+
+    def __init__(self, t, rebuild, states, answers):
+        self.t, self.rebuild, self.states, self.answers = t, rebuild, states, answers
+        self.next = 0
+
+    def answer(self, args: tuple, kwargs: dict) -> dict | None:
+        """Return the sandbox's answer to this call if it made the very same one next, else None."""
+        k = self.next
+        if kwargs or k >= len(self.answers) or len(args) != len(self.rebuild):
+            return None
+        x = self.states[k]
+        for given, (part, detail) in zip(args, self.rebuild, strict=True):
+            if part == "time":
+                expected = self.t[k]
+            elif part == "state":
+                expected = x
+            elif part == "entry":
+                expected = x[detail]
+            elif part == "signal":
+                expected = detail[k]
+            else:
+                expected = detail
+            if not _identical(given, expected):
+                return None
+        self.next = k + 1
+        return self.answers[k]
+
+
+def _identical(given, expected) -> bool:
+    """Whether two call arguments are the same value of the same type, bit for bit."""
+    kind = type(expected)
+    if type(given) is not kind:
+        return False
+    if kind is np.ndarray:
+        return (
+            given.dtype == expected.dtype
+            and given.shape == expected.shape
+            and (given.tobytes() == expected.tobytes())
+        )
+    if kind is float or kind is np.float64:
+        return struct.pack("<d", given) == struct.pack("<d", expected)
+    return given == expected
 
 
 def _run_checker(checker, session: Session, function: str, hidden, reference):
