@@ -284,6 +284,41 @@ def test_the_sandbox_sees_only_its_pipes_python_and_a_tmpfs(tmp_path):
     assert ended["status"] == 0
 
 
+@pytest.mark.skipif(os.geteuid() != 0, reason="separate user ids per slot need root")
+def test_processes_held_in_one_slot_do_not_count_against_another(tmp_path):
+    from lecture12.grade import edition
+    from lecture12.grade.sandbox import Limits, Slot, sandbox_uids
+
+    built = edition.build(tmp_path / "edition")
+    limits = Limits(cpu=5, processes=16)
+    job = {"setup": "", "function": "f", "cpu": 5, "memory": 1 << 30, "processes": 16, "file_size": 1 << 20}
+    holder = (  # as many sleeping processes as the limit lets it fork
+        "import os, time\n_held = 0\nwhile True:\n    try:\n        pid = os.fork()\n    except OSError:\n"
+        "        break\n    if pid == 0:\n        time.sleep(60)\n        os._exit(0)\n    _held += 1\n"
+        "def f():\n    return _held\n"
+    )
+    threads = (
+        "import threading\ndef f():\n    out = []\n"
+        "    worker = threading.Thread(target=lambda: out.append(1))\n"
+        "    worker.start()\n    worker.join()\n    return len(out)\n"
+    )
+    first, second = (Slot(built, limits, uid=uid) for uid in sandbox_uids(2))
+    first.start()
+    second.start()
+    try:
+        holding = first.exercise({**job, "cells": [["<holder>", holder]]})
+        held = holding.call((), {})
+        running = second.exercise({**job, "cells": [["<threads>", threads]]})
+        started = running.call((), {})
+        running.finish()
+        holding.finish()
+    finally:
+        first.stop()
+        second.stop()
+    assert held["returned"] >= 10, held
+    assert started == {"returned": 1}, started
+
+
 def test_no_sandbox_warns_and_a_missing_folder_is_named(tmp_path):
     source = course_notebooks()[1]
     (tmp_path / "subs" / "ada").mkdir(parents=True)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from lecture12.grade import edition, hidden, verdict
 from lecture12.grade.inputs import GradeError, find_submissions
-from lecture12.grade.sandbox import Limits, Slot, available, cleanup
+from lecture12.grade.sandbox import Limits, Slot, available, cleanup, sandbox_uids
 
 __all__ = ["Course", "Row", "grade_class", "graded_function"]
 
@@ -120,7 +120,8 @@ _STATE: dict = {}
 def _start_slot() -> None:
     from multiprocessing.util import Finalize
 
-    slot = _STATE["slot"] = Slot(_STATE["edition"], _STATE["limits"], isolated=_STATE["isolated"])
+    uid = _STATE["uids"].get(timeout=60)  # each slot's own: no slot's processes count against another's
+    slot = _STATE["slot"] = Slot(_STATE["edition"], _STATE["limits"], isolated=_STATE["isolated"], uid=uid)
     Finalize(slot, slot.stop, exitpriority=10)  # when the slot process ends: the sandbox and its scratch
     slot.start()
 
@@ -226,12 +227,16 @@ def grade_class(
     os.chmod(folder, 0o755)
     try:
         built = edition.build(folder / "edition")
-        _STATE.update(course=course, limits=limits, edition=built, hidden=hidden.make(seed), isolated=sandbox)
+        context = get_context("fork")
+        uids = context.Queue()
+        for uid in sandbox_uids(jobs):
+            uids.put(uid)
+        _STATE.update(
+            course=course, limits=limits, edition=built, hidden=hidden.make(seed), isolated=sandbox, uids=uids
+        )
         results: dict[str, list[Row]] = {}
         students = list(found.students.items())
-        with ProcessPoolExecutor(
-            max_workers=jobs, mp_context=get_context("fork"), initializer=_start_slot
-        ) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_start_slot) as pool:
             futures = {
                 pool.submit(_grade_student, student, notebooks): student for student, notebooks in students
             }

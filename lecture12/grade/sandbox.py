@@ -6,7 +6,8 @@ sees the system's ``/usr``, Python's prefix and the venv read-only, the sandbox 
 (:mod:`lecture12.grade.edition`) where ``import lecture12`` looks, and a fresh tmpfs as ``/tmp``, the only
 writable place. It does not see the submissions, the output folder, the instructor notebooks or the
 repository. The environment is cleared; it dies with the grader. Run as root, bwrap drops to the
-unprivileged ``nobody`` inside; run as another user, it uses unprivileged user namespaces.
+unprivileged ``nobody`` inside (each further slot to a free user id of its own); run as another user, it
+uses unprivileged user namespaces.
 
 :meth:`Slot.exercise` runs one exercise: it hands the worker two fresh pipes, sends the job (the import
 cell, the solution cells, the limits) and returns a :class:`Session` whose :meth:`Session.call` sends one
@@ -162,9 +163,27 @@ def _environment(control_fd: int, path: str, uid: int = NOBODY, isolated: bool =
     }
 
 
-def command(edition: Path, limits: Limits, control_fd: int) -> list[str]:
-    """Return the bwrap command line of one sandbox running the worker."""
-    env = _environment(control_fd, "/opt/l12sandbox")
+def sandbox_uids(count: int) -> list[int]:
+    """Return ``count`` user ids for the sandboxes run as root: ``nobody``, then free ids below it.
+
+    One per slot, none of them a user or group of this machine: limits that count per user (processes,
+    ``RLIMIT_NPROC``) then count one sandbox's exercise only, never what another slot runs at the time.
+    """
+    import grp
+    import pwd
+
+    taken = {entry.pw_uid for entry in pwd.getpwall()} | {entry.gr_gid for entry in grp.getgrall()}
+    uids, candidate = [NOBODY], NOBODY - 1
+    while len(uids) < count:
+        if candidate not in taken:
+            uids.append(candidate)
+        candidate -= 1
+    return uids[:count]
+
+
+def command(edition: Path, limits: Limits, control_fd: int, uid: int = NOBODY) -> list[str]:
+    """Return the bwrap command line of one sandbox running the worker (as ``uid`` when run as root)."""
+    env = _environment(control_fd, "/opt/l12sandbox", uid)
     setenv = [item for key, value in env.items() for item in ("--setenv", key, value)]
     python = str(Path(sys.prefix) / "bin" / "python")
     return [
@@ -201,10 +220,10 @@ def _read_line(sock: socket.socket, deadline: float, limit: int = 4096) -> dict 
 
 
 class Slot:
-    """One sandbox, restarted when it dies; runs one exercise at a time."""
+    """One sandbox, restarted when it dies; runs one exercise at a time (as ``uid`` when run as root)."""
 
-    def __init__(self, edition: Path, limits: Limits, *, isolated: bool = True):
-        self.edition, self.limits, self.isolated = edition, limits, isolated
+    def __init__(self, edition: Path, limits: Limits, *, isolated: bool = True, uid: int = NOBODY):
+        self.edition, self.limits, self.isolated, self.uid = edition, limits, isolated, uid
         self.process: subprocess.Popen | None = None
         self.control: socket.socket | None = None
         self.scratch: str | None = None
@@ -216,7 +235,7 @@ class Slot:
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # one message per send
         os.set_inheritable(theirs.fileno(), True)
         if self.isolated:
-            argv, env = command(self.edition, self.limits, theirs.fileno()), None
+            argv, env = command(self.edition, self.limits, theirs.fileno(), self.uid), None
         else:  # --no-sandbox: the same worker, without namespaces, as the grader's own user
             argv = [str(Path(sys.prefix) / "bin" / "python"), "-s", "-m", "l12sandbox.worker"]
             env = _environment(theirs.fileno(), str(self.edition), uid=os.getuid(), isolated=False)
