@@ -235,9 +235,7 @@ def grade_class(
         )
         results: dict[str, list[Row]] = {}
         students = list(found.students.items())
-        with ProcessPoolExecutor(
-            max_workers=jobs, mp_context=get_context("fork"), initializer=_start_slot
-        ) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_start_slot) as pool:
             futures = {
                 pool.submit(_grade_student, student, notebooks): student for student, notebooks in students
             }
