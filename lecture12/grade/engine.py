@@ -227,7 +227,8 @@ def grade_class(
     os.chmod(folder, 0o755)
     try:
         built = edition.build(folder / "edition")
-        uids = get_context("fork").SimpleQueue()
+        context = get_context("fork")
+        uids = context.SimpleQueue()
         for uid in slot_uids(jobs):
             uids.put(uid)
         _STATE.update(
