@@ -31,7 +31,23 @@ def test_a_wheel_ships_the_student_edition_and_its_instructor_commands_ask_for_t
     junk = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
     shutil.copytree(ROOT, source, ignore=junk)
     dist = tmp_path / "dist"
-    _run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(dist), str(source)])
+    # the build needs numpy, scipy, matplotlib, control and nbformat (setup.py writes the student edition):
+    # this venv has them, so no isolated build environment is installed for it (`make hub-env` builds the
+    # same wheel with build isolation, from pyproject's build-system requirements)
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(dist),
+            str(source),
+        ]
+    )
     (wheel,) = (tmp_path / "dist").glob("lecture12-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         names = archive.namelist()
@@ -45,8 +61,20 @@ def test_a_wheel_ships_the_student_edition_and_its_instructor_commands_ask_for_t
     assert [Path(n).name for n in notebooks] == shipped
 
     venv = tmp_path / "venv"
-    _run([sys.executable, "-m", "venv", str(venv)])
-    _run([str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", str(wheel)], timeout=900)
+    _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])  # this pip installs into it
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(venv / "bin" / "python"),
+            "install",
+            "--quiet",
+            str(wheel),
+        ],
+        timeout=900,
+    )
     elsewhere = tmp_path / "elsewhere"  # no checkout in sight: nothing can come from ROOT
     elsewhere.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
