@@ -31,23 +31,7 @@ def test_a_wheel_ships_the_student_edition_and_its_instructor_commands_ask_for_t
     junk = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
     shutil.copytree(ROOT, source, ignore=junk)
     dist = tmp_path / "dist"
-    # the build needs numpy, scipy, matplotlib, control and nbformat (setup.py writes the student edition):
-    # this venv has them, so no isolated build environment is installed for it (`make hub-env` builds the
-    # same wheel with build isolation, from pyproject's build-system requirements)
-    _run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "wheel",
-            "--quiet",
-            "--no-deps",
-            "--no-build-isolation",
-            "-w",
-            str(dist),
-            str(source),
-        ]
-    )
+    _run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(dist), str(source)])
     (wheel,) = (tmp_path / "dist").glob("lecture12-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         names = archive.namelist()
