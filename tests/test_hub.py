@@ -478,9 +478,12 @@ def test_a_noisy_neighbour_cannot_take_the_machine(hub):
         noisy = await hub_helpers.Kernel.start(hub, "student1", tokens["student1"])
         quiet = await hub_helpers.Kernel.start(hub, "student2", tokens["student2"])
         try:
+            # nothing rendered ahead in idle time (it would share the kernel's CPU with the measured round
+            # trips, alone and crowded alike, in whatever mix the timing gives)
+            await quiet.execute("from lecture12.widgets.live import Interactive\nInteractive.precompute = 0")
             slider, image, state = await hub_helpers.open_demo(quiet)
-            # each value new and off the slider's grid: no frame of it is cached or rendered ahead, so every
-            # round trip, alone or crowded, is a full update and render in the kernel
+            # each value new and off the slider's grid: no frame of it is cached, so every round trip, alone
+            # or crowded, is a full update and render in the kernel
             low, high = state["min"], state["max"]
             values = [round(low + (high - low) * ((0.5 + i * 0.6180339887) % 1), 9) for i in range(40)]
             await hub_helpers.slider_round_trip(quiet, slider, image, values[0])  # warm
