@@ -428,7 +428,8 @@ def main_storm(args) -> int:
 FLOOR_CELLS = [
     """
 from lecture12 import widgets
-from lecture12.widgets.live import FigureView, control_for
+from lecture12.widgets.binding import control_for
+from lecture12.widgets.figure import FigureView
 from lecture12.widgets.params import slider
 
 demo = widgets.pid_cart()

@@ -2,7 +2,7 @@
 
 jupyter_server does not set ``TCP_NODELAY`` on the kernel websocket, so a small message written right after
 a large one (a widget's status after its image) can sit in the server's socket until the peer's delayed
-ACK comes back, about 40 ms on Linux. Tornado documents the cure (``WebSocketHandler.set_nodelay``); this
+ACK comes back (Linux holds an ACK for up to 40 ms). Tornado documents the cure (``WebSocketHandler.set_nodelay``); this
 is jupyter_server's own connection class with that one call. ``lecture12 lab`` and every student's server
 on the hub (``lecture12.hub.course``) name it with ``lecture12.environment.NO_DELAY_SERVER_OPTION``.
 

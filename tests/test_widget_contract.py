@@ -67,7 +67,7 @@ def test_factories_can_be_called_again(widget):
 
 
 def test_update_is_keyworded_by_the_control_names(widget):
-    parameters = inspect.signature(widget.update).parameters
+    parameters = inspect.signature(widget.scene.update).parameters
     assert set(parameters) == set(widget.controls)
     assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in parameters.values())
 

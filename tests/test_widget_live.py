@@ -12,7 +12,9 @@ from widget_helpers import Counter, from_browser, make, pixels, settle, sliders
 
 from lecture12 import plots, widgets
 from lecture12.widgets import FACTORIES, controls
-from lecture12.widgets.live import control_for
+from lecture12.widgets.ahead import plan
+from lecture12.widgets.binding import control_for
+from lecture12.widgets.frames import FrameCache, PageFrames, Rendered
 from lecture12.widgets.params import checkbox, choice, int_slider, log_slider, neighbours, slider
 
 
@@ -97,8 +99,8 @@ def test_the_next_slider_step_is_rendered_ahead():
     assert widget.scene.line.get_ydata()[50] == pytest.approx(np.exp(-1.1 * 1.0), rel=1e-6)
 
 
-def test_a_warm_drag_runs_no_update_until_the_figure_is_read():
-    """Frames from the cache move the image only; reading the figure brings the artists to the controls."""
+def test_a_warm_drag_runs_no_update_until_the_hand_rests():
+    """Frames from the cache move the image only; when the hand rests, the artists follow, once."""
     widget = widgets.p_gain()
     grid = [round(0.5 + 0.1 * i, 10) for i in range(8)]
 
@@ -113,13 +115,13 @@ def test_a_warm_drag_runs_no_update_until_the_figure_is_read():
     async def drag_back():
         for k in reversed(grid[:-1]):
             from_browser(widget.controls["k"], k)
-            await settle(widget)
+            await asyncio.sleep(0)  # one turn of the loop between two slider messages, as in a drag
             assert f"k = {k:.2f}" in widget.status_text  # the image and its status follow the hand
+            assert count.updates == 0  # every step a cache hit: no simulation, no artist update
+        await settle(widget)
 
     asyncio.run(drag_back())
-    assert count.updates == 0  # every step a cache hit: no simulation, no artist update
-    assert widget.figure is widget.scene.figure
-    assert count.updates == 1  # reading the figure synced the artists, once
+    assert count.updates == 1  # the hand rested: the artists were brought to the controls, once
     assert widget.scene.line.get_ydata()[50] == pytest.approx(np.exp(-0.5 * 1.0), rel=1e-6)
     np.testing.assert_array_equal(pixels(widget.render()), pixels(widget.png))
     assert count.updates == 1
@@ -210,9 +212,9 @@ def test_only_a_change_from_the_browser_is_scheduled():
 
     async def both():
         control.value = 1.0  # from Python: shown at once
-        assert "k = 1.00" in widget.status_text and not widget._scheduled
+        assert "k = 1.00" in widget.status_text and not widget.pending
         from_browser(control, 2.0)  # from the browser: scheduled
-        assert widget._scheduled and "k = 1.00" in widget.status_text
+        assert widget.pending and "k = 1.00" in widget.status_text
         assert not control.from_browser  # only while the message is applied
         await settle(widget)
         assert "k = 2.00" in widget.status_text
@@ -230,3 +232,103 @@ def test_the_live_region_and_the_alt_text_are_sent_with_the_image():
     assert widget.image.alt == widget.scene.describe(widget.values, widget.status_text)
     assert "Gain k = 2" in widget.image.alt
     assert "lecture12-interactive" in widget.view._dom_classes
+
+
+def test_reading_the_scene_or_the_figure_runs_no_update():
+    """The getters have no side effects: during a drag they hand out the scene as it is."""
+    widget = widgets.p_gain()
+
+    async def sweep_and_come_back():
+        for k in (1.0, 1.1, 1.2):
+            from_browser(widget.controls["k"], k)
+            await settle(widget)
+        count = Counter(widget)
+        from_browser(widget.controls["k"], 1.0)  # a cache hit: the picture moves, the artists stay
+        widget.flush()
+        assert widget.scene is widget.scene and widget.figure is widget.scene.figure
+        assert count.updates == 0
+        await settle(widget)
+        assert count.updates == 1
+
+    asyncio.run(sweep_and_come_back())
+
+
+def test_an_error_met_while_rendering_ahead_is_shown_with_its_values():
+    widget = widgets.p_gain()
+    update = widget.scene.update
+
+    def broken_above_one(**values):
+        if values["k"] > 1.05:
+            raise FloatingPointError("the simulation blew up")
+        return update(**values)
+
+    widget.scene.update = broken_above_one
+
+    async def step():
+        from_browser(widget.controls["k"], 1.0)
+        await settle(widget)
+
+    asyncio.run(step())
+    gain = widget.scene.params["k"]
+    assert widget.status_text.startswith(f"error while drawing ahead at {gain.label} = {gain.format(1.1)}:")
+    assert "FloatingPointError: the simulation blew up" in widget.status_text
+    assert "traceback" in widget.status.value and "broken_above_one" in widget.status.value
+    assert widget.image.status == widget.status_text  # said in the live region too
+
+
+def test_an_error_met_bringing_the_artists_back_is_shown():
+    widget = widgets.p_gain()
+
+    async def drag():
+        for k in (1.0, 1.1):
+            from_browser(widget.controls["k"], k)
+            await settle(widget)
+
+        def broken(**values):
+            raise RuntimeError("update failed the second time")
+
+        widget.scene.update = broken
+        from_browser(widget.controls["k"], 1.0)  # shown from the cache; the artists are at 1.1
+        await settle(widget)
+
+    asyncio.run(drag())
+    assert widget.status_text == "error: RuntimeError: update failed the second time"
+    assert "update failed the second time" in widget.status.value
+
+
+def test_the_kernel_keeps_frames_least_recently_used_first_out():
+    cache = FrameCache(2)
+    frames = {key: Rendered({"k": i}, b"png%d" % i, f"status {i}", f"alt {i}") for i, key in enumerate("abc")}
+    cache.put("a", frames["a"])
+    cache.put("b", frames["b"])
+    assert cache.get("a") is frames["a"]  # a is now the most recently used
+    cache.put("c", frames["c"])
+    assert "b" not in cache and "a" in cache and "c" in cache and len(cache) == 2
+    assert [frame.values for frame in cache.frames()] == [{"k": 0}, {"k": 2}]
+    nothing = FrameCache(0)
+    nothing.put("a", frames["a"])
+    assert len(nothing) == 0
+    with pytest.raises(ValueError, match="size: expected a whole number of frames"):
+        FrameCache(-1)
+
+
+def test_the_kernel_drops_the_frames_the_page_drops():
+    page = PageFrames()
+    page.sent("a", 40, budget=100)
+    page.sent("b", 40, budget=100)
+    assert page.shown("a")  # shown again: b is now the one shown longest ago
+    page.sent("c", 40, budget=100)
+    assert "b" not in page and "a" in page and "c" in page and page.bytes == 80
+    page.sent("huge", 500, budget=100)  # the newest stays, even over the budget
+    assert "huge" in page and page.bytes == 500
+    page.forget("huge")
+    assert not page.shown("huge")
+
+
+def test_render_ahead_plans_the_control_that_moved_first():
+    params = {"a": slider("a", 1.0, 0.0, 2.0, 0.5), "b": slider("b", 1.0, 0.0, 2.0, 0.5)}
+    planned = plan(params, {"a": 1.0, "b": 1.0}, 3, moved="b")
+    assert planned[:4] == [{"a": 1.0, "b": b} for b in (1.5, 0.5, 2.0, 0.0)]
+    assert planned[4:] == [{"a": 1.5, "b": 1.0}, {"a": 0.5, "b": 1.0}]  # 3 // 3 steps along the other
+    with pytest.raises(ValueError, match="moved: expected one of"):
+        plan(params, {"a": 1.0, "b": 1.0}, 3, moved="c")

@@ -115,7 +115,7 @@ async def settle(widget, timeout: float = 30.0):
     """Let the event loop run until the widget has nothing scheduled (its frames rendered ahead)."""
     loop = asyncio.get_running_loop()
     deadline = loop.time() + timeout
-    while widget._scheduled or widget._wakeup is not None or widget._ahead_handle is not None:
+    while widget.pending:
         assert loop.time() < deadline, "the widget kept rendering"
         await asyncio.sleep(0.005)
 

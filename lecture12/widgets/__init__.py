@@ -21,7 +21,9 @@ from lecture12.widgets.scene import Scene
 
 #: the modules every interactive shares (the only ones that are not a chapter's); the live view and the
 #: controls are not imported until a widget is shown
-_MACHINERY = frozenset({"controls", "export", "live", "params", "scene"})
+_MACHINERY = frozenset(
+    {"ahead", "binding", "controls", "export", "figure", "frames", "live", "params", "scene"}
+)
 
 
 def _discover() -> dict[str, tuple[str, int]]:
@@ -44,8 +46,12 @@ __all__ = ["FACTORIES", "Interactive", "Param", "Scene", "control_for", "value_g
 
 
 def __getattr__(name: str):
-    if name in ("Interactive", "control_for"):
-        from lecture12.widgets import live
+    if name == "Interactive":
+        from lecture12.widgets.live import Interactive
 
-        return getattr(live, name)
+        return Interactive
+    if name == "control_for":
+        from lecture12.widgets.binding import control_for
+
+        return control_for
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

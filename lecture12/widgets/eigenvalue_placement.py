@@ -72,7 +72,8 @@ class EigenvaluePlacement(Scene):
         self.axes = (continuous, discrete)
 
     def _sampled_plant(self, T: float):
-        # python-control's sample_system takes ~10 ms; a slider has few distinct T values, so keep them
+        # sampling the plant (python-control's sample_system) costs more than the rest of an update, and a
+        # slider has few distinct T values, so keep them
         key = round(float(T), 12)
         if key not in self._sampled:
             self._sampled[key] = discretize(self.plant, T)

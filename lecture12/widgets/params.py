@@ -1,7 +1,7 @@
 """A widget's parameters, declared as data, and the one grid of values each of them can take.
 
 A scene declares what it can be set to (:class:`Param`: kind, range, step, default, label). The live view
-turns each declaration into a control (``lecture12.widgets.live.control_for``), the scrubber export sweeps
+turns each declaration into a control (``lecture12.widgets.binding.control_for``), the scrubber export sweeps
 it, and the tests drive it: all three ask :func:`value_grid` which values exist, so a deck never shows a
 value the live slider cannot take, and the frame cache finds the frames it rendered ahead.
 

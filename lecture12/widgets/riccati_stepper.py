@@ -86,8 +86,8 @@ class RiccatiStepper(Scene):
             self.x_steady,
         )
         self.axes = (gains, state)
-        # one time axis for every horizon: moving N redraws no background (issue 11: that redraw was
-        # the slow step of this slider in the browser)
+        # one time axis for every horizon, so moving N changes only the dynamic artists and the
+        # background (axes, ticks, labels) is never redrawn
         for ax in self.axes:
             ax.set_xlim(-0.5, MAX_HORIZON + 0.5)
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))

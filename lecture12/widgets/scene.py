@@ -8,7 +8,8 @@ A chapter's scene subclasses :class:`Scene` and provides
 - ``build(figure)``: create the axes and artists once, registering the ones that change with
   :meth:`Scene.dynamic`; everything else is drawn once and kept as a background;
 - ``update(**values) -> str``: set the dynamic artists' data for those values (``set_data``, never a new
-  artist) and return the status line. It must be pure: the picture is a function of the values, which is
+  artist) and return the status line. Views call it through :meth:`Scene.draw`, which remembers the
+  values the artists show. It must be pure: the picture is a function of the values, which is
   what lets the live view render frames ahead (a scene that cannot be pure sets ``pure = False``). Call
   :meth:`Scene.invalidate` if something static changed.
 
@@ -63,6 +64,8 @@ class Scene:
         self.figure = plots.new_figure(*self.figsize, dpi=self.dpi)
         self._dynamic: list = []
         self._background = None
+        #: the values the dynamic artists were last set for by :meth:`draw` (None: unknown)
+        self.drawn: dict[str, Any] | None = None
         self.build(self.figure)
 
     # --- provided by each chapter's scene ---------------------------------------------------------------
@@ -89,6 +92,16 @@ class Scene:
         self._background = None
 
     # --- for the views ----------------------------------------------------------------------------------
+
+    def draw(self, values: dict[str, Any]) -> str:
+        """Set the dynamic artists for ``values`` (``update``), remember them as ``drawn``; return the status.
+
+        Views change the artists only through here, so ``drawn`` always says what the figure shows.
+        """
+        self.drawn = None  # an update that raises leaves the artists unknown
+        status = self.update(**values)
+        self.drawn = dict(values)
+        return status
 
     @property
     def defaults(self) -> dict[str, Any]:
@@ -138,10 +151,10 @@ class Scene:
         out = []
         try:
             for value in sweep:
-                status = self.update(**{**values, parameter: value})
+                status = self.draw({**values, parameter: value})
                 out.append(Frame(value, self.render(), status))
         finally:
-            self.update(**values)
+            self.draw(values)
         return out
 
     @contextlib.contextmanager

@@ -29,7 +29,7 @@ REFERENCES = (
     (0.0, "c = 0: stable only", "marginal"),
     (2.0, "c = 2: exponentially stable", "input"),
 )
-#: and their line styles: the flavours differ by more than colour (issue 12)
+#: and their line styles: the flavours differ by more than colour (WCAG 1.4.1)
 REFERENCE_STYLES = ("-.", ":", "--")
 
 
