@@ -50,6 +50,9 @@ from lecture12._quizbank import (
     shuffle_order,
 )
 
+#: the quiz's front-end files, loaded by anywidget from these paths
+WEB = Path(__file__).resolve().parent / "web"
+
 __all__ = [
     "CHAPTERS",
     "Announcer",
@@ -247,21 +250,9 @@ def show(chapter: int, *, directory: str | Path | None = None, records: str | Pa
 class Announcer(anywidget.AnyWidget):
     """A visually hidden, polite ARIA live region: a screen reader reads out each new ``message``."""
 
-    _esm = """
-    function render({ model, el }) {
-      el.setAttribute("role", "status");
-      el.setAttribute("aria-live", "polite");
-      el.classList.add("lecture12-sr-only");
-      const show = () => { el.textContent = model.get("message"); };
-      model.on("change:message", show);
-      show();
-    }
-    export default { render };
-    """
-    _css = """
-    .lecture12-sr-only { position: absolute; width: 1px; height: 1px; padding: 0; margin: -1px;
-      overflow: hidden; clip: rect(0, 0, 0, 0); white-space: nowrap; border: 0; }
-    """
+    # the front end from its files, the way anywidget loads them (as the widgets' controls do)
+    _esm = WEB / "announcer.js"
+    _css = WEB / "announcer.css"
     message = traitlets.Unicode("").tag(sync=True)
 
 

@@ -2,9 +2,10 @@
 
 jupyter_server does not set ``TCP_NODELAY`` on the kernel websocket, so a small message written right after
 a large one (a widget's status after its image) can sit in the server's socket until the peer's delayed
-ACK comes back (Linux holds an ACK for up to 40 ms). Tornado documents the cure (``WebSocketHandler.set_nodelay``); this
-is jupyter_server's own connection class with that one call. ``lecture12 lab`` and every student's server
-on the hub (``lecture12.hub.course``) name it with ``lecture12.environment.NO_DELAY_SERVER_OPTION``.
+ACK comes back (Linux holds an ACK for up to 40 ms). Tornado documents the cure
+(``WebSocketHandler.set_nodelay``); this is jupyter_server's own connection class with that one call.
+``lecture12 lab`` and every student's server on the hub (``lecture12.hub.course``) name it with
+``lecture12.environment.NO_DELAY_SERVER_OPTION``.
 
 It is loaded into every student's Jupyter server process, so it imports only jupyter_server: the package's
 ``__init__`` is lazy, and importing this loads none of the course's numerics (numpy, scipy, python-control,

@@ -106,7 +106,7 @@ def test_the_scrubber_image_says_what_each_frame_shows(chromium, decks):
         assert page.evaluate(_GO_TO_SLIDE, index)  # with its fragments shown: the scrubber may be one
         scrubber = page.locator(".lecture12-scrubber").first
         image, slider = scrubber.locator("img"), scrubber.locator("input[type=range]")
-        caption = scrubber.locator(".caption")
+        caption = scrubber.locator(".lecture12-status")
         seen = []
         slider.focus()
         assert page.evaluate("document.activeElement.type") == "range"

@@ -385,7 +385,6 @@ def test_controls_have_accessible_names():
 
 def test_verdicts_and_score_go_to_a_polite_live_region():
     widget = quiz.show(3)
-    assert 'aria-live", "polite"' in quiz.Announcer._esm and '"role", "status"' in quiz.Announcer._esm
     view = widget.questions[1]
     wrong = (view.question.answer + 1) % 4
     pick(view, wrong)

@@ -269,7 +269,7 @@ def test_the_demo_becomes_a_scrubber_over_the_widgets_own_frames(synthetic):
     assert values[0] == pytest.approx(0.1) and values[-1] == pytest.approx(5.0)
     assert all(abs(v * 10 - round(v * 10)) < 1e-9 for v in values)
     assert 0.8 in values and "the error shrinks by e every 1.25 s" in frames["caption"][values.index(0.8)]
-    assert re.search(rf"""type=["']range["'][^>]*value=["']{values.index(0.8)}["']""", page)
+    assert frames["start"] == values.index(0.8)  # the scrubber opens on the live widget's frame
 
 
 def test_figures_are_executed_into_the_deck(synthetic):

@@ -97,7 +97,7 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     image, slider, caption = (
         scrubber.locator("img"),
         scrubber.locator("input[type=range]"),
-        scrubber.locator(".caption"),
+        scrubber.locator(".lecture12-status"),
     )
     assert scrubber.is_visible()
     before = {
@@ -114,6 +114,9 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
         page.keyboard.press("ArrowRight")
     page.wait_for_timeout(300)
     assert int(slider.input_value()) == start + 4
+    # the live widget's labelled slider: named by its label, saying the value it shows
+    assert page.get_by_role("slider", name="Gain k").count() == 1
+    assert slider.get_attribute("aria-valuetext") == "1.8"
     assert page.evaluate("Reveal.getIndices()") == indices
     after = {"src": image.get_attribute("src"), "caption": caption.inner_text(), "pixels": image.screenshot()}
     assert after["src"] != before["src"] and after["caption"] != before["caption"]
@@ -151,7 +154,8 @@ def test_a_projector_sized_window_shows_the_whole_demo_slide(chromium, deck):
     )
     page.wait_for_timeout(800)
     # the figure, the slider, the caption and the fragment after them all fit on the screen
-    for selector in (".lecture12-scrubber img", ".lecture12-scrubber input", ".lecture12-scrubber .caption"):
+    scrubber = ".lecture12-scrubber"
+    for selector in (f"{scrubber} img", f"{scrubber} input", f"{scrubber} .lecture12-status"):
         box = page.locator(selector).bounding_box()
         assert box and box["y"] >= 0 and box["y"] + box["height"] <= 1080, selector
     fragment = page.locator("section.present .fragment").last

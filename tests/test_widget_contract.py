@@ -116,7 +116,7 @@ def test_error_in_update_is_shown_in_the_widget(widget, monkeypatch):
 def test_scrubber_is_self_contained(widget):
     html = widget.scrubber_html()
     assert html.count("data:image/png;base64,") >= 2
-    assert "type='range'" in html
+    assert "lecture12-scrubber" in html
     assert "http://" not in html and "https://" not in html
 
 

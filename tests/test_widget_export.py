@@ -1,9 +1,8 @@
-"""The scrubber export (``widgets.export``): a scene's frames as a self-contained player for the decks."""
+"""The scrubber export (``widgets.export``): a scene's frames, self-contained, for the decks' scrubbers."""
 
 from __future__ import annotations
 
 import base64
-import html
 import io
 import json
 import re
@@ -40,7 +39,7 @@ def test_scrubber_frames_sweep_the_main_parameter(name):
     assert len({png for _, png, _ in frames}) == len(frames), "two settings drew the same picture"
     assert widget.values == before
     assert widget.update(**widget.values) == status  # the sweep left the controls' setting in place
-    assert "<input type='range'" in widget.scrubber_html(values=[frames[0][0], frames[-1][0]])
+    assert len(frame_data(widget.scrubber_html(values=[frames[0][0], frames[-1][0]]))["src"]) == 2
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -55,13 +54,14 @@ def test_the_sweep_is_on_the_sliders_grid_and_opens_on_the_live_frame(name):
     page = widget.scrubber_html()
     data = frame_data(page)
     start = values.index(widget.values[widget.main_parameter])
-    assert re.search(rf"type='range'[^>]*value='{start}'", page)
+    assert data["start"] == start
     assert data["src"][start] == "data:image/png;base64," + base64.b64encode(widget.png).decode()
 
 
 @pytest.mark.parametrize("name", ALL)
 def test_each_frame_has_its_own_text_alternative(name):
-    """The deck's image alt and the slider's spoken value follow the scrubber (issue 12)."""
+    """Each frame carries its own alt text and the value as the slider says it (the deck's browser tests
+    check that the image and the slider follow the scrubber)."""
     widget = make(name)
     page = widget.scrubber_html()
     data = frame_data(page)
@@ -70,11 +70,7 @@ def test_each_frame_has_its_own_text_alternative(name):
     param = widget.scene.params[widget.main_parameter]
     for value, alt, spoken in zip(widget.sweep_values(), data["alt"], data["valuetext"], strict=True):
         assert alt.startswith(widget.scene.title) and f"{param.label} = {param.format(value)}" in alt
-        assert spoken == f"{param.label} = {param.format(value)}"
-    start = widget.sweep_values().index(widget.values[widget.main_parameter])
-    (shown,) = re.findall(r"<img src='[^']*' alt='([^']*)'", page)
-    assert html.unescape(shown) == data["alt"][start]
-    assert "aria-live='polite'" in page and "aria-valuetext=" in page and "image.alt = data.alt[i]" in page
+        assert spoken == param.format(value)  # the slider's spoken value; its label names the parameter
 
 
 def test_frames_at_another_resolution_leave_the_widget_at_its_own():

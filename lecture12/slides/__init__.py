@@ -11,9 +11,9 @@ How a notebook becomes a deck:
 - Slides come from each cell's ``metadata.slideshow.slide_type`` (``slide``, ``subslide``, ``fragment``,
   ``skip``, ``notes``); ``notes`` cells become speaker notes (press ``S`` in the deck).
 - A demo cell builds a live widget, which a static page cannot run. After it executes, the builder asks
-  the kernel for the scrubber of the cell's own value (``value.scrubber_html(dpi=150)``): a range input
-  over frames of the widget's main parameter, precomputed by the widget's own ``update``. That replaces
-  the widget.
+  the kernel for the scrubber of the cell's own value (``value.scrubber_html(dpi=150)``): the live
+  widget's own slider and figure, fed with frames of its main parameter precomputed by the widget's own
+  ``update``. That replaces the widget.
 - A cell tagged ``quiz`` is rendered statically by :func:`lecture12.quiz.static_html` (the questions and
   their lettered choices); the answers and explanations, from :func:`lecture12.quiz.answer_notes`, go
   into the speaker notes. Any other widget output is

@@ -40,6 +40,10 @@ class _Range(anywidget.AnyWidget):
     readout = traitlets.Bool(True, help="show the value beside the slider").tag(sync=True)
     disabled = traitlets.Bool(False).tag(sync=True)
     continuous_update = traitlets.Bool(True, help="send values while the slider moves").tag(sync=True)
+    labels = traitlets.List(
+        traitlets.Unicode(),
+        help="the text of each step from min (shown and spoken instead of the value): a deck's scrubber",
+    ).tag(sync=True)
 
     @traitlets.validate("step")
     def _valid_step(self, proposal):

@@ -1,16 +1,17 @@
-"""The scrubber export: a scene's frames as a self-contained HTML player for a slide deck.
+"""The scrubber export: a scene's frames in the live widget's own front end, for a slide deck.
 
-A range input steps through precomputed frames of one parameter. It needs no kernel and no network: the
-frames are inline PNGs and the script is inline. The markup and the script are the package files
-``web/scrubber.html`` and ``web/scrubber.js``. Each frame carries its text alternative, which the image's
-``alt`` follows as the scrubber moves; the caption is a polite live region.
+A deck's scrubber is the live widget's labelled slider and figure (``web/slider.js``, ``web/figure.js``),
+fed with a full precomputed sweep instead of a kernel: ``web/deck.js`` hands the two components a model
+each, as anywidget does in JupyterLab, and puts every frame on the page before the first paint. The slider
+steps through the sweep (its readout and spoken value say the parameter's value); the picture's ``alt``
+follows it, and the status line is a polite live region. It needs no kernel and no network: the frames,
+the modules and their styles are inline (markup: ``web/scrubber.html``).
 """
 
 from __future__ import annotations
 
 import base64
 import hashlib
-import html
 import json
 import string
 from functools import cache
@@ -48,7 +49,9 @@ def scrubber_html(
     Returns
     -------
     str
-        One ``<div class='lecture12-scrubber'>`` with its frames and script inline.
+        One ``<div class='lecture12-scrubber'>`` with its frames, modules, styles and loader inline; its
+        JSON lists per frame the image (``src``), its text alternative (``alt``), the status line
+        (``caption``) and the value as the slider says it (``valuetext``).
     """
     parameter = parameter or scene.main_parameter
     if parameter not in scene.params:
@@ -59,28 +62,56 @@ def scrubber_html(
     if not frames:
         raise ValueError(f"sweep: expected at least one value of {parameter!r}, got none")
     sources = [f"data:image/png;base64,{base64.b64encode(frame.png).decode()}" for frame in frames]
-    spoken = [f"{param.label} = {param.format(frame.value)}" for frame in frames]
-    data = {
-        "src": sources,
-        "caption": [f"{text} — {frame.status}" for text, frame in zip(spoken, frames, strict=True)],
-        "alt": [scene.describe({**values, parameter: frame.value}, frame.status) for frame in frames],
-        "valuetext": spoken,
-    }
+    spoken = [param.format(frame.value) for frame in frames]
+    captions = [
+        f"{param.label} = {text} — {frame.status}" for text, frame in zip(spoken, frames, strict=True)
+    ]
+    alts = [scene.describe({**values, parameter: frame.value}, frame.status) for frame in frames]
     start = min(range(len(frames)), key=lambda i: _distance(frames[i].value, values[parameter]))
-    payload = json.dumps(data).replace("</", "<\\/")  # no "</script>" inside the script element
+    keys = [json.dumps([i]) for i in range(len(frames))]  # figure.js's key of the slider's step i
+    payload = json.dumps(
+        {
+            "src": sources,
+            "alt": alts,
+            "caption": captions,
+            "valuetext": spoken,
+            "keys": keys,
+            "start": start,
+            "slider": {
+                "description": param.label,
+                "value": start,
+                "min": 0,
+                "max": len(frames) - 1,
+                "step": 1,
+                "labels": spoken,
+                "readout": True,
+                "readout_format": "d",
+                "units": "",
+                "disabled": False,
+                "continuous_update": True,
+            },
+            "figure": {
+                "uid": "deck-" + hashlib.sha1("".join(sources).encode()).hexdigest()[:16],
+                "value": keys[start],
+                "alt": alts[start],
+                "status": captions[start],
+                "kinds": ["range"],
+                "budget": sum(len(frame.png) for frame in frames) + 1,
+            },
+            "modules": {"slider": _module("slider.js"), "figure": _module("figure.js")},
+        }
+    ).replace("</", "<\\/")  # no "</script>" inside the script element
     uid = "lecture12-scrubber-" + hashlib.sha1(payload.encode()).hexdigest()[:12]
+    css = "\n".join(_web(name) for name in ("slider.css", "figure.css", "deck.css"))
     return string.Template(_web("scrubber.html").strip()).substitute(
-        uid=uid,
-        src=sources[start],
-        alt=html.escape(data["alt"][start]),
-        last=len(frames) - 1,
-        start=start,
-        label=html.escape(param.label),
-        valuetext=html.escape(spoken[start]),
-        caption=html.escape(data["caption"][start]),
-        data=payload,
-        script=_web("scrubber.js"),
+        uid=uid, css=css, data=payload, script=_web("deck.js")
     )
+
+
+@cache
+def _module(name: str) -> str:
+    """Return a front-end module's source in base64, for an import from a data: URL."""
+    return base64.b64encode(_web(name).encode("utf-8")).decode("ascii")
 
 
 def _distance(a, b) -> float:

@@ -49,7 +49,9 @@ function render({ model, el }) {
     return Number(Math.pow(model.get("base"), position).toPrecision(12));
   };
   const valueText = (value) => {
-    const text = format(value, model.get("readout_format"));
+    const labels = model.get("labels") || [];
+    const step = Math.round((toPosition(value) - model.get("min")) / (model.get("step") || 1));
+    const text = labels[step] !== undefined ? labels[step] : format(value, model.get("readout_format"));
     const units = model.get("units");
     return units ? `${text} ${units}` : text;
   };
@@ -109,7 +111,9 @@ function render({ model, el }) {
     if (own.has(event.key)) event.stopPropagation();
   });
 
-  const traits = ["value", "min", "max", "step", "description", "disabled", "readout", "readout_format", "units", "base"];
+  const traits = [
+    "value", "min", "max", "step", "description", "disabled", "readout", "readout_format", "units", "base", "labels",
+  ];
   for (const name of traits) model.on(`change:${name}`, show);
   show();
   return () => {
