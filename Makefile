@@ -90,7 +90,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check
 
 test: $(STAMP) $(NODE_STAMP) chromium bubblewrap lint $(if $(filter 0,$(shell id -u)),hub-env)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest --durations=25
 
 student: $(COURSE_STAMP)
 	$(BIN)/lecture12 student $(OUT)/student
