@@ -26,7 +26,7 @@ import time
 import urllib.request
 from pathlib import Path
 
-from lecture12.environment import NO_DELAY_SERVER_OPTION
+from lecture12.environment import NO_DELAY_SERVER_OPTION, kernel_environment
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -73,14 +73,28 @@ def free_port() -> int:
 
 
 class LabServer:
-    """``jupyter lab`` serving a temporary copy of ``notebook_dir``; use as a context manager."""
+    """``jupyter lab`` serving a temporary copy of ``notebook_dir``; use as a context manager.
 
-    def __init__(self, notebook_dir: Path | str, *, startup_timeout: float = 90.0, nodelay: bool = True):
+    Its kernels get the environment of ``lecture12 lab`` (one BLAS thread). ``quiet`` (the default) sets
+    the user settings above, for tests; ``quiet=False`` leaves every setting at JupyterLab's default, as a
+    new student has it (notebook windowing "contentVisibility": a cell off screen is in the DOM, not laid
+    out; autosave on).
+    """
+
+    def __init__(
+        self,
+        notebook_dir: Path | str,
+        *,
+        startup_timeout: float = 90.0,
+        nodelay: bool = True,
+        quiet: bool = True,
+    ):
         self.source = Path(notebook_dir)
         if not self.source.is_dir():
             raise ValueError(f"notebook_dir: expected a directory, got {str(notebook_dir)!r}")
         self.startup_timeout = startup_timeout
         self.nodelay = nodelay  # the kernel websocket of `lecture12 lab` (False: jupyter_server's own)
+        self.quiet = quiet
         self.port = free_port()
         self.token = secrets.token_hex(16)
         self.process: subprocess.Popen | None = None
@@ -109,13 +123,14 @@ class LabServer:
         self.root = tmp / "notebooks"
         shutil.copytree(self.source, self.root, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
         settings = tmp / "settings"
-        for name, value in _SETTINGS.items():
+        settings.mkdir()
+        for name, value in _SETTINGS.items() if self.quiet else ():
             path = settings / name
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(value))
         (tmp / "workspaces").mkdir()
         env = {
-            **os.environ,
+            **kernel_environment(),  # as `lecture12 lab` starts Jupyter
             "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
         }
         env.pop("MPLBACKEND", None)  # the kernel picks the inline backend, as for a student
@@ -295,9 +310,16 @@ def cell_locator(page, index: int):
 # paint time minus keydown time.
 
 _PROBE = """([root, kind]) => {
-  const probe = {keys: [], paints: [], kind};
-  const painted = () => requestAnimationFrame(() => probe.paints.push(performance.now()));
-  const decoded = img => img.decode().then(painted, painted);
+  const probe = {keys: [], paints: [], changes: [], decodes: [], kind};
+  const painted = () => requestAnimationFrame(() => {
+    probe.paints.push(performance.now());
+    probe.waiters = probe.waiters.filter(done => !done());
+  });
+  const decoded = img => {
+    probe.changes.push(performance.now());
+    const done = () => { probe.decodes.push(performance.now()); painted(); };
+    img.decode().then(done, done);
+  };
   probe.onkey = e => probe.keys.push(e.timeStamp);
   document.addEventListener('keydown', probe.onkey, true);
   probe.observer = new MutationObserver(mutations => {
@@ -317,6 +339,17 @@ _PROBE = """([root, kind]) => {
   const options = {subtree: true, childList: true, characterData: kind === 'text'};
   if (kind === 'img') { options.attributes = true; options.attributeFilter = ['src']; }
   probe.observer.observe(root, options);
+  // resolves with the probe's state once more than `paints` paints are recorded, or after `ms`: a caller
+  // waits for a paint without polling the page (polling takes the main thread the paint needs)
+  const state = () => ({keys: probe.keys.slice(), paints: probe.paints.slice(),
+                        changes: probe.changes.slice(), decodes: probe.decodes.slice()});
+  probe.waiters = [];
+  probe.after = (paints, ms) => new Promise(resolve => {
+    const done = () => probe.paints.length > paints && (resolve(state()), true);
+    if (done()) return;
+    probe.waiters.push(done);
+    setTimeout(() => resolve(state()), ms);
+  });
   if (window.__probe) window.__probe.stop();
   probe.stop = () => {
     probe.observer.disconnect();
@@ -333,8 +366,19 @@ def install_probe(page, root, kind: str) -> None:
     page.evaluate(_PROBE, [root, kind])
 
 
+def probe_after(page, paints: int, timeout: float) -> dict:
+    """Wait in the page (no polling from here) until the probe has more than ``paints`` paints, or
+    ``timeout`` seconds have passed; return :func:`probe_state`'s dictionary."""
+    return page.evaluate("([n, ms]) => window.__probe.after(n, ms)", [paints, timeout * 1000])
+
+
 def probe_state(page) -> dict:
-    return page.evaluate("() => ({keys: window.__probe.keys.slice(), paints: window.__probe.paints.slice()})")
+    """What the probe saw: the times of each ``keys`` (keydown), ``paints`` (the frame that paints a new
+    figure) and, for an image, ``changes`` (its ``src`` set) and ``decodes`` (its pixels decoded)."""
+    return page.evaluate(
+        "() => { const p = window.__probe; return {keys: p.keys.slice(), paints: p.paints.slice(),"
+        " changes: p.changes.slice(), decodes: p.decodes.slice()}; }"
+    )
 
 
 #: a slider's focusable part: ipywidgets 8's noUiSlider handle, or the course's labelled
