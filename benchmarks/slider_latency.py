@@ -551,6 +551,210 @@ def visited_latency(names, steps: int, artifacts: Path, *, delay: float = 0.05) 
     return out
 
 
+# --- 1c. what a student's key press gets: the real chapters after Run All --------------------------------
+
+#: the issue's key sequence: 5 steps right, then 5 back, twice (20 keys, 250 ms apart)
+STUDENT_PATTERN = (["ArrowRight"] * 5 + ["ArrowLeft"] * 5) * 2
+
+#: the first widget's cell: the first cell of the chapter with a live widget and a slider in its output
+_FIRST_WIDGET = """() => {
+  const panel = window.jupyterapp.shell.currentWidget;
+  const cells = Array.from(document.querySelectorAll(`[id="${panel.id}"] .jp-Notebook .jp-Cell`));
+  return cells.findIndex(cell => cell.querySelector('.lecture12-interactive')
+    && cell.querySelector('.lecture12-slider input[type=range], .noUi-handle'));
+}"""
+
+
+def paced_steps(page, handle, pattern, *, period: float = 0.25, timeout: float = 3.0) -> dict:
+    """Press ``pattern``'s keys on a slider, one every ``period`` seconds (later if a paint takes longer).
+
+    Returns, per key: ``latencies`` (keydown -> the first paint after it, ms; None: nothing painted within
+    ``timeout``), ``to_src`` and ``to_decoded`` (keydown -> the image's ``src`` set, -> its pixels decoded;
+    None for a text probe) and ``new`` (the key took the slider to a value it had not been at before in
+    this call; its starting value counts as visited).
+    """
+    position, seen = 0, {0}
+    out: dict[str, list] = {"latencies": [], "to_src": [], "to_decoded": [], "new": []}
+    for key in pattern:
+        position += 1 if key in ("ArrowRight", "ArrowUp") else -1
+        out["new"].append(position not in seen)
+        seen.add(position)
+        start = time.monotonic()
+        before = browser.probe_state(page)
+        handle.focus()
+        page.keyboard.press(key)
+        now = browser.probe_after(page, len(before["paints"]), timeout)
+        pressed = now["keys"][len(before["keys"])] if len(now["keys"]) > len(before["keys"]) else None
+        for name, series in (("latencies", "paints"), ("to_src", "changes"), ("to_decoded", "decodes")):
+            new_times = now[series][len(before[series]) :]
+            out[name].append(new_times[0] - pressed if new_times and pressed is not None else None)
+        rest = period - (time.monotonic() - start)
+        if rest > 0:
+            page.wait_for_timeout(rest * 1000)
+    return out
+
+
+def _shut_down(page) -> None:
+    """Stop the kernel of the notebook in ``page``'s current tab (frees the shared cores)."""
+    page.evaluate("() => window.jupyterapp.shell.currentWidget.sessionContext.shutdown()")
+
+
+def chapter_latency(
+    notebooks: Path, artifacts: Path, *, chapters=None, links=("direct", "slow"), delay: float = 0.05
+) -> dict:
+    """Slider to pixels as a student gets it, in each real chapter after Run All, beside the floor.
+
+    One Lab server, started as ``lecture12 lab`` starts it (its kernel environment, the TCP_NODELAY
+    websocket) with JupyterLab's default settings, serving a copy of the chapter notebooks and a floor
+    notebook (an ipywidgets FloatSlider -> HTML label). On each link (``direct``; ``slow``: through a
+    :class:`DelayRelay` adding ``2 * delay`` of round trip), the floor notebook stays open in a page of its
+    own; each chapter opens in a fresh page, runs with Run All, and its first widget's first slider gets
+    the key sequence :data:`STUDENT_PATTERN` twice: pass 1 (a new user's first moves: the values to the
+    right were not visited by hand, only perhaps rendered ahead) and pass 2 (the same values again:
+    visited). The floor gets the same 20 keys after each chapter. Latency: keydown -> the new figure
+    decoded and painted (``tests/browser.py``'s probe).
+    """
+    import nbformat
+    from playwright.sync_api import sync_playwright
+
+    paths = sorted(notebooks.glob("[0-9][0-9]_*.ipynb"))
+    if chapters is not None:
+        paths = [path for path in paths if int(path.name[:2]) in chapters]
+    results: dict = {"links": {}, "delay_ms": 2000 * delay}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "course"
+        folder.mkdir()
+        for path in paths:
+            (folder / path.name).write_bytes(path.read_bytes())
+        floor_nb = nbformat.v4.new_notebook(
+            cells=[nbformat.v4.new_code_cell("import ipywidgets as W"), nbformat.v4.new_code_cell(FLOOR_CELL)]
+        )
+        floor_nb.metadata["kernelspec"] = {
+            "name": "python3",
+            "display_name": "Python 3",
+            "language": "python",
+        }
+        nbformat.write(floor_nb, folder / "floor.ipynb")
+        with browser.LabServer(folder, quiet=False) as server, sync_playwright() as p:
+            relay = DelayRelay(server.port, delay)
+            chromium = browser.launch_chromium(p)
+            direct_port = server.port
+            try:
+                for link in links:
+                    server.port = relay.port if link == "slow" else direct_port
+                    rows = results["links"].setdefault(link, {"floor": {"latencies": []}, "chapters": {}})
+                    floor_page = chromium.new_page(viewport={"width": 1280, "height": 1000})
+                    browser.open_notebook(floor_page, server, "floor.ipynb", timeout=180)
+                    browser.run_all_cells(floor_page)
+                    floor_cell = browser.cell_locator(floor_page, 1)
+                    floor_handle = floor_cell.locator(browser.SLIDER_HANDLES).first
+                    browser.install_probe(
+                        floor_page, floor_cell.locator(".widget-html").first.element_handle(), "text"
+                    )
+                    for path in paths:
+                        page = chromium.new_page(viewport={"width": 1280, "height": 1000})
+                        page.bring_to_front()
+                        browser.open_notebook(page, server, path.name, timeout=180)
+                        started = time.monotonic()
+                        browser.run_all_cells(page, timeout=600)
+                        run_all_s = time.monotonic() - started
+                        errors = browser.errors_on_page(page)
+                        index = page.evaluate(_FIRST_WIDGET)
+                        if index < 0:
+                            print(f"{link} {path.name}: no widget with a slider", file=sys.stderr)
+                            _shut_down(page)
+                            page.close()
+                            continue
+                        cell = browser.cell_locator(page, index)
+                        cell.scroll_into_view_if_needed()
+                        handle = cell.locator(browser.SLIDER_HANDLES).first
+                        label = handle.evaluate("h => h.labels && h.labels[0] ? h.labels[0].textContent : ''")
+                        output = cell.locator(".jp-Cell-outputArea").first.element_handle()
+                        browser.install_probe(page, output, "img")
+                        page.wait_for_timeout(250)
+                        held = cell.locator(".lecture12-figure").first
+                        passes = {}
+                        for name in ("first", "visited"):
+                            frames_before = held.get_attribute("data-frames")
+                            passes[name] = paced_steps(page, handle, STUDENT_PATTERN)
+                            passes[name]["frames_before"] = frames_before
+                        png_kb = cell.locator("img.widget-image").first.evaluate(
+                            "img => fetch(img.src).then(r => r.arrayBuffer()).then(b => b.byteLength / 1024)"
+                        )
+                        cell.screenshot(path=str(artifacts / f"student-{link}-{path.stem}.png"))
+                        _shut_down(page)
+                        page.close()
+                        floor_page.bring_to_front()
+                        floor = paced_steps(floor_page, floor_handle, STUDENT_PATTERN)
+                        rows["floor"]["latencies"] += floor["latencies"]
+                        rows["chapters"][path.stem] = {
+                            "slider": label,
+                            "run_all_s": run_all_s,
+                            "errors": len(errors),
+                            "png_kb": png_kb,
+                            **passes,
+                            "floor": floor["latencies"],
+                        }
+                        summary = ", ".join(
+                            f"{name} p50 {_p50(passes[name]['latencies']):.1f} ms" for name in passes
+                        )
+                        print(
+                            f"{link} {path.stem} [{label}]: {summary}; floor p50 "
+                            f"{_p50(floor['latencies']):.1f} ms; load {os.getloadavg()[0]:.2f}",
+                            file=sys.stderr,
+                        )
+                    _shut_down(floor_page)
+                    floor_page.close()
+            finally:
+                server.port = direct_port
+                chromium.close()
+                relay.close()
+    return summarize_chapters(results)
+
+
+def _p50(latencies) -> float:
+    measured = [x for x in latencies if x is not None]
+    return statistics.median(measured) if measured else float("nan")
+
+
+def _stats(latencies) -> dict:
+    measured = [x for x in latencies if x is not None]
+    if not measured:
+        return {"n": 0, "missed": len(latencies), "p50": float("nan"), "p95": float("nan")}
+    return {
+        "n": len(measured),
+        "missed": len(latencies) - len(measured),
+        "p50": statistics.median(measured),
+        "p95": percentile(measured, 95),
+    }
+
+
+def summarize_chapters(results: dict) -> dict:
+    """Medians and p95 per chapter and pass, and their ratios to the same link's floor (pooled)."""
+    for rows in results["links"].values():
+        floor = _stats(rows["floor"]["latencies"])
+        rows["floor"].update(floor)
+        for row in rows["chapters"].values():
+            first, visited = row["first"], row["visited"]
+            cuts = {
+                "first": first["latencies"],
+                "first_new": [x for x, new in zip(first["latencies"], first["new"], strict=True) if new],
+                "visited": visited["latencies"],
+            }
+            for name, latencies in cuts.items():
+                stats = _stats(latencies)
+                stats["p50_ratio"] = stats["p50"] / floor["p50"]
+                stats["p95_ratio"] = stats["p95"] / floor["p95"]
+                row[f"{name}_stats"] = stats
+    links = results["links"]
+    if "direct" in links and "slow" in links:
+        for name, row in links["slow"]["chapters"].items():
+            direct = links["direct"]["chapters"].get(name)
+            if direct:
+                row["visited_over_direct_p50"] = row["visited_stats"]["p50"] / direct["visited_stats"]["p50"]
+    return results
+
+
 # --- 3. headless course ---------------------------------------------------------------------------------
 
 
@@ -652,6 +856,8 @@ def report(results: dict) -> str:
                 f"| {r['slow_p95']:.1f} | {r['slow_over_direct_p50']:.2f}x |"
             )
         lines.append("")
+    if "student" in results:
+        lines += student_report(results["student"])
     if "headless" in results:
         h = results["headless"]
         lines += [
@@ -666,6 +872,51 @@ def report(results: dict) -> str:
     return "\n".join(lines)
 
 
+def student_report(student: dict) -> list[str]:
+    """The chapters' table: per link and chapter, each pass's p50 and p95 and their ratios to the floor."""
+    lines = []
+    for link, rows in student["links"].items():
+        floor = rows["floor"]
+        where = (
+            "direct"
+            if link == "direct"
+            else f"through a relay adding {student['delay_ms']:.0f} ms of round trip"
+        )
+        lines += [
+            f"Each chapter after Run All, its first widget's first slider, 20 keys 250 ms apart ({where}); "
+            f"floor (FloatSlider -> HTML, same Lab, after each chapter): p50 {floor['p50']:.1f} ms, "
+            f"p95 {floor['p95']:.1f} ms over {floor['n']} keys",
+            "| chapter | slider | image kB | pass 1: p50 ms | p95 ms | p50 / floor | p95 / floor "
+            "| pass 1, new values only: p50 ms | p50 / floor | pass 2 (visited): p50 ms | p95 ms "
+            "| p50 / floor | p95 / floor | missed keys |"
+            + (" visited: slow / direct p50 |" if link == "slow" else ""),
+            "| --- | --- " + "| ---: " * 12 + "|" + (" ---: |" if link == "slow" else ""),
+        ]
+        for name, row in rows["chapters"].items():
+            first, new, visited = row["first_stats"], row["first_new_stats"], row["visited_stats"]
+            cells = [
+                name,
+                row["slider"],
+                f"{row['png_kb']:.1f}",
+                f"{first['p50']:.1f}",
+                f"{first['p95']:.1f}",
+                f"{first['p50_ratio']:.2f}x",
+                f"{first['p95_ratio']:.2f}x",
+                f"{new['p50']:.1f}",
+                f"{new['p50_ratio']:.2f}x",
+                f"{visited['p50']:.1f}",
+                f"{visited['p95']:.1f}",
+                f"{visited['p50_ratio']:.2f}x",
+                f"{visited['p95_ratio']:.2f}x",
+                str(first["missed"] + visited["missed"]),
+            ]
+            if link == "slow":
+                cells.append(f"{row.get('visited_over_direct_p50', float('nan')):.2f}x")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--browser", action="store_true", help="slider latency in Chromium")
@@ -675,6 +926,19 @@ def main(argv=None) -> int:
         "--visited",
         action="store_true",
         help="a drag over values already visited, direct and through a delaying relay, beside the floor",
+    )
+    parser.add_argument(
+        "--student",
+        action="store_true",
+        help="what a student's key press gets: each real chapter after Run All, its first widget's first "
+        "slider, 20 keys 250 ms apart (5 right, 5 left, twice), then the same again over visited values, "
+        "beside the floor in the same Lab; direct and through the delaying relay",
+    )
+    parser.add_argument(
+        "--chapters", default="", help="--student: comma-separated chapter numbers (default: all)"
+    )
+    parser.add_argument(
+        "--links", default="direct,slow", help="--student: 'direct', 'slow' or both (default direct,slow)"
     )
     parser.add_argument(
         "--link-delay", type=float, default=50.0, help="--visited: ms the relay adds each way (default 50)"
@@ -694,7 +958,14 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="also write the raw results here")
     parser.add_argument("--artifacts", type=Path, default=ROOT / "test-artifacts")
     args = parser.parse_args(argv)
-    if not (args.browser or args.kernel or args.headless or args.visited):
+    links = tuple(link for link in args.links.split(",") if link)
+    if not links or set(links) - {"direct", "slow"}:
+        parser.error(f"--links: expected 'direct', 'slow' or both, comma-separated, got {args.links!r}")
+    try:
+        chapters = {int(n) for n in args.chapters.split(",") if n} or None
+    except ValueError:
+        parser.error(f"--chapters: expected comma-separated chapter numbers, got {args.chapters!r}")
+    if not (args.browser or args.kernel or args.headless or args.visited or args.student):
         args.browser = args.kernel = args.headless = True
     names = [n for n in args.widgets.split(",") if n] or available_factories()
     args.artifacts.mkdir(parents=True, exist_ok=True)
@@ -710,6 +981,10 @@ def main(argv=None) -> int:
             )
     if args.visited:
         results["visited"] = visited_latency(names, args.steps, args.artifacts, delay=args.link_delay / 1000)
+    if args.student:
+        results["student"] = chapter_latency(
+            args.notebooks, args.artifacts, chapters=chapters, links=links, delay=args.link_delay / 1000
+        )
     if args.headless:
         results["headless"] = headless_course(args.repeats, args.notebooks)
     text = report(results)
