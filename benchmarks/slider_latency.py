@@ -15,6 +15,10 @@ so only medians and ratios to a same-run reference mean anything):
    ``--visited``: a drag over values already visited (the frames are on the page), against the floor on
    the same page, directly and through a TCP relay on 127.0.0.1 that adds ``2 * --link-delay`` ms of round
    trip between browser and server.
+   ``--student``: what a student's key press gets (:func:`chapter_latency`): each real chapter after Run
+   All in a Lab started as ``lecture12 lab`` starts it, its first widget's first slider, 20 keys 250 ms
+   apart, first over values the hand has not visited, then over the same values again, beside the floor
+   in the same Lab; directly and through the relay.
 3. Headless course (``--headless``): every ``notebooks/NN_*.ipynb`` executed with nbclient, against the
    floor of executing a notebook that only imports ``lecture12``.
 
@@ -22,6 +26,7 @@ Run from the repository root::
 
     PYTHONPATH=$PWD python benchmarks/slider_latency.py            # all three
     PYTHONPATH=$PWD python benchmarks/slider_latency.py --browser --steps 30
+    PYTHONPATH=$PWD python benchmarks/slider_latency.py --student --chapters 0,2,3,4,5,6,7,8,9
 """
 
 from __future__ import annotations

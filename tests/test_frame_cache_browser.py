@@ -5,7 +5,8 @@ through the page's kernel connection): key steps back over the visited values st
 its alt text and the status live region at once, while the kernel is still busy, so no kernel round trip
 was needed. A step to a value never drawn waits for the kernel. Then Python has the last value (the
 truth), a change made in Python shows on the page, and a fast mouse drag over visited values sends fewer
-messages to the kernel than it visits values. Skipped when /usr/bin/chromium is missing, except under
+messages to the kernel than it visits values, and a key press over a visited value sends its value to the
+kernel after the frame that paints it, not before. Skipped when /usr/bin/chromium is missing, except under
 ``CI=true``.
 """
 
@@ -210,6 +211,35 @@ def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
     # the drag's end reached Python exactly
     value = _run(page, "print(w.controls['k'].value)").strip()
     assert f"{float(value):g}" == final["slider"] and f"Gain k = {float(value):.3g}" in final["alt"]
+
+
+def test_a_visited_value_is_painted_before_its_value_leaves_for_the_kernel(page):
+    browser.wait_idle(page)
+    _run(page, "w.controls['k'].value = 2.0")
+    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 2:')")
+    shown = _shown(page)
+    for _ in range(2):  # 2.1, 2.2: drawn by the kernel, now on the page
+        shown = _press(page, "ArrowRight", shown)
+    browser.wait_idle(page)
+    # the time of the animation frame after each change of the picture, and of each message to the kernel
+    page.evaluate(
+        f"""() => {{ window.__painted = []; window.__sent_at = [];
+        const image = document.querySelector('img.lecture12-image');
+        new MutationObserver(() => requestAnimationFrame(() => window.__painted.push(performance.now())))
+          .observe(image, {{attributes: true, attributeFilter: ['src']}});
+        ({_KERNEL})().anyMessage.connect((_, args) => {{
+          if (args.direction === 'send' && args.msg.header.msg_type === 'comm_msg')
+            window.__sent_at.push(performance.now());
+        }}); }}"""
+    )
+    back = _press(page, "ArrowLeft", shown)  # 2.1, held by the page
+    assert _gain(back["alt"]) == "2.1"
+    page.wait_for_function("() => window.__sent_at.length > 0")
+    sent, painted = page.evaluate("() => [window.__sent_at, window.__painted]")
+    # the key's message to the kernel did not take the main thread before the frame that paints its picture
+    assert painted and sent[0] > painted[0], (sent, painted)
+    browser.wait_idle(page)
+    assert _run(page, "print(w.controls['k'].value)").strip() == "2.1"
 
 
 def test_the_page_keeps_its_frames_within_the_widgets_budget(page):

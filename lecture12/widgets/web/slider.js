@@ -72,16 +72,25 @@ function render({ model, el }) {
   // served); its message to the kernel is then held back during a drag, at most one every HOLD ms, and
   // the value where the drag ends (the range input's "change": a key press, a mouse release) is sent at
   // once, so Python always ends up with the truth. Any other value is sent at once, as before.
+  // A served value's final message waits for the frame that paints it: sent at once, it and the kernel's
+  // answer take the page's main thread while the picture waits to be painted.
   const HOLD = 250;
   let pending = false;
+  let served = false;
   let timer = null;
   let last = 0;
   function save() {
     if (timer !== null) clearTimeout(timer);
     timer = null;
+    if (!pending) return;
     pending = false;
     last = performance.now();
     model.save_changes();
+  }
+  function saveAfterPaint() {
+    if (timer !== null) clearTimeout(timer);
+    timer = setTimeout(save, 100); // a hidden page paints no frame
+    requestAnimationFrame(() => setTimeout(save, 0));
   }
 
   function send(final) {
@@ -92,10 +101,12 @@ function render({ model, el }) {
       input.setAttribute("aria-valuetext", valueText(value));
       readout.textContent = valueText(value);
       pending = true;
-      if (!options.served) final = true;
+      served = Boolean(options.served);
+      if (!served) final = true;
     }
     if (!pending) return;
-    if (final) save();
+    if (final && served) saveAfterPaint();
+    else if (final) save();
     else if (timer === null) timer = setTimeout(save, Math.max(0, HOLD - (performance.now() - last)));
   }
 
