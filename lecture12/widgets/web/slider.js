@@ -70,10 +70,10 @@ function render({ model, el }) {
 
   // A value whose frame the live figure holds is painted by the page (figure.js marks the `set` as
   // served); its message to the kernel is then held back during a drag, at most one every HOLD ms, and
-  // the value where the drag ends (the range input's "change": a key press, a mouse release) is sent at
-  // once, so Python always ends up with the truth. Any other value is sent at once, as before.
-  // A served value's final message waits for the frame that paints it: sent at once, it and the kernel's
-  // answer take the page's main thread while the picture waits to be painted.
+  // the value where the drag ends (the range input's "change": a key press, a mouse release) is sent right
+  // after the animation frame that paints it (sent in the same task, it and the kernel's answer took the
+  // main thread the paint waited for), so Python always ends up with the truth. Any other value is sent
+  // at once, as before.
   const HOLD = 250;
   let pending = false;
   let served = false;
