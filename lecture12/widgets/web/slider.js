@@ -72,18 +72,27 @@ function render({ model, el }) {
 
   // A value whose frame the live figure holds is painted by the page (figure.js marks the `set` as
   // served); its message to the kernel is then held back during a drag, at most one every HOLD ms, and
-  // the value where the drag ends (the range input's "change": a key press, a mouse release) is sent at
-  // once, so Python always ends up with the truth. Any other value is sent at once, as before.
+  // the value where the drag ends (the range input's "change": a key press, a mouse release) is sent right
+  // after the animation frame that paints it (sent in the same task, it and the kernel's answer took the
+  // main thread the paint waited for), so Python always ends up with the truth. Any other value is sent
+  // at once, as before.
   const HOLD = 250;
   let pending = false;
+  let served = false;
   let timer = null;
   let last = 0;
   function save() {
     if (timer !== null) clearTimeout(timer);
     timer = null;
+    if (!pending) return;
     pending = false;
     last = performance.now();
     model.save_changes();
+  }
+  function saveAfterPaint() {
+    if (timer !== null) clearTimeout(timer);
+    timer = setTimeout(save, 100); // a hidden page paints no frame
+    requestAnimationFrame(() => setTimeout(save, 0));
   }
 
   function send(final) {
@@ -94,10 +103,12 @@ function render({ model, el }) {
       input.setAttribute("aria-valuetext", valueText(value));
       readout.textContent = valueText(value);
       pending = true;
-      if (!options.served) final = true;
+      served = Boolean(options.served);
+      if (!served) final = true;
     }
     if (!pending) return;
-    if (final) save();
+    if (final && served) saveAfterPaint();
+    else if (final) save();
     else if (timer === null) timer = setTimeout(save, Math.max(0, HOLD - (performance.now() - last)));
   }
 
