@@ -45,6 +45,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import hub_helpers  # noqa: E402
+import page_model  # noqa: E402
 
 CHAPTER = "03_pid.ipynb"
 PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -71,19 +72,21 @@ def user_processes(uid: int) -> list[int]:
     return pids
 
 
-def memory_mib(uid: int) -> tuple[float, float]:
-    """RSS and PSS of all of ``uid``'s processes, MiB."""
-    rss = pss = 0
+def memory_mib(uid: int) -> tuple[float, float, float]:
+    """RSS and PSS of all of ``uid``'s processes, and the PSS of their kernels alone, MiB."""
+    rss = pss = kernel_pss = 0
     for pid in user_processes(uid):
         try:
+            kernel = b"ipykernel" in Path(f"/proc/{pid}/cmdline").read_bytes()
             for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
                 if line.startswith("Rss:"):
                     rss += int(line.split()[1])
                 elif line.startswith("Pss:"):
                     pss += int(line.split()[1])
+                    kernel_pss += int(line.split()[1]) if kernel else 0
         except OSError:
             pass
-    return rss / 1024, pss / 1024
+    return rss / 1024, pss / 1024, kernel_pss / 1024
 
 
 def cpu_snapshot(hub_pid: int, uids) -> tuple[dict[int, float], dict[str, float]]:
@@ -112,8 +115,12 @@ def cpu_snapshot(hub_pid: int, uids) -> tuple[dict[int, float], dict[str, float]
 class Student:
     def __init__(self, hub, name: str):
         self.hub, self.name = hub, name
-        self.latencies: list[float] = []
+        self.latencies: list[float] = []  # every step, ms to pixels
+        self.remote: list[float] = []  # the steps the page could not paint by itself
         self.kernel = None
+        self.held: dict[
+            str, dict[str, int]
+        ] = {}  # figure comm -> the frames the kernel sent it, key -> bytes
 
     async def login_to_kernel(self, cells: list[str]) -> float:
         started = time.monotonic()
@@ -127,113 +134,164 @@ class Student:
         self.cells = cells
         return self.login_seconds
 
+    def _keep_frames(self, message) -> None:
+        """The page keeps every frame the kernel sends a figure (figure.js ``onMessage``)."""
+        frame = _frame_of(message)
+        if frame is not None:
+            comm, key, size = frame
+            held = self.held.setdefault(comm, {})
+            held.pop(key, None)
+            held[key] = size
+
     async def run_chapter(self) -> None:
         started = time.monotonic()
         self.slider = self.image = None
+        self.kernel.listeners.append(self._keep_frames)
         for source in self.cells:
             before = set(self.kernel.comms)
             await self.kernel.execute(source)  # stubs of the exercises raise; a student's Run All goes on
             if self.slider is None and "widgets." in source:
                 new = {cid: s for cid, s in self.kernel.comms.items() if cid not in before}
-                # the demo's slider: the labelled slider (an anywidget with min/max/step), or ipywidgets'
+                # the figure: lecture12's FigureView, an anywidget whose `value` names the frame shown and
+                # whose `controls` (with their `kinds`) key the frames it keeps; the demo's slider is its
+                # first slider, or ipywidgets' (the --floor cell has a FigureView with no controls)
+                images = [c for c, s in new.items() if {"value", "alt", "status", "kinds"} <= s.keys()]
                 sliders = [
                     c
                     for c, s in new.items()
                     if s.get("_model_name") in ("FloatSliderModel", "IntSliderModel")
                     or (s.get("_model_name") == "AnyModel" and {"min", "max", "step", "value"} <= s.keys())
                 ]
-                # the figure: lecture12's FigureView, an anywidget whose `value` names the frame shown (empty
-                # when the comm opens: the first comes in an update) beside its `alt` and `status`
-                images = [
-                    c
-                    for c, s in new.items()
-                    if s.get("_model_name") == "ImageModel"
-                    or (s.get("_model_name") == "AnyModel" and {"value", "alt", "status"} <= s.keys())
-                ]
-                if sliders and images:
-                    self.slider, self.image = sliders[0], images[0]
-                    state = new[self.slider]
-                    self.range = (state["min"], state["max"], state["step"], state["value"])
+                if images and sliders:
+                    self.image = images[0]
+                    figure = new[self.image]
+                    ids = [str(ref).removeprefix("IPY_MODEL_") for ref in figure.get("controls", [])]
+                    ranges = [c for c, k in zip(ids, figure.get("kinds", []), strict=False) if k == "range"]
+                    self.slider = ranges[0] if ranges else sliders[0]
+                    self.controls = ids if ranges else [self.slider]
+                    self.kinds = figure["kinds"] if ranges else ["off-grid"]  # no kinds: no key, no frames
+                    self.budget = figure.get("budget", page_model.BUDGET)
+                    # figure.js render(): the view opened, the kernel renders ahead in its idle time
+                    await self.kernel.send(_custom(self.kernel, self.image, {"opened": True}))
+        await self._drain(quiet=1.0)  # what the kernel renders ahead for the page that opened
+        self.kernel.listeners.remove(self._keep_frames)
         self.chapter_seconds = time.monotonic() - started
         if self.slider is None:
             raise RuntimeError(f"{self.name}: no demo slider and image in {CHAPTER}")
 
+    async def _drain(self, quiet: float) -> None:
+        """Read what the kernel sends until it has sent nothing for ``quiet`` seconds."""
+        while True:
+            try:
+                await self.kernel.receive(timeout=quiet)
+            except TimeoutError:
+                return
+
     async def drag(
         self, duration: float, step: float, burst: float, think: float, offset: float = 0.0
     ) -> None:
-        """Drag the slider by hand for ``duration`` s, first burst ``offset`` s in, as the front end sends it.
+        """Drag the slider by hand for ``duration`` s, first burst ``offset`` s in, as the page does.
 
-        ipywidgets' front end keeps at most one ``update`` of a model in flight: a change made while one is
-        pending (until the kernel's ``status: idle`` for it) waits in a buffer, a later change replacing it
-        (latest value wins), and goes out on that idle. The hand does not wait: every step it makes counts,
-        sent or buffered, and its round trip ends when an image answers a message that carried it or a
-        later step (the image's parent is the ``comm_msg`` whose refresh drew it).
+        The page is ``tests/page_model.py``'s :class:`~page_model.Page`: it keeps the frames the kernel
+        sends (those of the chapter's run first), paints a step whose frame it holds by itself (its time to
+        pixels is the client's own work), holds such a step's message back during the drag (at most one in
+        250 ms, the end of a burst at once: the mouse's release), sends any other at once, and keeps at most
+        one ``update`` in flight (ipywidgets). The hand does not wait: every step counts, and a step the page
+        could not paint ends when the page next paints (the frame of the latest step, or a later held one).
         """
-        low, high, increment, value = self.range
-        hand: list[tuple[int, float]] = []  # (step number, time) of steps made and not yet answered
-        carried: dict[str, int] = {}  # msg_id of a sent update -> the last step it carried
-        in_flight = 0  # updates sent and not yet answered by their idle (ipywidgets' _pending_msgs)
-        buffered: float | None = None  # the value waiting for that idle (ipywidgets' _msg_buffer)
-        steps = 0
+        loop = asyncio.get_running_loop()
+        low, high, increment, value = (
+            self.kernel.comms[self.slider][k] for k in ("min", "max", "step", "value")
+        )
+        hand: list[float] = []  # times of steps made and not painted yet
         sends: list = []
+        timer = None
 
-        def send(value_to_send: float) -> None:
-            nonlocal in_flight
-            in_flight += 1
-            sends.append(asyncio.ensure_future(self._send_update(value_to_send, steps, carried)))
+        def send(value_to_send: float) -> str:
+            message = self.kernel.update_message(self.slider, {"value": value_to_send})
+            sends.append(asyncio.ensure_future(self.kernel.send(message)))
+            return message["header"]["msg_id"]
+
+        def ask(key: str) -> None:
+            sends.append(
+                asyncio.ensure_future(self.kernel.send(_custom(self.kernel, self.image, {"want": key})))
+            )
+
+        controls = [self.kernel.comms[c] for c in self.controls]
+        page = page_model.Page(
+            controls,
+            self.kinds,
+            self.controls.index(self.slider),
+            send,
+            ask=ask,
+            frames=page_model.Frames(self.budget, self.held.get(self.image)),
+        )
+
+        def painted() -> None:
+            now = loop.time()
+            while hand:
+                elapsed = 1000 * (now - hand.pop(0))
+                self.latencies.append(elapsed)
+                self.remote.append(elapsed)
+
+        def tick() -> None:
+            nonlocal timer
+            timer = None
+            page.tick(loop.time())
+            arm()
+
+        def arm() -> None:
+            nonlocal timer
+            if page.deadline is not None and timer is None:
+                timer = loop.call_at(page.deadline, tick)
 
         def listen(message):
-            nonlocal in_flight, buffered
             kind = message["header"]["msg_type"]
             parent = (message.get("parent_header") or {}).get("msg_id")
-            if kind == "status" and message["content"]["execution_state"] == "idle" and parent in carried:
-                in_flight = max(0, in_flight - 1)
-                if buffered is not None and in_flight < 1:
-                    value_to_send, buffered = buffered, None
-                    send(value_to_send)
-            elif (
-                kind == "comm_msg"
-                and message["content"]["comm_id"] == self.image
-                and message["content"]["data"].get("method") == "update"
-                and "value" in message["content"]["data"].get("state", {})
-                and parent in carried
-            ):
-                now = time.monotonic()
-                answered = carried[parent]
-                while hand and hand[0][0] <= answered:
-                    self.latencies.append(1000 * (now - hand.pop(0)[1]))
+            if kind == "status" and message["content"]["execution_state"] == "idle":
+                page.idle(parent)
+            elif kind == "comm_msg" and message["content"]["comm_id"] == self.image:
+                frame = _frame_of(message)
+                data = message["content"]["data"]
+                if frame is not None and page.frame(frame[1], frame[2]):
+                    painted()
+                elif data.get("method") == "update" and "value" in data.get("state", {}):
+                    page.kernel_shows(data["state"]["value"])
+            arm()
 
         self.kernel.listeners.append(listen)
         reader = asyncio.create_task(self._read_forever())
         direction = 1
-        end = time.monotonic() + duration
+        end = loop.time() + duration
         await asyncio.sleep(min(offset, duration))
         try:
-            while time.monotonic() < end:
-                burst_end = min(end, time.monotonic() + burst)
-                while time.monotonic() < burst_end:
+            while loop.time() < end:
+                burst_end = min(end, loop.time() + burst)
+                while loop.time() < burst_end:
                     if not low <= value + direction * increment <= high:
                         direction = -direction
                     value = round(value + direction * increment, 10)
-                    steps += 1
-                    hand.append((steps, time.monotonic()))
-                    if in_flight >= 1:
-                        buffered = value
+                    moved = loop.time()
+                    if page.move(moved, value):  # painted by the page: the client's own time
+                        painted()  # (the steps still waiting for the kernel end here too)
+                        self.latencies.append(1000 * (loop.time() - moved))
                     else:
-                        send(value)
+                        hand.append(moved)
+                    arm()
                     await asyncio.sleep(step)
-                await asyncio.sleep(min(think, max(0.0, end - time.monotonic())))
-            await asyncio.sleep(2.0)  # let the last burst's image arrive
+                page.move(loop.time(), value, final=True)  # the release: the value goes exactly
+                arm()
+                await asyncio.sleep(min(think, max(0.0, end - loop.time())))
+            await asyncio.sleep(2.0)  # let the last burst's frames arrive
         finally:
             reader.cancel()
+            if timer is not None:
+                timer.cancel()
             self.kernel.listeners.remove(listen)
             await asyncio.gather(*sends, return_exceptions=True)
         self.unanswered = len(hand)
-
-    async def _send_update(self, value: float, step: int, carried: dict) -> None:
-        message = self.kernel.update_message(self.slider, {"value": value})
-        carried[message["header"]["msg_id"]] = step  # before it leaves: its idle may come back at once
-        await self.kernel.send(message)
+        self.updates, self.painted = page.updates, page.painted
+        self.page_frames, self.page_bytes = len(page.frames), page.frames.bytes
 
     async def _read_forever(self):
         while True:
@@ -243,6 +301,24 @@ class Student:
                 raise
             except Exception:  # noqa: BLE001 - a closed socket ends the reader
                 return
+
+
+def _custom(kernel, comm: str, content: dict) -> dict:
+    """The ``comm_msg`` of a widget front end's custom message (anywidget's ``model.send``)."""
+    message = kernel.update_message(comm, {})
+    message["content"]["data"] = {"method": "custom", "content": content}
+    return message
+
+
+def _frame_of(message) -> tuple[str, str, int] | None:
+    """``(comm, key, bytes)`` of a frame the kernel sent a figure (a custom message, the PNG), else None."""
+    if message["header"]["msg_type"] != "comm_msg" or not message.get("buffers"):
+        return None
+    data = message["content"].get("data") or {}
+    content = data.get("content") or {}
+    if data.get("method") != "custom" or "frame" not in content:
+        return None
+    return message["content"]["comm_id"], content["frame"], sum(len(b) for b in message["buffers"])
 
 
 async def one_level(hub, count: int, cells: list[str], args) -> dict:
@@ -283,6 +359,14 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
         "cpu_percent_per_student": statistics.median(cpu),
         "rss_mib_per_student": statistics.median(m[0] for m in memory),
         "pss_mib_per_student": statistics.median(m[1] for m in memory),
+        "kernel_pss_mib_per_student": statistics.median(m[2] for m in memory),
+        # what the page did: steps it painted itself, the kernel's round trips for the rest, the messages
+        "painted_on_page": sum(s.painted for s in students) / max(1, len(latencies)),
+        "remote_steps": sum(len(s.remote) for s in students),
+        "remote_p50_ms": percentile([ms for s in students for ms in s.remote], 50),
+        "remote_p95_ms": percentile([ms for s in students for ms in s.remote], 95),
+        "updates_per_step": sum(s.updates for s in students) / max(1, len(latencies)),
+        "page_kib_median": statistics.median(s.page_bytes for s in students) / 1024,
         "unanswered": sum(s.unanswered for s in students),
         # CPU per answered slider step, by kind of process (ms): where a step's work goes on this box
         "cpu_ms_per_step": {
@@ -377,21 +461,26 @@ def main(argv=None) -> int:
             print(json.dumps(result), file=sys.stderr, flush=True)
     reference = results[0]
     print(
-        "| students | steps | p50 ms | p95 ms | p50 / N=1 | p95 / N=1 | login -> kernel s (median, max) "
-        "| CPU % of a core / student | CPU ms / step: kernel, server, hub+proxy, client | box CPU % "
-        "| RSS MiB / student | PSS MiB / student | load avg (1 min) |"
+        "| students | steps | p50 ms | p95 ms | p50 / N=1 | p95 / N=1 | painted by the page "
+        "| kernel steps: p50, p95 ms | updates / step | login -> kernel s (median, max) "
+        "| CPU % of a core / student "
+        "| CPU ms / step: kernel, server, hub+proxy, client | box CPU % | PSS MiB / student: all, kernel "
+        "| page KiB | load avg (1 min) |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- " * 16 + "|")
     for r in results:
         per_step = r["cpu_ms_per_step"]
         print(
-            f"| {r['students']} | {r['steps']} | {r['p50_ms']:.0f} | {r['p95_ms']:.0f} "
+            f"| {r['students']} | {r['steps']} | {r['p50_ms']:.2f} | {r['p95_ms']:.1f} "
             f"| {r['p50_ms'] / reference['p50_ms']:.1f}x | {r['p95_ms'] / reference['p95_ms']:.1f}x "
+            f"| {100 * r['painted_on_page']:.0f}% | {r['remote_p50_ms']:.0f}, {r['remote_p95_ms']:.0f} "
+            f"| {r['updates_per_step']:.2f} "
             f"| {r['login_to_kernel_s_median']:.1f}, {r['login_to_kernel_s_max']:.1f} "
-            f"| {r['cpu_percent_per_student']:.0f} "
-            f"| {', '.join(f'{per_step[kind]:.1f}' for kind in ('kernel', 'server', 'hub', 'client'))} "
-            f"| {r['box_cpu_percent']:.0f} | {r['rss_mib_per_student']:.0f} "
-            f"| {r['pss_mib_per_student']:.0f} | {r['load_average'][0]:.1f} |"
+            f"| {r['cpu_percent_per_student']:.1f} "
+            f"| {', '.join(f'{per_step[kind]:.2f}' for kind in ('kernel', 'server', 'hub', 'client'))} "
+            f"| {r['box_cpu_percent']:.0f} "
+            f"| {r['pss_mib_per_student']:.0f}, {r['kernel_pss_mib_per_student']:.0f} "
+            f"| {r['page_kib_median']:.0f} | {r['load_average'][0]:.1f} |"
         )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))

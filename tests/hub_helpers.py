@@ -39,6 +39,8 @@ import urllib.request
 import uuid
 from pathlib import Path
 
+import page_model
+
 ROOT = Path(__file__).resolve().parents[1]
 HUB_HOME = Path(os.environ.get("LECTURE12_HUB_HOME", "/opt/lecture12-hub"))
 HUB_PYTHON = HUB_HOME / "venv" / "bin" / "python"
@@ -402,14 +404,7 @@ class Kernel:
         if isinstance(frame, str):
             return json.loads(frame)
         if self.protocol == V1:
-            count = struct.unpack("<Q", frame[:8])[0]
-            offsets = struct.unpack(f"<{count}Q", frame[8 : 8 * (count + 1)])
-            parts = [frame[offsets[i] : offsets[i + 1]] for i in range(count - 1)]
-            message = {"channel": parts[0].decode()}
-            for key, part in zip(("header", "parent_header", "metadata", "content"), parts[1:5], strict=True):
-                message[key] = json.loads(part)
-            message["buffers"] = parts[5:]
-            return message
+            return page_model.decode_v1(frame)
         # Jupyter's binary websocket frame: n, n offsets (uint32, big-endian), the JSON message, buffers
         count = struct.unpack("!I", frame[:4])[0]
         offsets = struct.unpack(f"!{count}I", frame[4 : 4 + 4 * count])

@@ -12,10 +12,12 @@ messages to the kernel than it visits values. Skipped when /usr/bin/chromium is 
 from __future__ import annotations
 
 import re
+import statistics
 import time
 from pathlib import Path
 
 import browser
+import page_model
 import pytest
 
 pytestmark = pytest.mark.browser
@@ -58,7 +60,28 @@ def _notebook(folder: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def page(tmp_path_factory):
+def wire() -> list:
+    """Every message on the page's kernel websockets, as ``(direction, message)``, in order."""
+    return []
+
+
+def _watch(wire: list):
+    """Record the messages of a kernel websocket (JupyterLab 4's v1 protocol) into ``wire``."""
+
+    def record(direction: str, payload) -> None:
+        if isinstance(payload, bytes | bytearray):
+            wire.append((direction, page_model.decode_v1(bytes(payload))))
+
+    def watch(websocket) -> None:
+        if "/api/kernels/" in websocket.url and "/channels" in websocket.url:
+            websocket.on("framesent", lambda payload: record("sent", payload))
+            websocket.on("framereceived", lambda payload: record("received", payload))
+
+    return watch
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory, wire):
     playwright_api = browser.playwright_or_skip()
     folder = tmp_path_factory.mktemp("frames")
     _notebook(folder)
@@ -66,6 +89,7 @@ def page(tmp_path_factory):
         chromium = browser.launch_chromium(p)
         try:
             page = chromium.new_page(viewport={"width": 1100, "height": 800})
+            page.on("websocket", _watch(wire))
             browser.open_notebook(page, server, "frames.ipynb")
             browser.run_all_cells(page)
             assert not browser.errors_on_page(page)
@@ -210,6 +234,110 @@ def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
     # the drag's end reached Python exactly
     value = _run(page, "print(w.controls['k'].value)").strip()
     assert f"{float(value):g}" == final["slider"] and f"Gain k = {float(value):.3g}" in final["alt"]
+
+
+def _comm_data(message: dict) -> dict:
+    return message["content"].get("data") or {} if message["header"]["msg_type"] == "comm_msg" else {}
+
+
+def _frames_received(messages) -> dict[str, int]:
+    """The frames the kernel sent (custom messages with a PNG buffer): key -> bytes, in order of arrival."""
+    frames = {}
+    for direction, message in messages:
+        data = _comm_data(message)
+        content = data.get("content") or {}
+        if direction == "received" and data.get("method") == "custom" and "frame" in content:
+            frames.pop(content["frame"], None)
+            frames[content["frame"]] = sum(len(b) for b in message["buffers"])
+    return frames
+
+
+def _updates_sent(messages) -> list:
+    return [
+        _comm_data(m)["state"]
+        for direction, m in messages
+        if direction == "sent" and _comm_data(m).get("method") == "update"
+    ]
+
+
+_RECORD_HAND = """() => {
+  const input = document.querySelector('.lecture12-slider input[type=range]');
+  window.__hand = [];
+  for (const kind of ['input', 'change'])
+    input.addEventListener(kind, () => window.__hand.push([performance.now(), Number(input.value), kind]));
+}"""
+
+
+def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
+    """The class benchmark's client (tests/page_model.py) sends what the page sends, for the same drag."""
+    browser.wait_idle(page)
+    _run(page, "w.controls['k'].value = 2.5")
+    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 2.5')")
+    shown = _shown(page)
+    for _ in range(5):  # 2.6 .. 3.0, each a key step: the kernel draws them and renders ahead around them
+        shown = _press(page, "ArrowRight", shown)
+    browser.wait_idle(page, settle=1.5)
+    # what the page holds: every frame the kernel sent (the budget, 8 MiB, is far from full)
+    held = _frames_received(list(wire))
+    opened = [
+        m["content"]["data"]["state"]
+        for d, m in list(wire)
+        if d == "received" and m["header"]["msg_type"] == "comm_open"
+    ]
+    slider_state = next(s for s in opened if {"min", "max", "step", "value"} <= s.keys())
+    control = {key: slider_state.get(key) for key in ("min", "max", "step", "base")} | {"value": 3.0}
+    seconds = _run(
+        page,
+        "import time\nstarted = time.perf_counter()\nw.frames(values=[0.15, 0.25, 0.35, 0.45])\n"
+        "print((time.perf_counter() - started) / 4)",
+    )
+    kernel = page_model.Kernel(render=float(seconds), frame_bytes=round(statistics.median(held.values())))
+    browser.wait_idle(page, settle=1.0)
+
+    slider = page.locator(".lecture12-slider input[type=range]")
+    box = slider.bounding_box()
+    y = box["y"] + box["height"] / 2
+    x_of = lambda k: box["x"] + 8 + (box["width"] - 16) * (k - 0.1) / 4.9  # noqa: E731
+    page.evaluate(_RECORD_HAND)
+    start = len(wire)
+    page.mouse.move(x_of(3.0), y)
+    page.mouse.down()
+    path = [2.5 + 0.5 * abs(((i * 0.125) % 2) - 1) for i in range(48)]  # over visited values, 1.2 s
+    path += [3.0 + 0.05 * i for i in range(1, 25)]  # out to 4.2, past what the page holds
+    path += [4.2 - 0.05 * i for i in range(1, 13)]  # and back to 3.6
+    for k in path:
+        page.mouse.move(x_of(k), y)
+    page.mouse.up()
+    # the kernel answers and renders ahead; then nothing more comes
+    quiet, count = time.monotonic(), len(wire)
+    while time.monotonic() - quiet < 2.0:
+        page.wait_for_timeout(200)
+        if len(wire) != count:
+            quiet, count = time.monotonic(), len(wire)
+    browser.wait_idle(page)
+    during = list(wire)[start:]
+    sent, received = _updates_sent(during), _frames_received(during)
+
+    hand = page.evaluate("() => window.__hand")
+    t0 = hand[0][0]
+    script = [page_model.Step((t - t0) / 1000, value, kind == "change") for t, value, kind in hand]
+    predicted = page_model.predict(script, [control], ["range"], 0, held=held, kernel=kernel)
+    report = {
+        "steps": len(script),
+        "updates sent": len(sent),
+        "predicted": predicted.updates,
+        "frames received": len(received),
+        "predicted frames": predicted.frames,
+        "render s": kernel.render,
+        "sent": [s.get("value") for s in sent],
+        "predicted sent": [round(v, 3) for _, v in predicted.sent],
+    }
+    assert len(script) >= 40 and len(sent) < len(script) / 2, report
+    assert abs(predicted.updates - len(sent)) <= 0.1 * len(sent), report
+    assert abs(predicted.frames - len(received)) <= max(1, 0.1 * len(received)), report
+    # the drag's end reached Python, as the model says it does
+    value = float(_run(page, "print(w.controls['k'].value)"))
+    assert value == pytest.approx(script[-1].value) == pytest.approx(predicted.sent[-1][1]), report
 
 
 def test_the_page_keeps_its_frames_within_the_widgets_budget(page):
