@@ -2,22 +2,27 @@
 
 Each simulated student logs in through the proxy's login form (which spawns their server), gets a kernel in
 their own copy of a chapter (the student edition, pulled by nbgitpuller), runs every code cell of it over the
-kernel websocket, then drags the chapter's demo slider the way a hand does: a step every 50 ms for 2 s, then
-3 s of thought, for 60 s, the first burst at a random point of that 5 s cycle (seeded; ``--lockstep`` starts
-every student's bursts at once). The client is what JupyterLab 4 is on the wire: the kernel websocket's
-``v1.kernel.websocket.jupyter.org`` protocol, and ipywidgets' message throttle (at most one ``update`` of a
-model in flight until the kernel's idle for it; steps made meanwhile wait in a buffer, latest value wins).
-The round trip of a step ends when the widget's new image (``FigureView.value``, the key of the frame shown;
-a new frame's PNG comes just before it as a binary custom message) arrives for a message that carried that
-step or a later one.
+kernel websocket, then drags the chapter's demo slider the way a hand does: a step every 50 ms for 2 s (then
+the release), then 3 s of thought, for 60 s, the first burst at a random point of that 5 s cycle (seeded;
+``--lockstep`` starts every student's bursts at once). The client is what JupyterLab 4 and the course's page
+are on the wire: the kernel websocket's ``v1.kernel.websocket.jupyter.org`` protocol, and the page of
+``tests/page_model.py`` (``web/figure.js``, ``web/slider.js`` and ipywidgets' throttle): it keeps the
+frames the kernel sends (the chapter's, what is rendered ahead once the figure opened, and the drag's),
+paints a step whose frame it holds by itself, holds that step's message back during the drag (one in
+250 ms at most, the release at once), and sends any other step at once, one ``update`` in flight at most.
+A step's time to pixels is the client's own work when the page painted it, else the time until the page
+next paints (the frame of the latest step arrives, or a later step is painted from the page).
 
 Measured, for N = 1, 5, 10, 20, 40 students at once (one hub, the same run):
 
-- slider change -> new image, p50 and p95 over every step of every student, and the ratio to N = 1;
+- slider step -> pixels, p50 and p95 over every step of every student, and the ratio to N = 1; the share
+  of steps painted by the page, and the time of the others (a kernel round trip), p50 and p95;
+- ``update`` messages per step;
 - login -> running kernel (kernel answered its first execute), median and max;
 - CPU per student (% of one core, student's processes over the drag phase) and memory per student: RSS and
   PSS (shared pages split between the processes that share them) of all the student's processes
-  (single-user server + kernel), median over students, sampled at the end of the drag phase.
+  (single-user server + kernel) and of the kernel alone, median over students, sampled at the end of the
+  drag phase, and the PNG bytes the page holds.
 
 ``--storm 1 40`` measures the login storm instead: each level's students log in at once (their servers
 stopped first), and the time from the login form to a kernel that answered its first execute is reported at

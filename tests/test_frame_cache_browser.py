@@ -260,11 +260,21 @@ def _updates_sent(messages) -> list:
     ]
 
 
+# the hand's events on the slider (seen before the slider's own handler: capture phase), and each change of
+# the picture's alt text, in one log in the order they happened
 _RECORD_HAND = """() => {
   const input = document.querySelector('.lecture12-slider input[type=range]');
+  const image = document.querySelector('img.lecture12-image');
   window.__hand = [];
+  window.__seen = [];
   for (const kind of ['input', 'change'])
-    input.addEventListener(kind, () => window.__hand.push([performance.now(), Number(input.value), kind]));
+    document.addEventListener(kind, (event) => {
+      if (event.target !== input) return;
+      window.__hand.push([performance.now(), Number(input.value), kind]);
+      window.__seen.push(['hand', Number(input.value)]);
+    }, true);
+  new MutationObserver(() => window.__seen.push(['alt', image.alt]))
+    .observe(image, {attributes: true, attributeFilter: ['alt']});
 }"""
 
 
@@ -333,6 +343,15 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
         "predicted sent": [round(v, 3) for _, v in predicted.sent],
     }
     assert len(script) >= 40 and len(sent) < len(script) / 2, report
+    # over the visited values the picture followed the hand, and only the hand: no echo of a message sent
+    # earlier took it back to a value the hand had left
+    seen = page.evaluate("() => window.__seen")
+    hand_value, moves = None, 0
+    for kind, what in seen:
+        if kind == "hand":
+            hand_value, moves = what, moves + 1
+        elif moves <= 48:
+            assert float(_gain(what)) == pytest.approx(hand_value), (what, hand_value, seen[:120])
     assert abs(predicted.updates - len(sent)) <= 0.1 * len(sent), report
     assert abs(predicted.frames - len(received)) <= max(1, 0.1 * len(received)), report
     # the drag's end reached Python, as the model says it does

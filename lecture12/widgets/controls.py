@@ -28,7 +28,12 @@ WEB = Path(__file__).resolve().parent / "web"
 
 
 class _Range(anywidget.AnyWidget):
-    """What every slider shares: the label, the readout, the front end."""
+    """What every slider shares: the label, the readout, the front end.
+
+    The kernel does not echo a value the browser sent (ipywidgets' ``echo_update``, off for ``value``):
+    during a drag the page holds newer values back (``web/slider.js``), and ipywidgets' front end applies
+    the echo of the last message it sent, which would take the slider and the picture back to that value.
+    """
 
     _esm = WEB / "slider.js"
     _css = WEB / "slider.css"
@@ -97,7 +102,7 @@ class Slider(_Range):
     4.0
     """
 
-    value = traitlets.Float(0.0).tag(sync=True)
+    value = traitlets.Float(0.0).tag(sync=True, echo_update=False)
     min = traitlets.Float(0.0).tag(sync=True)
     max = traitlets.Float(100.0).tag(sync=True)
     step = traitlets.Float(0.1).tag(sync=True)
@@ -123,7 +128,7 @@ class IntSlider(_Range):
     (10, 1)
     """
 
-    value = traitlets.Int(0).tag(sync=True)
+    value = traitlets.Int(0).tag(sync=True, echo_update=False)
     min = traitlets.Int(0).tag(sync=True)
     max = traitlets.Int(100).tag(sync=True)
     step = traitlets.Int(1).tag(sync=True)
@@ -155,7 +160,7 @@ class LogSlider(_Range):
     1000.0
     """
 
-    value = traitlets.Float(1.0).tag(sync=True)
+    value = traitlets.Float(1.0).tag(sync=True, echo_update=False)
     base = traitlets.Float(10.0).tag(sync=True)
     min = traitlets.Float(0.0).tag(sync=True)
     max = traitlets.Float(4.0).tag(sync=True)
