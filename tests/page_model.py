@@ -311,14 +311,14 @@ def _grid(control: dict) -> list:
 
 
 def _ahead(parts: list, grids: list, moved: int, count: int) -> list[str]:
-    """``widgets.ahead.plan`` over keys: ``count`` neighbours along ``moved``, ``count // 3`` along others."""
+    """``widgets.ahead.plan`` over keys: ``count`` neighbours along ``moved``, nearest first."""
     keys = []
-    for i in sorted(range(len(parts)), key=lambda i: i != moved):
+    for i in [moved]:
         grid = grids[i]
         if grid is None or parts[i] not in grid:
             continue
         where = grid.index(parts[i])
-        for distance in range(1, (count if i == moved else count // 3) + 1):
+        for distance in range(1, count + 1):
             for j in (where + distance, where - distance):
                 if 0 <= j < len(grid):
                     keys.append(json.dumps([*parts[:i], grid[j], *parts[i + 1 :]], separators=(",", ":")))
@@ -404,7 +404,7 @@ def predict(
         if ahead and ahead_at is not None and t >= ahead_at - 1e-12:
             while ahead:
                 key = ahead.pop(0)
-                if key in drawn and key in mirror:
+                if key in mirror:  # the page paints it by itself
                     continue
                 if key not in drawn:
                     drawn.add(key)

@@ -325,10 +325,16 @@ def test_the_kernel_drops_the_frames_the_page_drops():
     assert not page.shown("huge")
 
 
-def test_render_ahead_plans_the_control_that_moved_first():
+def test_render_ahead_plans_the_control_that_moved_only():
     params = {"a": slider("a", 1.0, 0.0, 2.0, 0.5), "b": slider("b", 1.0, 0.0, 2.0, 0.5)}
     planned = plan(params, {"a": 1.0, "b": 1.0}, 3, moved="b")
-    assert planned[:4] == [{"a": 1.0, "b": b} for b in (1.5, 0.5, 2.0, 0.0)]
-    assert planned[4:] == [{"a": 1.5, "b": 1.0}, {"a": 0.5, "b": 1.0}]  # 3 // 3 steps along the other
+    assert planned == [{"a": 1.0, "b": b} for b in (1.5, 0.5, 2.0, 0.0)]
+    # the page just opened: along each control
+    assert plan(params, {"a": 1.0, "b": 1.0}, 1) == [
+        {"a": 1.5, "b": 1.0},
+        {"a": 0.5, "b": 1.0},
+        {"a": 1.0, "b": 1.5},
+        {"a": 1.0, "b": 0.5},
+    ]
     with pytest.raises(ValueError, match="moved: expected one of"):
         plan(params, {"a": 1.0, "b": 1.0}, 3, moved="c")

@@ -1,9 +1,10 @@
 """Rendering ahead: the frames the hand is likely to reach next, drawn while the kernel is idle.
 
-After a slider moved in the browser, :func:`plan` lists the neighbouring steps along each control, those
-of the control that moved first and nearest first. :class:`RenderAhead` draws them one per event-loop
-turn, after the hand has rested ``delay`` seconds, so a slider message always comes before a frame that
-is only a guess. This relies on the scene being pure: a scene that is not renders nothing ahead.
+When the page opens, :func:`plan` lists the neighbouring steps along each control; after a slider moved in
+the browser, those along that slider only, nearest first: the hand goes on along the control it holds, and
+the page's budget goes to the frames it can reach. :class:`RenderAhead` draws them one per event-loop turn,
+after the hand has rested ``delay`` seconds, so a slider message always comes before a frame that is only
+a guess. This relies on the scene being pure: a scene that is not renders nothing ahead.
 """
 
 from __future__ import annotations
@@ -21,8 +22,7 @@ def plan(
 ) -> list[dict]:
     """List the values to render ahead around ``values``, in the order to render them.
 
-    ``count`` steps on each side along ``moved`` (nearest first), then ``count // 3`` along each of the
-    others; with no control moved, ``count`` along each.
+    ``count`` steps on each side along ``moved``, nearest first; with no control moved, ``count`` along each.
 
     Examples
     --------
@@ -32,11 +32,9 @@ def plan(
     """
     if moved is not None and moved not in params:
         raise ValueError(f"moved: expected one of {sorted(params)}, got {moved!r}")
-    order = sorted(params, key=lambda name: name != moved)
     ahead: list[dict] = []
-    for name in order:
-        steps = neighbours(params[name], values[name], count if moved in (None, name) else count // 3)
-        ahead += [{**values, name: value} for value in steps]
+    for name in params if moved is None else [moved]:
+        ahead += [{**values, name: value} for value in neighbours(params[name], values[name], count)]
     return ahead
 
 

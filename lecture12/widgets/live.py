@@ -258,7 +258,7 @@ class Interactive:
             self._rest()
 
     def _queue_ahead(self, control) -> None:
-        """Queue the neighbours of the controls' values, along the control that moved first."""
+        """Queue the neighbours of the controls' values, along the control that moved (all: none moved)."""
         if not self.precompute:
             return
         moved = next((name for name, c in self.controls.items() if c is control), None)
@@ -266,7 +266,7 @@ class Interactive:
 
     def _render_ahead(self, values: dict) -> bool:
         key = frame_key(self.controls, values)
-        if key is None or (key in self._rendered and key in self._page):
+        if key is None or key in self._page:  # the page paints it by itself: nothing to draw
             return False
         self._send(key, self._rendered.get(key) or self._render(values, key))
         return True
