@@ -46,6 +46,9 @@ class Interactive:
     precompute: ClassVar[int] = 6
     #: seconds the hand must rest before frames are rendered ahead (during a drag, live frames come first)
     precompute_delay: ClassVar[float] = 0.03
+    #: seconds the hand must rest before the artists are brought back to the controls: longer than the
+    #: page's hold of a drag's messages (``web/slider.js``, 0.25 s), so a drag does not simulate at each one
+    rest_delay: ClassVar[float] = 0.4
     #: how many rendered frames (PNG, status, text alternative) the kernel keeps per view
     cache_size: ClassVar[int] = 128
 
@@ -277,14 +280,14 @@ class Interactive:
         self._rest()
 
     def _rest(self) -> None:
-        """When the hand has rested ``precompute_delay`` seconds, bring the artists back to the controls."""
+        """When the hand has rested ``rest_delay`` seconds, bring the artists back to the controls."""
         loop = _running_loop()
         if loop is None:
             self._bring_artists_to_controls()
             return
         if self._resting is not None:
             self._resting.cancel()
-        self._resting = loop.call_later(self.precompute_delay, self._rested)
+        self._resting = loop.call_later(self.rest_delay, self._rested)
 
     def _rested(self) -> None:
         self._resting = None
