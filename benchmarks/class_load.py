@@ -329,8 +329,14 @@ def _frame_of(message) -> tuple[str, str, int] | None:
 async def one_level(hub, count: int, cells: list[str], args) -> dict:
     students = [Student(hub, f"student{i}") for i in range(1, count + 1)]
     asyncio.get_running_loop().set_default_executor(ThreadPoolExecutor(max_workers=count + 4))
-    logins = await asyncio.gather(*(s.login_to_kernel(cells) for s in students))
-    await asyncio.gather(*(s.run_chapter() for s in students))
+    # all at once (a class arriving), or --login-wave students at a time (a class larger than the storm the
+    # box takes: `--storm` measures that); the drag below starts with everyone in
+    logins: list[float] = []
+    wave = args.login_wave or count
+    for first in range(0, count, wave):
+        group = students[first : first + wave]
+        logins += await asyncio.gather(*(s.login_to_kernel(cells) for s in group))
+        await asyncio.gather(*(s.run_chapter() for s in group))
     uids = [pwd.getpwnam(s.name).pw_uid for s in students]
     (cpu_before, kinds_before), client_before = cpu_snapshot(hub.process.pid, uids), time.process_time()
     drag_started = time.monotonic()
@@ -434,6 +440,12 @@ def main(argv=None) -> int:
     parser.add_argument("--step", type=float, default=0.05, help="seconds between slider steps in a burst")
     parser.add_argument("--burst", type=float, default=2.0)
     parser.add_argument("--think", type=float, default=3.0)
+    parser.add_argument(
+        "--login-wave",
+        type=int,
+        metavar="N",
+        help="log students in (and run their chapter) N at a time, not all at once",
+    )
     parser.add_argument("--seed", type=int, default=12, help="seed of the students' burst phases")
     parser.add_argument(
         "--lockstep", action="store_true", help="every student's bursts start at the same time"
@@ -478,7 +490,7 @@ def main(argv=None) -> int:
         print(
             f"| {r['students']} | {r['steps']} | {r['p50_ms']:.2f} | {r['p95_ms']:.1f} "
             f"| {r['p50_ms'] / reference['p50_ms']:.1f}x | {r['p95_ms'] / reference['p95_ms']:.1f}x "
-            f"| {100 * r['painted_on_page']:.0f}% | {r['remote_p50_ms']:.0f}, {r['remote_p95_ms']:.0f} "
+            f"| {100 * r['painted_on_page']:.1f}% | {r['remote_p50_ms']:.0f}, {r['remote_p95_ms']:.0f} "
             f"| {r['updates_per_step']:.2f} "
             f"| {r['login_to_kernel_s_median']:.1f}, {r['login_to_kernel_s_max']:.1f} "
             f"| {r['cpu_percent_per_student']:.1f} "
