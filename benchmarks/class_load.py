@@ -337,6 +337,8 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
         group = students[first : first + wave]
         logins += await asyncio.gather(*(s.login_to_kernel(cells) for s in group))
         await asyncio.gather(*(s.run_chapter() for s in group))
+    # the drag starts when every kernel has drawn what it renders ahead for the page that opened
+    await asyncio.gather(*(s._drain(quiet=2.0) for s in students))
     uids = [pwd.getpwnam(s.name).pw_uid for s in students]
     (cpu_before, kinds_before), client_before = cpu_snapshot(hub.process.pid, uids), time.process_time()
     drag_started = time.monotonic()
