@@ -312,11 +312,12 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     start = len(wire)
     page.mouse.move(x_of(3.0), y)
     page.mouse.down()
-    path = [2.5 + 0.5 * abs(((i * 0.125) % 2) - 1) for i in range(48)]  # over visited values, 1.2 s
+    path = [2.5 + 0.5 * abs(((i * 0.125) % 2) - 1) for i in range(96)]  # over visited values
     path += [3.0 + 0.05 * i for i in range(1, 25)]  # out to 4.2, past what the page holds
     path += [4.2 - 0.05 * i for i in range(1, 13)]  # and back to 3.6
-    for k in path:
+    for k in path:  # a hand's pace, some 20 moves a second, so the drag lasts seconds, not one hold
         page.mouse.move(x_of(k), y)
+        page.wait_for_timeout(30)
     page.mouse.up()
     # the kernel answers and renders ahead; then nothing more comes
     quiet, count = time.monotonic(), len(wire)
@@ -342,7 +343,7 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
         "sent": [s.get("value") for s in sent],
         "predicted sent": [round(v, 3) for _, v in predicted.sent],
     }
-    assert len(script) >= 40 and len(sent) < len(script) / 2, report
+    assert len(script) >= 60 and len(sent) < len(script) / 2, report
     # over the visited values the picture followed the hand, and only the hand: no echo of a message sent
     # earlier took it back to a value the hand had left
     seen = page.evaluate("() => window.__seen")
@@ -350,7 +351,7 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     for kind, what in seen:
         if kind == "hand":
             hand_value, moves = what, moves + 1
-        elif moves <= 48:
+        elif moves <= 96:
             assert float(_gain(what)) == pytest.approx(hand_value), (what, hand_value, seen[:120])
     assert abs(predicted.updates - len(sent)) <= 0.1 * len(sent), report
     assert abs(predicted.frames - len(received)) <= max(1, 0.1 * len(received)), report
