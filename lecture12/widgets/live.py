@@ -46,6 +46,9 @@ class Interactive:
     precompute: ClassVar[int] = 6
     #: seconds the hand must rest before frames are rendered ahead (during a drag, live frames come first)
     precompute_delay: ClassVar[float] = 0.03
+    #: seconds the hand must rest before the artists are brought back to the controls: longer than the
+    #: page's hold of a drag's messages (``web/slider.js``, 0.25 s), so a drag does not simulate at each one
+    rest_delay: ClassVar[float] = 0.4
     #: how many rendered frames (PNG, status, text alternative) the kernel keeps per view
     cache_size: ClassVar[int] = 128
 
@@ -258,7 +261,7 @@ class Interactive:
             self._rest()
 
     def _queue_ahead(self, control) -> None:
-        """Queue the neighbours of the controls' values, along the control that moved first."""
+        """Queue the neighbours of the controls' values, along the control that moved (all: none moved)."""
         if not self.precompute:
             return
         moved = next((name for name, c in self.controls.items() if c is control), None)
@@ -266,7 +269,7 @@ class Interactive:
 
     def _render_ahead(self, values: dict) -> bool:
         key = frame_key(self.controls, values)
-        if key is None or (key in self._rendered and key in self._page):
+        if key is None or key in self._page:  # the page paints it by itself: nothing to draw
             return False
         self._send(key, self._rendered.get(key) or self._render(values, key))
         return True
@@ -277,14 +280,14 @@ class Interactive:
         self._rest()
 
     def _rest(self) -> None:
-        """When the hand has rested ``precompute_delay`` seconds, bring the artists back to the controls."""
+        """When the hand has rested ``rest_delay`` seconds, bring the artists back to the controls."""
         loop = _running_loop()
         if loop is None:
             self._bring_artists_to_controls()
             return
         if self._resting is not None:
             self._resting.cancel()
-        self._resting = loop.call_later(self.precompute_delay, self._rested)
+        self._resting = loop.call_later(self.rest_delay, self._rested)
 
     def _rested(self) -> None:
         self._resting = None
