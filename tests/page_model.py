@@ -312,16 +312,14 @@ def _grid(control: dict) -> list:
 
 def _ahead(parts: list, grids: list, moved: int, count: int) -> list[str]:
     """``widgets.ahead.plan`` over keys: ``count`` neighbours along ``moved``, nearest first."""
-    keys = []
-    for i in [moved]:
-        grid = grids[i]
-        if grid is None or parts[i] not in grid:
-            continue
-        where = grid.index(parts[i])
-        for distance in range(1, count + 1):
-            for j in (where + distance, where - distance):
-                if 0 <= j < len(grid):
-                    keys.append(json.dumps([*parts[:i], grid[j], *parts[i + 1 :]], separators=(",", ":")))
+    grid = grids[moved]
+    if grid is None or parts[moved] not in grid:
+        return []
+    where, keys = grid.index(parts[moved]), []
+    for distance in range(1, count + 1):
+        for j in (where + distance, where - distance):
+            if 0 <= j < len(grid):
+                keys.append(json.dumps([*parts[:moved], grid[j], *parts[moved + 1 :]], separators=(",", ":")))
     return keys
 
 

@@ -58,7 +58,7 @@ class Interactive:
         self._scene = scene
         if not scene.pure:
             self.precompute = 0
-        self._rendered = FrameCache(self.cache_size if scene.pure else 0)
+        self._rendered = FrameCache(self.cache_size)  # by frame_key: an impure scene has none, keeps none
         self._page = PageFrames()
         self._ahead = ahead.RenderAhead(
             self._render_ahead, on_error=self._ahead_failed, busy=lambda: self._scheduled, on_done=self._rest
@@ -275,8 +275,7 @@ class Interactive:
         return True
 
     def _ahead_failed(self, values: dict, error: Exception) -> None:
-        shown = ", ".join(f"{p.label} = {p.format(values[name])}" for name, p in self._scene.params.items())
-        self._show_error(error, f" while drawing ahead at {shown}")
+        self._show_error(error, f" while drawing ahead at {self._scene.values_text(values)}")
         self._rest()
 
     def _rest(self) -> None:

@@ -123,8 +123,11 @@ class Scene:
 
     def describe(self, values: dict[str, Any], status: str) -> str:
         """Write the text alternative: what the figure shows, for which values, what the status line says."""
-        shown = ", ".join(f"{p.label} = {p.format(values[name])}" for name, p in self.params.items())
-        return f"{self.title}, {shown}: {status}"
+        return f"{self.title}, {self.values_text(values)}: {status}"
+
+    def values_text(self, values: dict[str, Any]) -> str:
+        """Say the values as the controls show them: ``"Kp (stiffness) = 2, Kd (damping) = 0.5"``."""
+        return ", ".join(f"{p.label} = {p.format(values[name])}" for name, p in self.params.items())
 
     def sweep_values(self, parameter: str, values: dict[str, Any]) -> list:
         """List the values of ``parameter`` a scrubber shows when the others are at ``values``.
