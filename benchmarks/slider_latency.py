@@ -260,7 +260,8 @@ Interactive(TimeAxisFollowsN())"""
 
 def image_bytes(img) -> bytes:
     data = img.evaluate(
-        """async img => { const r = await fetch(img.src); const b = new Uint8Array(await r.arrayBuffer());
+        """async img => { if (img.tagName === 'CANVAS') return img.toDataURL('image/png').split(',')[1];
+        const r = await fetch(img.src); const b = new Uint8Array(await r.arrayBuffer());
         let s = '';
         for (let i = 0; i < b.length; i += 8192) s += String.fromCharCode(...b.subarray(i, i + 8192));
         return btoa(s); }"""
@@ -383,7 +384,7 @@ def final_figure_matches(cell, name: str, moved: str) -> bool:
         page_values[slider_name] = int(round(now)) if param.kind == "int" else float(now)
     for slider_name, value in page_values.items():
         widget.controls[slider_name].value = value
-    shown = image_bytes(cell.locator("img.widget-image").first)
+    shown = image_bytes(cell.locator(".lecture12-image").first)
     value = page_values[moved]
     # the slider's arithmetic in the browser can leave the last digit different; try the neighbours
     for candidate in (value, float(np.nextafter(value, np.inf)), float(np.nextafter(value, -np.inf))):
@@ -683,9 +684,7 @@ def chapter_latency(
                             frames_before = held.get_attribute("data-frames")
                             passes[name] = paced_steps(page, handle, STUDENT_PATTERN)
                             passes[name]["frames_before"] = frames_before
-                        png_kb = cell.locator("img.widget-image").first.evaluate(
-                            "img => fetch(img.src).then(r => r.arrayBuffer()).then(b => b.byteLength / 1024)"
-                        )
+                        png_kb = held.evaluate("f => f.dataset.frameBytes / f.dataset.frames / 1024")
                         cell.screenshot(path=str(artifacts / f"student-{link}-{path.stem}.png"))
                         _shut_down(page)
                         page.close()

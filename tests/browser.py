@@ -299,6 +299,26 @@ def cell_locator(page, index: int):
     return page.locator(f'[id="{panel}"] .jp-Notebook .jp-Cell').nth(index)
 
 
+#: a picture's text alternative: an image's alt, or the aria-label of an element whose role is img
+TEXT_ALTERNATIVE = "el => el.tagName === 'IMG' ? el.getAttribute('alt') : el.getAttribute('aria-label')"
+
+#: a digest of what a figure shows: its pixels for a <canvas> (the live widget's picture), its bytes' URL for
+#: an <img>; equal digests, the same picture
+DIGEST = """el => {
+  if (el.tagName !== 'CANVAS') return el.currentSrc || el.src;
+  if (!el.width || !el.height) return 'empty';
+  const data = el.getContext('2d').getImageData(0, 0, el.width, el.height).data;
+  let hash = 2166136261;
+  for (let i = 0; i < data.length; i += 1) hash = Math.imul(hash ^ data[i], 16777619);
+  return `${el.width}x${el.height}:${(hash >>> 0).toString(16)}`;
+}"""
+
+
+def picture_digest(locator) -> str:
+    """A digest of the picture a figure element shows (:data:`DIGEST`): equal for the same pixels."""
+    return locator.evaluate(DIGEST)
+
+
 # --- latency probe ----------------------------------------------------------------------------------
 #
 # Method: a capture-phase ``keydown`` listener on the document records ``event.timeStamp`` (the time the
@@ -306,7 +326,9 @@ def cell_locator(page, index: int):
 # output sees the figure change: for an ``<img>`` whose ``src`` changes (ipywidgets.Image) or an ``<img>``
 # that is inserted (the inline backend's output), it waits for ``img.decode()`` (the pixels are decoded and
 # ready to paint), then for the next ``requestAnimationFrame`` callback, and records ``performance.now()``
-# there: the frame that paints the new figure. For a text label the decode step is skipped. Latency is
+# there: the frame that paints the new figure. A ``<canvas>`` (the live widget's picture) has its new pixels
+# when its ``data-shown`` changes (figure.js draws, then says which frame it drew), so only the frame is
+# waited for; so is it for a text label. Latency is
 # paint time minus keydown time.
 
 _PROBE = """([root, kind]) => {
@@ -326,6 +348,9 @@ _PROBE = """([root, kind]) => {
     let text = false;
     for (const m of mutations) {
       if (kind === 'img' && m.type === 'attributes' && m.target.tagName === 'IMG') decoded(m.target);
+      if (kind === 'img' && m.type === 'attributes' && m.target.tagName === 'CANVAS') {
+        probe.changes.push(performance.now()); probe.decodes.push(performance.now()); painted();
+      }
       if (kind === 'newimg' && m.type === 'childList')
         for (const node of m.addedNodes) {
           if (node.nodeType !== 1) continue;
@@ -337,7 +362,7 @@ _PROBE = """([root, kind]) => {
     if (text) painted();
   });
   const options = {subtree: true, childList: true, characterData: kind === 'text'};
-  if (kind === 'img') { options.attributes = true; options.attributeFilter = ['src']; }
+  if (kind === 'img') { options.attributes = true; options.attributeFilter = ['src', 'data-shown']; }
   probe.observer.observe(root, options);
   // resolves with the probe's state once more than `paints` paints are recorded, or after `ms`: a caller
   // waits for a paint without polling the page (polling takes the main thread the paint needs)

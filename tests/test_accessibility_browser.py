@@ -82,7 +82,10 @@ def test_every_slide_of_the_deck_passes_axe_and_describes_its_images(chromium, d
             page.wait_for_timeout(30)
             for violation in browser.real_violations(browser.run_axe(page)):
                 found.append({**violation, "where": f"slide {index + 1}/{count}:"})
-        alts = page.evaluate("Array.from(document.querySelectorAll('.slides img'), i => i.alt)")
+        alts = page.evaluate(
+            f"s => Array.from(document.querySelectorAll(s), {browser.TEXT_ALTERNATIVE})",
+            ".slides img, .slides canvas[role=img]",
+        )
     finally:
         page.close()
     assert not found, (
@@ -105,15 +108,16 @@ def test_the_scrubber_image_says_what_each_frame_shows(chromium, decks):
         )
         assert page.evaluate(_GO_TO_SLIDE, index)  # with its fragments shown: the scrubber may be one
         scrubber = page.locator(".lecture12-scrubber").first
-        image, slider = scrubber.locator("img"), scrubber.locator("input[type=range]")
+        image, slider = scrubber.locator(".lecture12-image"), scrubber.locator("input[type=range]")
+        assert image.get_attribute("role") == "img"
         caption = scrubber.locator(".lecture12-status")
         seen = []
         slider.focus()
         assert page.evaluate("document.activeElement.type") == "range"
         for _ in range(3):
-            seen.append((image.get_attribute("alt"), caption.inner_text(), slider.input_value()))
+            seen.append((image.get_attribute("aria-label"), caption.inner_text(), slider.input_value()))
             page.keyboard.press("ArrowRight")
-        seen.append((image.get_attribute("alt"), caption.inner_text(), slider.input_value()))
+        seen.append((image.get_attribute("aria-label"), caption.inner_text(), slider.input_value()))
     finally:
         page.close()
     alts = [alt for alt, _, _ in seen]
@@ -276,11 +280,11 @@ def test_chapter_3_by_keyboard_only(chromium, lab):
         assert focus["role"] == "slider" or focus["type"] == "range", f"the first stop in the demo: {focus}"
         assert focus["name"].strip(), "the demo's first control has no accessible name"
         demo_cell = browser.cell_locator(page, demo)
-        image = demo_cell.locator(".jp-OutputArea img").first
+        image = demo_cell.locator(".jp-OutputArea .lecture12-image").first
         status = demo_cell.locator(".jp-OutputArea [aria-live]").first  # (CodeMirror has one of its own)
         before = {
-            "src": image.get_attribute("src"),
-            "alt": image.get_attribute("alt"),
+            "pixels": browser.picture_digest(image),
+            "alt": image.get_attribute("aria-label"),
             "status": status.inner_text(),
         }
         value = page.evaluate(
@@ -289,7 +293,8 @@ def test_chapter_3_by_keyboard_only(chromium, lab):
         for _ in range(3):
             page.keyboard.press("ArrowRight")
         page.wait_for_function(
-            "([img, src]) => img.getAttribute('src') !== src", arg=[image.element_handle(), before["src"]]
+            f"([el, before]) => ({browser.DIGEST})(el) !== before",
+            arg=[image.element_handle(), before["pixels"]],
         )
         browser.wait_idle(page, settle=0.5)
         after_value = page.evaluate(
@@ -297,7 +302,7 @@ def test_chapter_3_by_keyboard_only(chromium, lab):
         )
         assert after_value != value, "the arrow keys did not move the control"
         assert status.inner_text() != before["status"], "the live status did not change"
-        assert image.get_attribute("alt") != before["alt"], "the figure's description did not change"
+        assert image.get_attribute("aria-label") != before["alt"], "the figure's description did not change"
         assert status.get_attribute("aria-live") == "polite"
 
         # on to the quiz: its first choice, then Check, all by keyboard

@@ -99,14 +99,16 @@ def check_outputs_pass_axe(page, name: str) -> None:
     """axe-core over the chapter's outputs as Run All left them, and a real description on every figure."""
     panel = f'[id="{page.evaluate("() => window.jupyterapp.shell.currentWidget.id")}"]'
     outputs = f"{panel} .jp-OutputArea"
-    page.wait_for_function(f"() => document.querySelectorAll('{outputs} img').length > 0")
+    pictures = f"{outputs} img, {outputs} canvas[role=img]"
+    page.wait_for_function("s => document.querySelectorAll(s).length > 0", arg=pictures)
     found = browser.real_violations(browser.run_axe(page, {"include": [[outputs]]}))
     assert not found, (
         f"{name}: {len(found)} WCAG violations in the outputs\n{browser.describe_violations(found)}"
     )
     alts = page.evaluate(
-        f"Array.from(document.querySelectorAll('{outputs} img'), i => i.getAttribute('alt'))"
+        f"s => Array.from(document.querySelectorAll(s), {browser.TEXT_ALTERNATIVE})", pictures
     )
+    assert alts, f"{name}: no figure in the outputs"
     for alt in alts:
         assert alt and alt != browser.PLACEHOLDER_ALT and len(alt.split()) >= 4, f"{name}: image alt {alt!r}"
 
@@ -116,7 +118,7 @@ def check_demos(page, name: str, chapter) -> None:
     assert demos, f"{name} has no cell tagged 'demo'"
     for index in demos:
         cell = browser.cell_locator(page, index)
-        images = cell.locator("img.widget-image")
+        images = cell.locator(".lecture12-image")
         inline = cell.locator(".jp-RenderedImage img")
         assert images.count() == 1, f"{name} cell {index}: {images.count()} widget figures, expected one"
         assert inline.count() == 0, f"{name} cell {index}: the figure is also shown as a static image"
@@ -139,15 +141,15 @@ def check_demos(page, name: str, chapter) -> None:
             pytest.fail(f"{name}: no demo has a slider, toggle buttons or a checkbox")
     stem = Path(name).stem
     cell.scroll_into_view_if_needed()
-    image = cell.locator("img.widget-image").first
-    before_src = image.get_attribute("src")
+    image = cell.locator(".lecture12-image").first
+    before = browser.picture_digest(image)
     before_png = image.screenshot(path=str(ARTIFACTS / f"{stem}-demo-before.png"))
     handle = cell.locator(browser.SLIDER_HANDLES).first if kind == "slider" else None
     state = browser.slider_state(handle) if handle else None
     for _ in range(3 if kind == "slider" else 1):
         act()
     page.wait_for_function(
-        "([img, src]) => img.getAttribute('src') !== src", arg=[image.element_handle(), before_src]
+        f"([el, before]) => ({browser.DIGEST})(el) !== before", arg=[image.element_handle(), before]
     )
     browser.wait_idle(page, settle=0.5)
     after_png = image.screenshot(path=str(ARTIFACTS / f"{stem}-demo-after.png"))
@@ -155,5 +157,5 @@ def check_demos(page, name: str, chapter) -> None:
         assert browser.slider_state(handle)["now"] != state["now"], "the slider did not move"
     assert after_png != before_png, f"{name}: the figure's pixels did not change"
     assert not browser.errors_on_page(page)
-    assert cell.locator("img.widget-image").count() == 1
+    assert cell.locator(".lecture12-image").count() == 1
     assert cell.locator(ERROR_STATUS).count() == 0

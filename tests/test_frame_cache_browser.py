@@ -115,13 +115,25 @@ def _kernel_status(page) -> str:
 
 
 def _shown(page) -> dict:
-    image = page.locator("img.lecture12-image")
+    """What the figure shows: the frame's key (``data-shown``), its pixels, its text alternative, the status
+    line and the slider's position."""
+    image = page.locator(".lecture12-image")
     return {
-        "src": image.get_attribute("src"),
-        "alt": image.get_attribute("alt"),
+        "src": image.get_attribute("data-shown"),
+        "pixels": browser.picture_digest(image),
+        "alt": image.get_attribute("aria-label"),
         "status": page.locator(".lecture12-status").inner_text(),
         "slider": page.locator(".lecture12-slider input[type=range]").input_value(),
     }
+
+
+def _described(page, text: str, *, timeout: float = 30_000) -> None:
+    """Wait until the figure's text alternative (the canvas's aria-label) says ``text``."""
+    page.wait_for_function(
+        "t => document.querySelector('.lecture12-image').getAttribute('aria-label').includes(t)",
+        arg=text,
+        timeout=timeout,
+    )
 
 
 def _gain(text: str) -> str:
@@ -137,7 +149,7 @@ def _press(page, key: str, before: dict, *, timeout: float = 10.0) -> dict:
     slider.focus()
     page.keyboard.press(key)
     page.wait_for_function(
-        "src => document.querySelector('img.lecture12-image').getAttribute('src') !== src",
+        "src => document.querySelector('.lecture12-image').dataset.shown !== src",
         arg=before["src"],
         timeout=timeout * 1000,
     )
@@ -161,7 +173,12 @@ def test_visited_values_are_painted_by_the_page_while_the_kernel_is_busy(page):
         back.append(_press(page, "ArrowLeft", back[-1] if back else visited[-1], timeout=3.0))
     assert time.monotonic() - started < 6.0 and _kernel_status(page) == "busy"
     for now, then in zip(back, reversed(visited[:-1]), strict=True):
-        assert (now["src"], now["alt"], now["status"]) == (then["src"], then["alt"], then["status"])
+        assert (now["src"], now["pixels"], now["alt"], now["status"]) == (
+            then["src"],
+            then["pixels"],
+            then["alt"],
+            then["status"],
+        )
         assert now["alt"].endswith(": " + now["status"])
         assert f"k = {float(_gain(now['alt'])):.2f}" in now["status"]
 
@@ -169,11 +186,13 @@ def test_visited_values_are_painted_by_the_page_while_the_kernel_is_busy(page):
     page.locator(".lecture12-slider input[type=range]").focus()
     page.keyboard.press("End")
     page.wait_for_timeout(1000)
-    assert _kernel_status(page) == "busy" and _shown(page)["src"] == back[-1]["src"]
-    page.wait_for_function(f"() => window.__done && '{sleeping}' in window.__done", timeout=30_000)
-    page.wait_for_function(
-        "() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 5')", timeout=20_000
+    still = _shown(page)
+    assert _kernel_status(page) == "busy" and (still["src"], still["pixels"]) == (
+        back[-1]["src"],
+        back[-1]["pixels"],
     )
+    page.wait_for_function(f"() => window.__done && '{sleeping}' in window.__done", timeout=30_000)
+    _described(page, "Gain k = 5", timeout=20_000)
     last = _shown(page)
     assert last["alt"].endswith(": " + last["status"]) and "k = 5.00" in last["status"]
     browser.wait_idle(page)
@@ -183,10 +202,7 @@ def test_visited_values_are_painted_by_the_page_while_the_kernel_is_busy(page):
     # a change made in Python shows on the page, a visited value as a value never drawn
     for value in (0.9, 2.5):
         _run(page, f"w.controls['k'].value = {value}")
-        page.wait_for_function(
-            "v => document.querySelector('img.lecture12-image').alt.includes('Gain k = ' + v)",
-            arg=f"{value:g}",
-        )
+        _described(page, f"Gain k = {value:g}")
         now = _shown(page)
         assert f"k = {value:.2f}" in now["status"] and now["slider"] == f"{value:g}"
     ARTIFACTS.mkdir(exist_ok=True)
@@ -201,7 +217,7 @@ def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
     # the thumb's track runs 0.1..5.0 over the input's width (less a thumb's width at each end)
     x_of = lambda k: box["x"] + 8 + (box["width"] - 16) * (k - 0.1) / 4.9  # noqa: E731
     _run(page, "w.controls['k'].value = 2.5")
-    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 2.5')")
+    _described(page, "Gain k = 2.5")
     shown = _shown(page)
     for _ in range(5):  # 2.6 .. 3.0, each a key step, so the kernel draws them
         shown = _press(page, "ArrowRight", shown)
@@ -210,9 +226,9 @@ def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
 
     page.evaluate(
         """() => { window.__alts = [];
-        const image = document.querySelector('img.lecture12-image');
-        new MutationObserver(() => window.__alts.push(image.alt))
-          .observe(image, {attributes: true, attributeFilter: ['alt']}); }"""
+        const image = document.querySelector('.lecture12-image');
+        new MutationObserver(() => window.__alts.push(image.getAttribute('aria-label')))
+          .observe(image, {attributes: true, attributeFilter: ['aria-label']}); }"""
     )
     page.mouse.move(x_of(3.0), y)
     page.mouse.down()
@@ -240,7 +256,7 @@ def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
 def test_a_visited_value_is_painted_before_its_value_leaves_for_the_kernel(page):
     browser.wait_idle(page)
     _run(page, "w.controls['k'].value = 2.0")
-    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 2:')")
+    _described(page, "Gain k = 2:")
     shown = _shown(page)
     for _ in range(2):  # 2.1, 2.2: drawn by the kernel, now on the page
         shown = _press(page, "ArrowRight", shown)
@@ -248,9 +264,9 @@ def test_a_visited_value_is_painted_before_its_value_leaves_for_the_kernel(page)
     # the time of the animation frame after each change of the picture, and of each message to the kernel
     page.evaluate(
         f"""() => {{ window.__painted = []; window.__sent_at = [];
-        const image = document.querySelector('img.lecture12-image');
+        const image = document.querySelector('.lecture12-image');
         new MutationObserver(() => requestAnimationFrame(() => window.__painted.push(performance.now())))
-          .observe(image, {{attributes: true, attributeFilter: ['src']}});
+          .observe(image, {{attributes: true, attributeFilter: ['data-shown']}});
         ({_KERNEL})().anyMessage.connect((_, args) => {{
           if (args.direction === 'send' && args.msg.header.msg_type === 'comm_msg')
             window.__sent_at.push(performance.now());
@@ -264,6 +280,45 @@ def test_a_visited_value_is_painted_before_its_value_leaves_for_the_kernel(page)
     assert painted and sent[0] > painted[0], (sent, painted)
     browser.wait_idle(page)
     assert _run(page, "print(w.controls['k'].value)").strip() == "2.1"
+
+
+def test_a_visited_value_is_on_the_canvas_in_the_task_of_its_key_press(page):
+    """The frames around the one shown are kept decoded, so a key step to one of them draws its pixels while
+    the key press is handled: the next animation frame paints it, with no decode to wait for."""
+    browser.wait_idle(page)
+    _run(page, "w.controls['k'].value = 3.5")
+    _described(page, "Gain k = 3.5")
+    shown = [_shown(page)]
+    for _ in range(3):  # 3.6, 3.7, 3.8: drawn by the kernel, now on the page
+        shown.append(_press(page, "ArrowRight", shown[-1]))
+    browser.wait_idle(page)
+    decoded = int(page.locator(".lecture12-figure").get_attribute("data-decoded"))
+    assert 4 <= decoded <= 15, decoded
+    # what the canvas shows when the range input's "change" reaches a listener added after the slider's
+    page.evaluate(
+        f"""() => {{ window.__in_task = [];
+        const input = document.querySelector('.lecture12-slider input[type=range]');
+        window.__in_task_listener = () => {{
+          const canvas = document.querySelector('.lecture12-image');
+          const label = canvas.getAttribute('aria-label');
+          window.__in_task.push([canvas.dataset.shown, ({browser.DIGEST})(canvas), label]);
+        }};
+        input.addEventListener('change', window.__in_task_listener); }}"""
+    )
+    try:
+        now = shown[-1]
+        for _ in range(3):  # back to 3.7, 3.6, 3.5
+            now = _press(page, "ArrowLeft", now)
+        seen = page.evaluate("() => window.__in_task")
+    finally:
+        page.evaluate(
+            """() => document.querySelector('.lecture12-slider input[type=range]')
+                .removeEventListener('change', window.__in_task_listener)"""
+        )
+    wanted = [(then["src"], then["pixels"], then["alt"]) for then in reversed(shown[:-1])]
+    assert [tuple(s) for s in seen] == wanted, (seen, wanted)
+    browser.wait_idle(page)
+    assert _run(page, "print(w.controls['k'].value)").strip() == "3.5"
 
 
 def _comm_data(message: dict) -> dict:
@@ -294,7 +349,7 @@ def _updates_sent(messages) -> list:
 # the picture's alt text, in one log in the order they happened
 _RECORD_HAND = """() => {
   const input = document.querySelector('.lecture12-slider input[type=range]');
-  const image = document.querySelector('img.lecture12-image');
+  const image = document.querySelector('.lecture12-image');
   window.__hand = [];
   window.__seen = [];
   for (const kind of ['input', 'change'])
@@ -303,8 +358,8 @@ _RECORD_HAND = """() => {
       window.__hand.push([performance.now(), Number(input.value), kind]);
       window.__seen.push(['hand', Number(input.value)]);
     }, true);
-  new MutationObserver(() => window.__seen.push(['alt', image.alt]))
-    .observe(image, {attributes: true, attributeFilter: ['alt']});
+  new MutationObserver(() => window.__seen.push(['alt', image.getAttribute('aria-label')]))
+    .observe(image, {attributes: true, attributeFilter: ['aria-label']});
 }"""
 
 
@@ -312,7 +367,7 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     """The class benchmark's client (tests/page_model.py) sends what the page sends, for the same drag."""
     browser.wait_idle(page)
     _run(page, "w.controls['k'].value = 2.5")
-    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 2.5')")
+    _described(page, "Gain k = 2.5")
     shown = _shown(page)
     for _ in range(5):  # 2.6 .. 3.0, each a key step: the kernel draws them and renders ahead around them
         shown = _press(page, "ArrowRight", shown)
@@ -398,7 +453,7 @@ def test_the_page_keeps_its_frames_within_the_widgets_budget(page):
     page.wait_for_function("() => +document.querySelector('.lecture12-figure').dataset.frameBytes > 200000")
     budget = 100_000  # four or five frames of this figure
     _run(page, f"w.image.budget = {budget}\nw.controls['k'].value = 1.0")
-    page.wait_for_function("() => document.querySelector('img.lecture12-image').alt.includes('Gain k = 1:')")
+    _described(page, "Gain k = 1:")
     try:
         shown = _shown(page)
         for key in ["ArrowRight"] * 8 + ["ArrowLeft"] * 8:  # out to 1.8 and back: frames dropped, asked again

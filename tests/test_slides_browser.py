@@ -95,13 +95,13 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     page.wait_for_timeout(800)
     scrubber = page.locator(".lecture12-scrubber")
     image, slider, caption = (
-        scrubber.locator("img"),
+        scrubber.locator(".lecture12-image"),
         scrubber.locator("input[type=range]"),
         scrubber.locator(".lecture12-status"),
     )
     assert scrubber.is_visible()
     before = {
-        "src": image.get_attribute("src"),
+        "src": image.get_attribute("data-shown"),
         "caption": caption.inner_text(),
         "pixels": image.screenshot(),
     }
@@ -118,7 +118,11 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     assert page.get_by_role("slider", name="Gain k").count() == 1
     assert slider.get_attribute("aria-valuetext") == "1.8"
     assert page.evaluate("Reveal.getIndices()") == indices
-    after = {"src": image.get_attribute("src"), "caption": caption.inner_text(), "pixels": image.screenshot()}
+    after = {
+        "src": image.get_attribute("data-shown"),
+        "caption": caption.inner_text(),
+        "pixels": image.screenshot(),
+    }
     assert after["src"] != before["src"] and after["caption"] != before["caption"]
     assert after["pixels"] != before["pixels"]
     assert "gain k = 1.8 " in after["caption"].lower()
@@ -127,7 +131,11 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     # setting the value and dispatching input (what a drag does) jumps to any frame
     last = int(slider.get_attribute("max"))
     slider.evaluate(f"(el) => {{ el.value = {last}; el.dispatchEvent(new Event('input')); }}")
-    assert "gain k = 5 " in caption.inner_text().lower()
+    page.wait_for_function(
+        "el => el.textContent.toLowerCase().includes('gain k = 5 ')",
+        arg=caption.element_handle(),
+        timeout=5000,
+    )
     assert image.screenshot() != after["pixels"]
     browser.assert_clean()
 
@@ -155,7 +163,7 @@ def test_a_projector_sized_window_shows_the_whole_demo_slide(chromium, deck):
     page.wait_for_timeout(800)
     # the figure, the slider, the caption and the fragment after them all fit on the screen
     scrubber = ".lecture12-scrubber"
-    for selector in (f"{scrubber} img", f"{scrubber} input", f"{scrubber} .lecture12-status"):
+    for selector in (f"{scrubber} .lecture12-image", f"{scrubber} input", f"{scrubber} .lecture12-status"):
         box = page.locator(selector).bounding_box()
         assert box and box["y"] >= 0 and box["y"] + box["height"] <= 1080, selector
     fragment = page.locator("section.present .fragment").last

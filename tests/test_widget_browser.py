@@ -59,7 +59,7 @@ def page(tmp_path_factory):
 
 
 def _figure(page, cell):
-    image = cell.locator("img.lecture12-image")
+    image = cell.locator(".lecture12-image")
     status = cell.locator(".lecture12-status")
     return image, status
 
@@ -69,13 +69,14 @@ def _changed(page, image, alt, status) -> None:
     push of 0.45 settles 0.04 from the target, as 0.40 does)."""
     try:
         page.wait_for_function(
-            "([img, alt, st]) => img.alt !== alt && img.alt.endsWith(': ' + st.textContent)",
+            "([img, alt, st]) => { const now = img.getAttribute('aria-label');"
+            " return now !== alt && now.endsWith(': ' + st.textContent); }",
             arg=[image.element_handle(), alt, status.element_handle()],
             timeout=10_000,
         )
     except Exception as error:
         focused = page.evaluate("document.activeElement.outerHTML")
-        now = (image.get_attribute("alt"), status.inner_text(), focused)
+        now = (image.get_attribute("aria-label"), status.inner_text(), focused)
         raise AssertionError(f"nothing changed after the key press: {now}") from error
 
 
@@ -85,9 +86,9 @@ def test_keyboard_alt_text_and_live_status(page, index):
     cell = browser.cell_locator(page, index)
     cell.scroll_into_view_if_needed()
     image, status = _figure(page, cell)
-    assert image.count() == 1 and status.count() == 1
+    assert image.count() == 1 and status.count() == 1 and image.get_attribute("role") == "img"
     assert status.get_attribute("role") == "status" and status.get_attribute("aria-live") == "polite"
-    alt, text = image.get_attribute("alt"), status.inner_text()
+    alt, text = image.get_attribute("aria-label"), status.inner_text()
     assert alt and text and alt.endswith(text.strip()), (alt, text)
 
     # Tab walks through the widget's controls in order; each shows a focus ring
@@ -111,7 +112,7 @@ def test_keyboard_alt_text_and_live_status(page, index):
     # operate the first control from the keyboard: the picture, its alt text and the status line follow
     first = controls.first
     first.focus()
-    src = image.get_attribute("src")
+    pixels = browser.picture_digest(image)
     if first.evaluate("(e, sliders) => e.matches(sliders)", browser.SLIDER_HANDLES):
         state = browser.slider_state(first)
         page.keyboard.press("ArrowLeft" if state["now"] >= state["max"] else "ArrowRight")
@@ -120,7 +121,7 @@ def test_keyboard_alt_text_and_live_status(page, index):
             controls.nth(1).focus()
         page.keyboard.press("Space")
     _changed(page, image, alt, status)
-    assert image.get_attribute("src") != src
-    assert image.get_attribute("alt").endswith(status.inner_text().strip())
+    assert browser.picture_digest(image) != pixels
+    assert image.get_attribute("aria-label").endswith(status.inner_text().strip())
     ARTIFACTS.mkdir(exist_ok=True)
     cell.screenshot(path=str(ARTIFACTS / f"widget-keyboard-{name}.png"))

@@ -4,7 +4,10 @@
 once, as a custom message whose binary buffer is the PNG (no base64 inside JSON), under its key
 (:func:`frame_key`: each control's place on its grid). The page keeps the frames per widget, least
 recently shown first out, within ``budget`` bytes of PNG. When a control moves to a value whose frame is
-held, the page shows that frame, its ``alt`` and its status at once, without a kernel round trip.
+held, the page shows that frame, its ``alt`` and its status at once, without a kernel round trip. The
+picture is a canvas with ``role="img"`` and the alt text as its accessible name; the page keeps the 15
+frames nearest the one shown decoded as well (about 0.8 MiB each for a course figure), so a step to one of
+them is drawn while the key press is handled.
 """
 
 from __future__ import annotations
