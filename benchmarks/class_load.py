@@ -37,7 +37,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
+import math
 import os
 import pwd
 import random
@@ -55,6 +57,40 @@ import page_model  # noqa: E402
 CHAPTER = "03_pid.ipynb"
 PAGE = os.sysconf("SC_PAGE_SIZE")
 TICK = os.sysconf("SC_CLK_TCK")
+
+
+@contextlib.contextmanager
+def pages_weigh_as(students: int):
+    """Run this process (the simulated pages) in a CPU cgroup that weighs as ``students`` processes.
+
+    The hub's class group weighs as its students (``lecture12.hub.limits``: ``cpu.shares`` 1024 N,
+    ``cpu.weight`` 100 N) against one process in the root group. In the root group this process, N
+    students' pages, weighed as one: with the box busy the scheduler let it fall behind the hand it
+    simulates. In a class each page runs on a machine of its own. The group is removed on the way out.
+    """
+    from lecture12.hub.limits import CGROUP_ROOT, cgroup_version
+
+    version = cgroup_version(CGROUP_ROOT)
+    if version is None:
+        yield
+        return
+    own = Path("/proc/self/cgroup").read_text().splitlines()
+    if version == 2:
+        hierarchy, weight_file, weight = CGROUP_ROOT, "cpu.weight", min(10_000, 100 * students)
+        path = next(line.split(":", 2)[2] for line in own if line.startswith("0::"))
+    else:
+        hierarchy, weight_file, weight = CGROUP_ROOT / "cpu", "cpu.shares", min(262_144, 1024 * students)
+        path = next(line.split(":", 2)[2] for line in own if "cpu" in line.split(":", 2)[1].split(","))
+    previous = hierarchy / path.lstrip("/")
+    folder = hierarchy / "lecture12-bench-pages"
+    folder.mkdir(exist_ok=True)
+    try:
+        (folder / weight_file).write_text(f"{weight}\n")
+        (folder / "cgroup.procs").write_text(f"{os.getpid()}\n")
+        yield
+    finally:
+        (previous / "cgroup.procs").write_text(f"{os.getpid()}\n")
+        folder.rmdir()
 
 
 def percentile(values, q):
@@ -205,6 +241,11 @@ class Student:
         could not paint ends when the page next paints (the frame of the latest step, or a later held one).
         """
         loop = asyncio.get_running_loop()
+        # the steps of the pattern, on time: what a hand makes whatever the computer does
+        self.planned, start = 0, min(offset, duration)
+        while start < duration:
+            self.planned += math.ceil((min(duration, start + burst) - start) / step - 1e-9)
+            start += burst + think
         low, high, increment, value = (
             self.kernel.comms[self.slider][k] for k in ("min", "max", "step", "value")
         )
@@ -381,6 +422,8 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
         "updates_per_step": sum(s.updates for s in students) / max(1, len(latencies)),
         "page_kib_median": statistics.median(s.page_bytes for s in students) / 1024,
         "unanswered": sum(s.unanswered for s in students),
+        # the steps the simulated hands made, of the pattern's (a hand that fell behind makes fewer)
+        "pattern_share": len(latencies) / max(1, sum(s.planned for s in students)),
         # CPU per answered slider step, by kind of process (ms): where a step's work goes on this box
         "cpu_ms_per_step": {
             **{k: 1000 * (kinds_after[k] - kinds_before[k]) / max(1, len(latencies)) for k in kinds_after},
@@ -475,7 +518,8 @@ def main(argv=None) -> int:
     with hub_helpers.Hub(max(args.students), cull_idle=0, startup_timeout=300) as hub:
         for count in args.students:
             print(f"# {count} students ...", file=sys.stderr, flush=True)
-            result = asyncio.run(one_level(hub, count, cells, args))
+            with pages_weigh_as(count):
+                result = asyncio.run(one_level(hub, count, cells, args))
             results.append(result)
             print(json.dumps(result), file=sys.stderr, flush=True)
     reference = results[0]
@@ -484,9 +528,9 @@ def main(argv=None) -> int:
         "| kernel steps: p50, p95 ms | updates / step | login -> kernel s (median, max) "
         "| CPU % of a core / student "
         "| CPU ms / step: kernel, server, hub+proxy, client | box CPU % | PSS MiB / student: all, kernel "
-        "| page KiB | load avg (1 min) |"
+        "| page KiB | steps made of the pattern's | load avg (1 min) |"
     )
-    print("| --- " * 16 + "|")
+    print("| --- " * 17 + "|")
     for r in results:
         per_step = r["cpu_ms_per_step"]
         print(
@@ -499,7 +543,7 @@ def main(argv=None) -> int:
             f"| {', '.join(f'{per_step[kind]:.2f}' for kind in ('kernel', 'server', 'hub', 'client'))} "
             f"| {r['box_cpu_percent']:.0f} "
             f"| {r['pss_mib_per_student']:.0f}, {r['kernel_pss_mib_per_student']:.0f} "
-            f"| {r['page_kib_median']:.0f} | {r['load_average'][0]:.1f} |"
+            f"| {r['page_kib_median']:.0f} | {100 * r['pattern_share']:.0f}% | {r['load_average'][0]:.1f} |"
         )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))

@@ -18,6 +18,7 @@ Shared by ``tests/test_hub.py`` and ``benchmarks/class_load.py``. Nothing here i
 
 from __future__ import annotations
 
+import asyncio
 import http.cookiejar
 import json
 import os
@@ -333,8 +334,27 @@ class Kernel:
     async def start(
         cls, hub: Hub, name: str, token: str, *, cwd: str = "lecture12", protocol: str = V1
     ) -> Kernel:
-        model = hub.server_api(name, "kernels", token, method="POST", body={"name": "python3", "path": cwd})
+        # a server the hub has just called ready may not be routed by the proxy yet, and its address then
+        # answers 404 for a moment: try again, as JupyterLab's kernel manager does, for up to 30 s
+        retries, deadline = 0, time.monotonic() + 30.0
+        while True:
+            try:
+                model = await asyncio.to_thread(
+                    hub.server_api,
+                    name,
+                    "kernels",
+                    token,
+                    method="POST",
+                    body={"name": "python3", "path": cwd},
+                )
+                break
+            except urllib.error.HTTPError as error:
+                if error.code != 404 or time.monotonic() > deadline:
+                    raise
+                retries += 1
+                await asyncio.sleep(0.5)
         kernel = cls(hub, name, token, model["id"], protocol=protocol)
+        kernel.retries = retries
         await kernel.connect()
         return kernel
 
