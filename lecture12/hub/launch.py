@@ -436,6 +436,15 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
     )
     env = {**os.environ, "LECTURE12_HUB_ID": hub_secrets.hub_id}
     env.pop("JUPYTERHUB_API_TOKEN", None)
+    limits = settings.limits
+    if limits is not None:
+        limits.prepare_service()
+
+    def start_hub() -> None:
+        os.umask(0o077)
+        if limits is not None:  # JupyterHub, and the proxy and services it starts, weigh as the class
+            limits.join_service(os.getpid())
+
     log = open(settings.hub_state / "jupyterhub.log", "a")  # noqa: SIM115 - closed below
     process = subprocess.Popen(
         [sys.executable, "-m", "jupyterhub", "-f", str(config)],
@@ -444,7 +453,7 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
         stdout=log,
         stderr=subprocess.STDOUT,
         start_new_session=True,  # signals reach it only through us, so the shutdown below is the only path
-        preexec_fn=lambda: os.umask(0o077),
+        preexec_fn=start_hub,
     )
 
     def forward(signum, frame):

@@ -147,6 +147,33 @@ class Limits:
         _write(cpu / "cpu.shares", 1024)
         _write(pids / "pids.max", self.tasks)
 
+    def service_folders(self) -> list[Path]:
+        """Return the folders of the hub's own group: JupyterHub, its proxy and its services."""
+        if cgroup_version(self.root) == 2:
+            return [self.root / f"{self.group}-service"]
+        return [self.root / "cpu" / f"{self.group}-service"]
+
+    def prepare_service(self) -> None:
+        """Make the hub's own group, weighing as the class.
+
+        Every message of every student goes through the proxy, one process: at the default weight of one
+        process, against the class's group (its students' weight), it would wait its turn behind all of
+        them whenever the box is busy.
+        """
+        for folder in self.service_folders():
+            if cgroup_version(self.root) == 2:
+                (self.root / "cgroup.subtree_control").write_text("+memory +cpu +pids")
+                folder.mkdir(exist_ok=True)
+                _write(folder / "cpu.weight", min(10_000, 100 * max(1, self.class_size)))
+            else:
+                folder.mkdir(exist_ok=True)
+                _write(folder / "cpu.shares", min(262_144, 1024 * max(1, self.class_size)))
+
+    def join_service(self, pid: int) -> None:
+        """Move process ``pid`` (JupyterHub, before it starts the proxy) into the hub's own group."""
+        for folder in self.service_folders():
+            (folder / "cgroup.procs").write_text(f"{pid}\n")
+
     def join(self, name: str, pid: int) -> None:
         """Move process ``pid`` into student ``name``'s groups (its children are born there)."""
         for folder in self.folders(name):
@@ -187,6 +214,15 @@ class Limits:
                 _rmdir(folder)
         for parent in {folder.parent for folder in self.folders("x")}:
             _rmdir(parent)
+        for folder in self.service_folders():  # what outlived JupyterHub goes back; the launcher stops it
+            if not folder.is_dir():
+                continue
+            for pid in (folder / "cgroup.procs").read_text().split():
+                try:
+                    (folder.parent / "cgroup.procs").write_text(f"{pid}\n")
+                except OSError:
+                    pass  # gone meanwhile
+            _rmdir(folder)
         return len(killed)
 
 
