@@ -518,8 +518,13 @@ def main(argv=None) -> int:
     with hub_helpers.Hub(max(args.students), cull_idle=0, startup_timeout=300) as hub:
         for count in args.students:
             print(f"# {count} students ...", file=sys.stderr, flush=True)
-            with pages_weigh_as(count):
-                result = asyncio.run(one_level(hub, count, cells, args))
+            try:
+                with pages_weigh_as(count):
+                    result = asyncio.run(one_level(hub, count, cells, args))
+            except Exception:
+                print(f"# {count} students failed; the end of JupyterHub's log:", file=sys.stderr)
+                print(hub.hub_log()[-6000:], file=sys.stderr)
+                raise
             results.append(result)
             print(json.dumps(result), file=sys.stderr, flush=True)
     reference = results[0]

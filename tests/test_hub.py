@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 import urllib.error
+import urllib.parse
 import urllib.request
 from pathlib import Path
 
@@ -655,6 +656,19 @@ def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
         "ipykernel_launcher",
     ):
         assert part in commands, f"{part} should be running before the stop"
+    # the proxy sends student1 to a port below the ephemeral range, where no kernel's ZeroMQ socket can be
+    student1 = pwd.getpwnam("student1").pw_uid
+    urls = set()
+    for pid in before:
+        try:
+            if Path(f"/proc/{pid}").stat().st_uid != student1:
+                continue
+            environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        urls |= {v.split(b"=", 1)[1].decode() for v in environ if v.startswith(b"JUPYTERHUB_SERVICE_URL=")}
+    low = int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    assert urls and all(urllib.parse.urlsplit(url).port < low for url in urls), (urls, low)
     noisy = [pid for pid, command in before.items() if "lecture12-noisy" in command]  # from the test above
     groups = [
         *Path("/sys/fs/cgroup").glob(f"*/lecture12-hub-{hub.port}/student1"),  # v1: one per controller

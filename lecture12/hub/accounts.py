@@ -19,6 +19,7 @@ import os
 import pwd
 import re
 import secrets
+import socket
 import subprocess
 from pathlib import Path
 
@@ -233,8 +234,34 @@ def remove_created_users(state_dir: Path) -> list[str]:
     return removed
 
 
+def server_port() -> int:
+    """Return a free port on 127.0.0.1 below the ephemeral range for a student's server (0: JupyterHub picks).
+
+    A kernel binds its five ZeroMQ sockets to port 0, so the system gives them ports from its ephemeral range
+    (``net.ipv4.ip_local_port_range``). JupyterHub picks a server's port from the same range and the server
+    binds it only when it has started, seconds later: in a login storm another student's kernel may take it
+    first, and the hub then waits for a server that answers in ZeroMQ until it gives up. No kernel takes a
+    port below that range.
+    """
+    try:
+        low = int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 0
+    if low <= 11_000:
+        return 0
+    for _ in range(200):
+        port = 10_000 + secrets.randbelow(low - 10_000)
+        with socket.socket() as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        return port
+    return 0
+
+
 def pre_spawn_hook(home_root: str, state_dir: str, limits=None):
-    """Make a JupyterHub ``Spawner.pre_spawn_hook``: the student's Unix user, private home and cgroups.
+    """Make a JupyterHub ``Spawner.pre_spawn_hook``: the student's Unix user, private home, cgroups and port.
 
     Parameters
     ----------
@@ -248,5 +275,6 @@ def pre_spawn_hook(home_root: str, state_dir: str, limits=None):
         ensure_user(spawner.user.name, home_root=Path(home_root), state_dir=Path(state_dir))
         if limits is not None:
             limits.prepare(spawner.user.name)
+        spawner.port = server_port()
 
     return hook
