@@ -68,7 +68,7 @@ def pages_weigh_as(students: int):
     students' pages, weighed as one: with the box busy the scheduler let it fall behind the hand it
     simulates. In a class each page runs on a machine of its own. The group is removed on the way out.
     """
-    from lecture12.hub.limits import CGROUP_ROOT, cgroup_version
+    from lecture12.hub.limits import CGROUP_ROOT, cgroup_version, class_weight
 
     version = cgroup_version(CGROUP_ROOT)
     if version is None:
@@ -76,11 +76,12 @@ def pages_weigh_as(students: int):
         return
     own = Path("/proc/self/cgroup").read_text().splitlines()
     if version == 2:
-        hierarchy, weight_file, weight = CGROUP_ROOT, "cpu.weight", min(10_000, 100 * students)
+        hierarchy = CGROUP_ROOT
         path = next(line.split(":", 2)[2] for line in own if line.startswith("0::"))
     else:
-        hierarchy, weight_file, weight = CGROUP_ROOT / "cpu", "cpu.shares", min(262_144, 1024 * students)
+        hierarchy = CGROUP_ROOT / "cpu"
         path = next(line.split(":", 2)[2] for line in own if "cpu" in line.split(":", 2)[1].split(","))
+    weight_file, weight = class_weight(version, students)
     previous = hierarchy / path.lstrip("/")
     folder = hierarchy / "lecture12-bench-pages"
     folder.mkdir(exist_ok=True)

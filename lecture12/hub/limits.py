@@ -127,7 +127,8 @@ class Limits:
             parent.mkdir(exist_ok=True)
             for folder in (self.root, parent):
                 (folder / "cgroup.subtree_control").write_text("+memory +cpu +pids")
-            _write(parent / "cpu.weight", min(10_000, 100 * max(1, self.class_size)))
+            name_, weight = class_weight(2, self.class_size)
+            _write(parent / name_, weight)
             folder = parent / name
             folder.mkdir(exist_ok=True)
             _write(folder / "memory.max", self.memory)
@@ -138,7 +139,8 @@ class Limits:
         memory, cpu, pids = self.folders(name)
         for folder in (memory, cpu, pids):
             folder.mkdir(parents=True, exist_ok=True)
-        _write(cpu.parent / "cpu.shares", min(262_144, 1024 * max(1, self.class_size)))
+        name_, weight = class_weight(1, self.class_size)
+        _write(cpu.parent / name_, weight)
         _write(memory / "memory.limit_in_bytes", self.memory)
         _write(memory / "memory.memsw.limit_in_bytes", self.memory, optional=True)  # RAM + swap: no swap
         _write(memory / "memory.swappiness", 0, optional=True)
@@ -160,14 +162,13 @@ class Limits:
         process, against the class's group (its students' weight), it would wait its turn behind all of
         them whenever the box is busy.
         """
+        version = cgroup_version(self.root)
+        if version == 2:
+            (self.root / "cgroup.subtree_control").write_text("+memory +cpu +pids")
+        name, weight = class_weight(version, self.class_size)
         for folder in self.service_folders():
-            if cgroup_version(self.root) == 2:
-                (self.root / "cgroup.subtree_control").write_text("+memory +cpu +pids")
-                folder.mkdir(exist_ok=True)
-                _write(folder / "cpu.weight", min(10_000, 100 * max(1, self.class_size)))
-            else:
-                folder.mkdir(exist_ok=True)
-                _write(folder / "cpu.shares", min(262_144, 1024 * max(1, self.class_size)))
+            folder.mkdir(exist_ok=True)
+            _write(folder / name, weight)
 
     def join_service(self, pid: int) -> None:
         """Move process ``pid`` (JupyterHub, before it starts the proxy) into the hub's own group."""
@@ -224,6 +225,13 @@ class Limits:
                     pass  # gone meanwhile
             _rmdir(folder)
         return len(killed)
+
+
+def class_weight(version: int, processes: int) -> tuple[str, int]:
+    """Return the CPU weight file and value of a group that weighs as ``processes`` processes (v2 or v1)."""
+    if version == 2:
+        return "cpu.weight", min(10_000, 100 * max(1, processes))
+    return "cpu.shares", min(262_144, 1024 * max(1, processes))
 
 
 def _write(path: Path, value, *, optional: bool = False) -> None:

@@ -117,8 +117,9 @@ function initialize({ model }) {
   const settle = () => {
     settling = false;
     const center = figure.center === null ? null : partsOf(figure.center);
-    const ranked = [...figure.frames.values()].sort((a, b) => distance(a.parts, center) - distance(b.parts, center));
-    ranked.forEach((frame, i) => {
+    const ranked = [...figure.frames.values()].map((frame) => [distance(frame.parts, center), frame]);
+    ranked.sort((a, b) => a[0] - b[0]);
+    ranked.forEach(([, frame], i) => {
       if (i < DECODED) figure.decode(frame);
       else if (!figure.showing.has(frame)) release(frame);
     });
