@@ -278,7 +278,8 @@ class Kernel:
 
     ``latency`` one way between page and kernel; ``handle`` per slider update (to its idle); ``render``
     to draw a frame it has not drawn; ``precompute`` steps rendered ahead on each side of the dragged
-    value (``Interactive.precompute``; 0: none), after the kernel has been idle ``delay`` seconds.
+    value (``Interactive.precompute``; 0: none), after the kernel has been idle ``delay`` seconds, then the
+    rest of the slider's range while the page has room for a frame of ``frame_bytes``.
     """
 
     latency: float = 0.002
@@ -310,13 +311,13 @@ def _grid(control: dict) -> list:
     return parts
 
 
-def _ahead(parts: list, grids: list, moved: int, count: int) -> list[str]:
-    """``widgets.ahead.plan`` over keys: ``count`` neighbours along ``moved``, nearest first."""
+def _ahead(parts: list, grids: list, moved: int, count: int | None) -> list[str]:
+    """``widgets.ahead.plan`` over keys: ``count`` neighbours along ``moved`` (None: all), nearest first."""
     grid = grids[moved]
     if grid is None or parts[moved] not in grid:
         return []
     where, keys = grid.index(parts[moved]), []
-    for distance in range(1, count + 1):
+    for distance in range(1, (len(grid) if count is None else count) + 1):
         for j in (where + distance, where - distance):
             if 0 <= j < len(grid):
                 keys.append(json.dumps([*parts[:moved], grid[j], *parts[moved + 1 :]], separators=(",", ":")))
@@ -339,7 +340,8 @@ def predict(
     The kernel has drawn what the page holds. Each update it handles (``kernel.handle``) refreshes the
     figure: a frame it has not drawn costs ``kernel.render`` and goes to the page unless the page holds
     it; then, idle for ``kernel.delay``, it renders ahead the dragged value's neighbours the page lacks,
-    one at a time, an update that arrives meanwhile coming first (``widgets/ahead.py``). Time runs to
+    then the rest of the range while the page has room, one at a time, an update that arrives meanwhile
+    coming first (``widgets/ahead.py``). Time runs to
     ``until`` (default: 2 s after the last step), so the last frames rendered ahead arrive.
     """
     if not script:
@@ -371,6 +373,7 @@ def predict(
     busy_until = 0.0
     inbox: list = []  # updates arrived, not handled yet
     ahead: list[str] = []
+    near = 0  # how many of ahead's first keys are drawn whether or not the page has room
     ahead_at: float | None = None
     kernel_state = [dict(c) for c in controls]
 
@@ -380,7 +383,7 @@ def predict(
 
     def work(t: float) -> float:
         """The kernel's event loop from ``t``: handle what arrived, else render ahead; return when free."""
-        nonlocal ahead, ahead_at
+        nonlocal ahead, ahead_at, near
         if inbox:
             msg_id, value = inbox.pop(0)
             t += kernel.handle
@@ -396,12 +399,17 @@ def predict(
                 mirror.show(key)
             at(t + kernel.latency, "shows", key)
             if kernel.precompute and key is not None:
-                ahead = _ahead(json.loads(key), grids, dragged, kernel.precompute)
+                ahead = _ahead(json.loads(key), grids, dragged, None)
+                near = len(_ahead(json.loads(key), grids, dragged, kernel.precompute))
                 ahead_at = t + kernel.delay
             return t
         if ahead and ahead_at is not None and t >= ahead_at - 1e-12:
             while ahead:
+                if near <= 0 and mirror.bytes + kernel.frame_bytes > mirror.budget:  # no room: the rest go
+                    ahead = []
+                    break
                 key = ahead.pop(0)
+                near -= 1
                 if key in mirror:  # the page paints it by itself
                     continue
                 if key not in drawn:

@@ -12,6 +12,7 @@ kernel after the frame that paints it, not before. Skipped when /usr/bin/chromiu
 
 from __future__ import annotations
 
+import json
 import re
 import statistics
 import time
@@ -24,6 +25,9 @@ import pytest
 pytestmark = pytest.mark.browser
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+
+#: the widget's page budget in these tests: some 20 of its frames, not the whole range of its slider
+BUDGET = 450_000
 
 _KERNEL = "() => window.jupyterapp.shell.currentWidget.sessionContext.session.kernel"
 
@@ -54,7 +58,12 @@ _COUNT = f"""() => {{
 def _notebook(folder: Path) -> None:
     import nbformat
 
-    cells = [nbformat.v4.new_code_cell("from lecture12 import widgets\nw = widgets.p_gain()\nw")]
+    # a budget of some 20 of its frames (22 kB each), so the page cannot hold the slider's whole range (50)
+    cells = [
+        nbformat.v4.new_code_cell(
+            f"from lecture12 import widgets\nw = widgets.p_gain()\nw.image.budget = {BUDGET}\nw"
+        )
+    ]
     notebook = nbformat.v4.new_notebook(cells=cells)
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nbformat.write(notebook, folder / "frames.ipynb")
@@ -372,8 +381,9 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     for _ in range(5):  # 2.6 .. 3.0, each a key step: the kernel draws them and renders ahead around them
         shown = _press(page, "ArrowRight", shown)
     browser.wait_idle(page, settle=1.5)
-    # what the page holds: every frame the kernel sent (the budget, 8 MiB, is far from full)
-    held = _frames_received(list(wire))
+    # what the page holds, as the kernel knows it (the page asks again for any it dropped)
+    held = json.loads(_run(page, "import json\nprint(json.dumps(w.page_frames))"))
+    assert sum(held.values()) <= BUDGET and set(held) <= set(_frames_received(list(wire)))
     opened = [
         m["content"]["data"]["state"]
         for d, m in list(wire)
@@ -417,7 +427,7 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     hand = page.evaluate("() => window.__hand")
     t0 = hand[0][0]
     script = [page_model.Step((t - t0) / 1000, value, kind == "change") for t, value, kind in hand]
-    predicted = page_model.predict(script, [control], ["range"], 0, held=held, kernel=kernel)
+    predicted = page_model.predict(script, [control], ["range"], 0, held=held, budget=BUDGET, kernel=kernel)
     report = {
         "steps": len(script),
         "updates sent": len(sent),

@@ -79,3 +79,16 @@ def test_predict_counts_a_drag_past_the_held_frames():
     assert predicted.frames == 3 and predicted.painted == 2
     with pytest.raises(ValueError, match="script"):
         page_model.predict([], [CONTROL], ["range"], 0)
+
+
+def test_predict_renders_the_rest_of_the_range_ahead_while_the_page_has_room():
+    script = [page_model.Step(0.0, 0.6, final=True)]  # one key step from 0.5, the page holding 0.5 only
+    # the nearest 2 on each side of 0.6 in any case (0.7, 0.5 held, 0.8, 0.4), then the rest while room
+    kernel = page_model.Kernel(render=0.01, precompute=2, frame_bytes=30_000)
+    roomy = page_model.predict(script, [CONTROL], ["range"], 0, held=_held(0.5), kernel=kernel)
+    assert sorted(key for _, key in roomy.received) == sorted(_key(v / 10) for v in range(11) if v != 5)
+    # room for 5 frames: 0.6 (live), 0.7, 0.8, 0.4 (the nearest, drawn anyway), then none: the page is full
+    tight = page_model.predict(
+        script, [CONTROL], ["range"], 0, held=_held(0.5), budget=150_000, kernel=kernel
+    )
+    assert [key for _, key in tight.received] == [_key(0.6), _key(0.7), _key(0.8), _key(0.4)]

@@ -15,7 +15,15 @@ from lecture12.widgets import FACTORIES, controls
 from lecture12.widgets.ahead import plan
 from lecture12.widgets.binding import control_for
 from lecture12.widgets.frames import FrameCache, PageFrames, Rendered
-from lecture12.widgets.params import checkbox, choice, int_slider, log_slider, neighbours, slider
+from lecture12.widgets.params import (
+    checkbox,
+    choice,
+    int_slider,
+    log_slider,
+    neighbours,
+    slider,
+    value_grid,
+)
 
 
 def test_a_python_change_refreshes_synchronously():
@@ -47,8 +55,8 @@ def test_a_browser_burst_renders_once_with_the_final_value():
     reference = widgets.p_gain()
     reference.controls["k"].value = 2.0
     np.testing.assert_array_equal(pixels(widget.png), pixels(reference.png))
-    # the rendering ahead is bounded: one live frame, the neighbours, one resync of the artists
-    assert count.updates <= 2 + 2 * widget.precompute
+    # the rendering ahead is bounded: one live frame, each other step of the slider once, one resync
+    assert count.updates <= 2 + len(value_grid(widget.scene.params["k"])) - 1
 
 
 def test_a_drag_spread_over_loop_turns_never_falls_behind():
@@ -127,6 +135,30 @@ def test_a_warm_drag_runs_no_update_until_the_hand_rests():
     assert count.updates == 1
 
 
+def test_rendering_ahead_draws_the_whole_range_while_the_page_has_room():
+    """The nearest steps always; the rest of the slider's range only while the page's budget has room."""
+    grid = value_grid(widgets.p_gain().scene.params["k"])
+
+    def drawn_ahead(budget: int) -> set:
+        widget = widgets.p_gain()
+        widget.image.budget = budget
+
+        async def step():
+            from_browser(widget.controls["k"], 2.0)
+            await settle(widget)
+
+        asyncio.run(step())
+        return {values["k"] for values, _png in widget.held_frames()} - {0.8, 2.0}
+
+    everything = drawn_ahead(8 * 2**20)
+    assert everything == set(grid) - {0.8, 2.0}  # 50 frames of about 23 kB: all fit 8 MiB
+    nearest = set(neighbours(slider("k", 2.0, 0.1, 5.0, 0.1), 2.0, widgets.p_gain().precompute))
+    some = drawn_ahead(400_000)  # room for about 17 frames
+    assert nearest - {0.8} <= some < everything
+    assert len(some) < 20
+    assert drawn_ahead(1) >= nearest - {0.8}  # no room at all: still the nearest
+
+
 def test_rendering_ahead_can_be_turned_off():
     widget = widgets.p_gain()
     widget.precompute = 0
@@ -161,7 +193,8 @@ def test_a_frame_rendered_ahead_equals_the_frame_rendered_live(name):
     asyncio.run(move())
     held = widget.held_frames()
     assert len(held) > 2, "nothing was rendered ahead"
-    for values, png in held:
+    # the nearest steps and the far ends of the range (held oldest first), not every one: a fresh view each
+    for values, png in held[:4] + held[-3:]:
         fresh = getattr(widgets, name)()
         for param, value in values.items():
             fresh.controls[param].value = value  # each refreshes synchronously; the last one counts
@@ -338,3 +371,26 @@ def test_render_ahead_plans_the_control_that_moved_only():
     ]
     with pytest.raises(ValueError, match="moved: expected one of"):
         plan(params, {"a": 1.0, "b": 1.0}, 3, moved="c")
+    with pytest.raises(ValueError, match="count: expected a number of steps"):
+        plan(params, {"a": 1.0, "b": 1.0}, -1)
+
+
+def test_render_ahead_plans_whole_ranges_nearest_first():
+    params = {"a": slider("a", 0.5, 0.0, 2.0, 0.5), "b": int_slider("b", 3, 0, 3), "on": checkbox("on", True)}
+    whole = plan(params, {"a": 0.5, "b": 3, "on": True}, None)
+    # every other step of each slider once, each control's step at distance d before any at d + 1
+    assert whole == [
+        {"a": 1.0, "b": 3, "on": True},
+        {"a": 0.0, "b": 3, "on": True},
+        {"a": 0.5, "b": 2, "on": True},
+        {"a": 1.5, "b": 3, "on": True},
+        {"a": 0.5, "b": 1, "on": True},
+        {"a": 2.0, "b": 3, "on": True},
+        {"a": 0.5, "b": 0, "on": True},
+    ]
+    for count in range(4):
+        shorter = plan(params, {"a": 0.5, "b": 3, "on": True}, count)
+        assert whole[: len(shorter)] == shorter
+    assert plan(params, {"a": 0.5, "b": 3, "on": True}, None, moved="a") == [
+        {"a": a, "b": 3, "on": True} for a in (1.0, 0.0, 1.5, 2.0)
+    ]

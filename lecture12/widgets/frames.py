@@ -84,6 +84,15 @@ class PageFrames:
 
     def __init__(self):
         self._bytes: OrderedDict[str, int] = OrderedDict()
+        self._largest = 0  # the largest frame sent so far: what one more is expected to cost
+
+    def held(self) -> dict[str, int]:
+        """List the frames held, as far as the kernel knows: key -> PNG bytes, shown longest ago first."""
+        return dict(self._bytes)
+
+    def room(self, budget: int) -> bool:
+        """Whether one more frame, as large as the largest sent so far, fits ``budget`` beside those held."""
+        return self.bytes + self._largest <= budget
 
     def __contains__(self, key) -> bool:
         """Whether the page holds ``key``, as far as the kernel knows."""
@@ -105,6 +114,7 @@ class PageFrames:
         """Record a frame of ``size`` bytes sent under ``key``, then drop what the page drops."""
         self._bytes[key] = size
         self._bytes.move_to_end(key)
+        self._largest = max(self._largest, size)
         self.trim(budget)
 
     def forget(self, key: str) -> None:

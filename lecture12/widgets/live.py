@@ -10,9 +10,10 @@ parameter declarations (``widgets.binding``), its picture is a :class:`~lecture1
   queued changes renders once, with the latest values (latest value wins).
 - A change made in Python (``controls["k"].value = 2`` in a cell or a test) refreshes synchronously;
   :meth:`Interactive.flush` runs a scheduled refresh now.
-- After a slider moved in the browser, its neighbouring steps are rendered ahead in idle time
-  (``widgets.ahead``) and sent to the page, which then paints the next step of the hand by itself.
-  Nothing is rendered ahead without a browser (headless runs).
+- When the page opens, the steps along every control are rendered ahead in idle time (``widgets.ahead``)
+  and sent to the page, nearest first; after a slider moved in the browser, those along that slider. The
+  page then paints the hand's next steps by itself. The nearest steps are always drawn, the rest of a range
+  while the page's budget has room. Nothing is rendered ahead without a browser (headless runs).
 - A frame served from the cache moves the picture, not the scene's artists. When the hand rests, the
   artists are brought back to the controls' values, once (and by :meth:`Interactive.render`).
 - An error in the scene is shown under the figure, in words and with its traceback, and said in the
@@ -42,7 +43,8 @@ __all__ = ["Interactive"]
 class Interactive:
     """A scene with live controls; display it by leaving it last in a cell. See the module docstring."""
 
-    #: slider steps on each side of a value the browser moved to that are rendered ahead (0: none)
+    #: slider steps on each side of a value the browser moved to that are rendered ahead in any case; the
+    #: rest of the slider's range follows while the page has room (0: nothing is rendered ahead)
     precompute: ClassVar[int] = 6
     #: seconds the hand must rest before frames are rendered ahead (during a drag, live frames come first)
     precompute_delay: ClassVar[float] = 0.03
@@ -61,7 +63,11 @@ class Interactive:
         self._rendered = FrameCache(self.cache_size)  # by frame_key: an impure scene has none, keeps none
         self._page = PageFrames()
         self._ahead = ahead.RenderAhead(
-            self._render_ahead, on_error=self._ahead_failed, busy=lambda: self._scheduled, on_done=self._rest
+            self._render_ahead,
+            on_error=self._ahead_failed,
+            busy=lambda: self._scheduled,
+            on_done=self._rest,
+            room=lambda: self._page.room(self.image.budget),
         )
         self._scheduled = False  # a browser change is not shown yet
         self._wakeup = None  # the event-loop callback that will show it
@@ -141,6 +147,14 @@ class Interactive:
     def held_frames(self) -> list[tuple[dict, bytes]]:
         """List the frames the kernel holds (rendered live or ahead) as ``(values, png)``, oldest first."""
         return [(frame.values, frame.png) for frame in self._rendered.frames()]
+
+    @property
+    def page_frames(self) -> dict[str, int]:
+        """The frames the page holds, as far as the kernel knows: key -> PNG bytes, shown longest ago first.
+
+        If the page dropped one the kernel thinks it holds, the page asks for it again when it needs it.
+        """
+        return self._page.held()
 
     def invalidate(self) -> None:
         """Redraw the scene's background on the next render."""
@@ -261,11 +275,17 @@ class Interactive:
             self._rest()
 
     def _queue_ahead(self, control) -> None:
-        """Queue the neighbours of the controls' values, along the control that moved (all: none moved)."""
+        """Queue the steps around the controls' values along the control that moved (each: none moved).
+
+        The ``precompute`` nearest on each side are drawn in any case, the rest of the range while the page
+        has room.
+        """
         if not self.precompute:
             return
         moved = next((name for name, c in self.controls.items() if c is control), None)
-        self._ahead.queue(ahead.plan(self._scene.params, self.values, self.precompute, moved))
+        params, values = self._scene.params, self.values
+        near = len(ahead.plan(params, values, self.precompute, moved))
+        self._ahead.queue(ahead.plan(params, values, None, moved), near=near)
 
     def _render_ahead(self, values: dict) -> bool:
         key = frame_key(self.controls, values)

@@ -21,6 +21,7 @@ __all__ = [
     "Param",
     "checkbox",
     "choice",
+    "grid_index",
     "int_slider",
     "log_slider",
     "neighbours",
@@ -174,13 +175,19 @@ def value_grid(param: Param, count: int | None = None) -> list:
     return [_value_at(param, position) for position in positions]
 
 
+def grid_index(param: Param, value) -> int:
+    """Find the index of the grid value nearest ``value`` on a slider's grid (:func:`value_grid`)."""
+    grid = value_grid(param)
+    where = param.position(value)
+    return min(range(len(grid)), key=lambda i: abs(param.position(grid[i]) - where))
+
+
 def neighbours(param: Param, value, count: int) -> list:
     """List up to ``count`` grid values on each side of ``value``, nearest first (for rendering ahead)."""
     if count <= 0 or param.kind not in ("float", "int", "log"):
         return []
     grid = value_grid(param)
-    where = param.position(value)
-    index = min(range(len(grid)), key=lambda i: abs(param.position(grid[i]) - where))
+    index = grid_index(param, value)
     out = []
     for distance in range(1, count + 1):
         for i in (index + distance, index - distance):
