@@ -68,21 +68,15 @@ def pages_weigh_as(students: int):
     students' pages, weighed as one: with the box busy the scheduler let it fall behind the hand it
     simulates. In a class each page runs on a machine of its own. The group is removed on the way out.
     """
-    from lecture12.hub.limits import CGROUP_ROOT, cgroup_version, class_weight
+    from lecture12.hub.limits import class_weight
 
-    version = cgroup_version(CGROUP_ROOT)
-    if version is None:
+    found = hub_helpers.cpu_cgroup()
+    if found is None:
         yield
         return
-    own = Path("/proc/self/cgroup").read_text().splitlines()
-    if version == 2:
-        hierarchy = CGROUP_ROOT
-        path = next(line.split(":", 2)[2] for line in own if line.startswith("0::"))
-    else:
-        hierarchy = CGROUP_ROOT / "cpu"
-        path = next(line.split(":", 2)[2] for line in own if "cpu" in line.split(":", 2)[1].split(","))
+    version, previous = found
     weight_file, weight = class_weight(version, students)
-    previous = hierarchy / path.lstrip("/")
+    hierarchy = Path("/sys/fs/cgroup/cpu") if version == 1 else Path("/sys/fs/cgroup")
     folder = hierarchy / "lecture12-bench-pages"
     folder.mkdir(exist_ok=True)
     try:
@@ -170,7 +164,17 @@ class Student:
         await asyncio.to_thread(self.hub.start_server, self.name)
         self.token = await asyncio.to_thread(self.hub.user_token, self.name)
         self.kernel = await hub_helpers.Kernel.start(self.hub, self.name, self.token)
-        reply = await self.kernel.execute("1")
+        # in a login storm the server may close a new kernel websocket (no kernel_info reply within its
+        # timeout) and a request sent on it is lost: the student runs the cell again, as here
+        self.login_retries = 0
+        while True:
+            try:
+                reply = await self.kernel.execute("1", timeout=90.0)
+                break
+            except TimeoutError:
+                self.login_retries += 1
+                if self.login_retries == 3:
+                    raise
         assert reply["status"] == "ok", reply
         self.login_seconds = time.monotonic() - started
         self.cells = cells
@@ -410,6 +414,7 @@ async def one_level(hub, count: int, cells: list[str], args) -> dict:
         "p95_ms": percentile(latencies, 95),
         "login_to_kernel_s_median": statistics.median(logins),
         "login_to_kernel_s_max": max(logins),
+        "login_retries": sum(s.login_retries for s in students),
         "chapter_s_median": statistics.median(s.chapter_seconds for s in students),
         "cpu_percent_per_student": statistics.median(cpu),
         "rss_mib_per_student": statistics.median(m[0] for m in memory),

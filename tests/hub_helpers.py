@@ -270,6 +270,23 @@ class Hub:
             return opener, error.geturl(), error.read().decode(errors="replace"), error.code
 
 
+def cpu_cgroup(pid: int | str = "self") -> tuple[int, Path] | None:
+    """The cgroup version and the folder of process ``pid``'s CPU group (``cpu.shares`` or ``cpu.weight``).
+
+    Read off ``/proc/<pid>/cgroup``: v2's one line ``0::/path``, or v1's line whose controllers name
+    ``cpu``. None when the machine has no cgroups to read.
+    """
+    root = Path("/sys/fs/cgroup")
+    entries = [line.split(":", 2) for line in Path(f"/proc/{pid}/cgroup").read_text().splitlines()]
+    v1 = [path for _, controllers, path in entries if "cpu" in controllers.split(",")]
+    if v1 and (root / "cpu").is_dir():
+        return 1, root / "cpu" / v1[0].lstrip("/")
+    v2 = [path for number, _, path in entries if number == "0"]
+    if v2 and (root / "cgroup.controllers").exists():
+        return 2, root / v2[0].lstrip("/")
+    return None
+
+
 def _processes() -> dict[int, tuple[int, int, str]]:
     """Every live process: pid -> (parent pid, uid, command line).
 

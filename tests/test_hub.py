@@ -683,15 +683,10 @@ def test_ctrl_c_stops_hub_proxy_and_every_server_leaving_nothing(hub):
     assert found and all(found[path] == weights[path] for path in found), found
     # ... and the proxy, through which every message of the class goes, weighs as the class too
     proxy = next(pid for pid, command in before.items() if "configurable-http-proxy" in command)
-    entries = [line.split(":", 2) for line in Path(f"/proc/{proxy}/cgroup").read_text().splitlines()]
-    v1 = [path for _, controllers, path in entries if "cpu" in controllers.split(",")]
-    v2 = [path for number, _, path in entries if number == "0"]
-    service = (
-        Path("/sys/fs/cgroup/cpu") / v1[0].lstrip("/") if v1 else Path("/sys/fs/cgroup") / v2[0].lstrip("/")
-    )
-    assert service.name == f"lecture12-hub-{hub.port}-service", entries
-    weight = service / "cpu.shares" if v1 else service / "cpu.weight"
-    assert int(weight.read_text()) == (2 * 1024 if v1 else 2 * 100), weight
+    version, service = hub_helpers.cpu_cgroup(proxy)
+    assert service.name == f"lecture12-hub-{hub.port}-service", service
+    weight = service / "cpu.shares" if version == 1 else service / "cpu.weight"
+    assert int(weight.read_text()) == (2 * 1024 if version == 1 else 2 * 100), weight
     status = hub.stop()
     assert status == 0, hub.stderr_path.read_text()
     if noisy:  # no marker in their environment, not in the server's session: only their cgroups hold them

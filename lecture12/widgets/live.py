@@ -51,8 +51,10 @@ class Interactive:
     #: seconds the hand must rest before the artists are brought back to the controls: longer than the
     #: page's hold of a drag's messages (``web/slider.js``, 0.25 s), so a drag does not simulate at each one
     rest_delay: ClassVar[float] = 0.4
-    #: how many rendered frames (PNG, status, text alternative) the kernel keeps per view
-    cache_size: ClassVar[int] = 128
+    #: how many rendered frames (PNG, status, text alternative) the kernel keeps per view: as many as the
+    #: page can hold (8 MiB of 22-46 kB frames), so a value the page paints by itself and then sends here
+    #: finds its frame, not a second drawing of it
+    cache_size: ClassVar[int] = 256
 
     def __init__(self, scene: Scene):
         if not isinstance(scene, Scene):
