@@ -43,6 +43,7 @@ import math
 import os
 import pwd
 import random
+import signal
 import statistics
 import sys
 import time
@@ -514,6 +515,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if os.geteuid() != 0 or not hub_helpers.hub_env_ready():
         raise SystemExit("class_load: needs root and `make hub-env` (students are Unix users of their own)")
+    # stopped from outside (kill, timeout: SIGTERM), the run still stops its hub and removes its students
+    # and cgroups on the way out, as it does on Ctrl-C
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     if args.storm:
         return main_storm(args)
     edition = Path(hub_helpers.ROOT / "notebooks" / CHAPTER)

@@ -279,7 +279,8 @@ class Kernel:
     ``latency`` one way between page and kernel; ``handle`` per slider update (to its idle); ``render``
     to draw a frame it has not drawn; ``precompute`` steps rendered ahead on each side of the dragged
     value (``Interactive.precompute``; 0: none), after the kernel has been idle ``delay`` seconds, then the
-    rest of the slider's range while the page has room for a frame of ``frame_bytes``.
+    rest of the slider's range while the page has room for a frame of ``frame_bytes`` (``sweep``,
+    ``Interactive.sweep``; False: the nearest steps only).
     """
 
     latency: float = 0.002
@@ -288,6 +289,7 @@ class Kernel:
     precompute: int = 6
     delay: float = 0.03
     frame_bytes: int = 30_000
+    sweep: bool = True
 
 
 @dataclass
@@ -399,7 +401,7 @@ def predict(
                 mirror.show(key)
             at(t + kernel.latency, "shows", key)
             if kernel.precompute and key is not None:
-                ahead = _ahead(json.loads(key), grids, dragged, None)
+                ahead = _ahead(json.loads(key), grids, dragged, None if kernel.sweep else kernel.precompute)
                 near = len(_ahead(json.loads(key), grids, dragged, kernel.precompute))
                 ahead_at = t + kernel.delay
             return t

@@ -373,8 +373,21 @@ _RECORD_HAND = """() => {
 
 
 def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
-    """The class benchmark's client (tests/page_model.py) sends what the page sends, for the same drag."""
+    """The class benchmark's client (tests/page_model.py) sends what the page sends, for the same drag.
+
+    The kernel renders the nearest steps ahead only (``sweep`` off) and the page has room for all, so the
+    drag goes past what the page holds without frames dropped at the edge of a budget (where a few bytes
+    decide which frame goes first); ``test_page_model.py`` and ``test_widget_live.py`` check the sweep.
+    """
     browser.wait_idle(page)
+    _run(page, "w.sweep = False\nw.image.budget = 8 * 2**20")
+    try:
+        _model_predicts_a_drag(page, wire)
+    finally:
+        _run(page, f"w.sweep = True\nw.image.budget = {BUDGET}")
+
+
+def _model_predicts_a_drag(page, wire) -> None:
     _run(page, "w.controls['k'].value = 2.5")
     _described(page, "Gain k = 2.5")
     shown = _shown(page)
@@ -383,7 +396,7 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     browser.wait_idle(page, settle=1.5)
     # what the page holds, as the kernel knows it (the page asks again for any it dropped)
     held = json.loads(_run(page, "import json\nprint(json.dumps(w.page_frames))"))
-    assert sum(held.values()) <= BUDGET and set(held) <= set(_frames_received(list(wire)))
+    assert set(held) <= set(_frames_received(list(wire)))
     opened = [
         m["content"]["data"]["state"]
         for d, m in list(wire)
@@ -396,7 +409,9 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
         "import time\nstarted = time.perf_counter()\nw.frames(values=[0.15, 0.25, 0.35, 0.45])\n"
         "print((time.perf_counter() - started) / 4)",
     )
-    kernel = page_model.Kernel(render=float(seconds), frame_bytes=round(statistics.median(held.values())))
+    kernel = page_model.Kernel(
+        render=float(seconds), frame_bytes=round(statistics.median(held.values())), sweep=False
+    )
     browser.wait_idle(page, settle=1.0)
 
     slider = page.locator(".lecture12-slider input[type=range]")
@@ -408,8 +423,8 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     page.mouse.move(x_of(3.0), y)
     page.mouse.down()
     path = [2.5 + 0.5 * abs(((i * 0.125) % 2) - 1) for i in range(96)]  # over visited values
-    path += [3.0 + 0.05 * i for i in range(1, 25)]  # out to 4.2, past what the page holds
-    path += [4.2 - 0.05 * i for i in range(1, 13)]  # and back to 3.6
+    path += [3.0 + 0.075 * i for i in range(1, 25)]  # out to 4.8, past what the page holds
+    path += [4.8 - 0.05 * i for i in range(1, 13)]  # and back to 4.2
     for k in path:  # a hand's pace, some 20 moves a second, so the drag lasts seconds, not one hold
         page.mouse.move(x_of(k), y)
         page.wait_for_timeout(30)
@@ -427,7 +442,7 @@ def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
     hand = page.evaluate("() => window.__hand")
     t0 = hand[0][0]
     script = [page_model.Step((t - t0) / 1000, value, kind == "change") for t, value, kind in hand]
-    predicted = page_model.predict(script, [control], ["range"], 0, held=held, budget=BUDGET, kernel=kernel)
+    predicted = page_model.predict(script, [control], ["range"], 0, held=held, kernel=kernel)
     report = {
         "steps": len(script),
         "updates sent": len(sent),

@@ -46,6 +46,9 @@ class Interactive:
     #: slider steps on each side of a value the browser moved to that are rendered ahead in any case; the
     #: rest of the slider's range follows while the page has room (0: nothing is rendered ahead)
     precompute: ClassVar[int] = 6
+    #: whether the rest of a slider's range is rendered ahead too, past its ``precompute`` nearest steps,
+    #: while the page has room (False: the nearest steps only)
+    sweep: ClassVar[bool] = True
     #: seconds the hand must rest before frames are rendered ahead (during a drag, live frames come first)
     precompute_delay: ClassVar[float] = 0.03
     #: seconds the hand must rest before the artists are brought back to the controls: longer than the
@@ -287,7 +290,9 @@ class Interactive:
         moved = next((name for name, c in self.controls.items() if c is control), None)
         params, values = self._scene.params, self.values
         near = len(ahead.plan(params, values, self.precompute, moved))
-        self._ahead.queue(ahead.plan(params, values, None, moved), near=near)
+        self._ahead.queue(
+            ahead.plan(params, values, None if self.sweep else self.precompute, moved), near=near
+        )
 
     def _render_ahead(self, values: dict) -> bool:
         key = frame_key(self.controls, values)
