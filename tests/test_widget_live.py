@@ -12,7 +12,7 @@ from widget_helpers import Counter, from_browser, make, pixels, settle, sliders
 
 from lecture12 import plots, widgets
 from lecture12.widgets import FACTORIES, controls
-from lecture12.widgets.ahead import plan
+from lecture12.widgets.ahead import plan, plan_near
 from lecture12.widgets.binding import control_for
 from lecture12.widgets.frames import FrameCache, PageFrames, Rendered
 from lecture12.widgets.params import (
@@ -394,3 +394,10 @@ def test_render_ahead_plans_whole_ranges_nearest_first():
     assert plan(params, {"a": 0.5, "b": 3, "on": True}, None, moved="a") == [
         {"a": a, "b": 3, "on": True} for a in (1.0, 0.0, 1.5, 2.0)
     ]
+    # what the live view queues: the whole plan, and how many of its first values are the nearest steps
+    for near in range(5):
+        for moved in (None, "a", "b"):
+            values = {"a": 0.5, "b": 3, "on": True}
+            nearest = plan(params, values, near, moved)
+            assert plan_near(params, values, near, moved) == (plan(params, values, None, moved), len(nearest))
+            assert plan_near(params, values, near, moved, whole=False) == (nearest, len(nearest))

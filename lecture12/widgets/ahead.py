@@ -16,7 +16,7 @@ from typing import Any
 
 from lecture12.widgets.params import Param, grid_index, value_grid
 
-__all__ = ["RenderAhead", "plan"]
+__all__ = ["RenderAhead", "plan", "plan_near"]
 
 
 def plan(
@@ -34,15 +34,46 @@ def plan(
     >>> [v["k"] for v in plan({"k": slider("k", 1.0, 0.0, 2.0, 0.5)}, {"k": 1.0}, 2)]
     [1.5, 0.5, 2.0, 0.0]
     """
+    along = _along(params, values, count, moved)
+    reach = max((len(grid) for grid, _ in along.values()), default=0) if count is None else count
+    return _ordered(along, values, reach)
+
+
+def plan_near(
+    params: dict[str, Param],
+    values: dict[str, Any],
+    near: int,
+    moved: str | None = None,
+    *,
+    whole: bool = True,
+) -> tuple[list[dict], int]:
+    """Plan what to queue, and count how many of its first values lie within ``near`` steps (grids read once).
+
+    That is ``plan(params, values, None if whole else near, moved)`` and the length of ``plan(params,
+    values, near, moved)``, its start: what :class:`RenderAhead` draws whether or not the page has room.
+    """
+    along = _along(params, values, near, moved)
+    reach = max((len(grid) for grid, _ in along.values()), default=0) if whole else near
+    within = sum(min(near, index) + min(near, len(grid) - 1 - index) for grid, index in along.values())
+    return _ordered(along, values, reach), within
+
+
+def _along(params: dict[str, Param], values: dict[str, Any], count, moved: str | None) -> dict:
+    """Check the arguments; map each control with steps (``moved`` only, if given) to (grid, index)."""
     if moved is not None and moved not in params:
         raise ValueError(f"moved: expected one of {sorted(params)}, got {moved!r}")
     if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
         raise ValueError(f"count: expected a number of steps, 0 or more, or None, got {count!r}")
-    along = {}  # name -> (its grid, where the value is on it), for the controls with steps
+    along = {}
     for name in params if moved is None else [moved]:
         if params[name].kind in ("float", "int", "log"):
-            along[name] = (value_grid(params[name]), grid_index(params[name], values[name]))
-    reach = max((len(grid) for grid, _ in along.values()), default=0) if count is None else count
+            grid = value_grid(params[name])
+            along[name] = (grid, grid_index(params[name], values[name], grid))
+    return along
+
+
+def _ordered(along: dict, values: dict[str, Any], reach: int) -> list[dict]:
+    """List the values up to ``reach`` steps along each control of ``along``, every control's nearer first."""
     ahead: list[dict] = []
     for distance in range(1, reach + 1):
         for name, (grid, index) in along.items():

@@ -288,11 +288,10 @@ class Interactive:
         if not self.precompute:
             return
         moved = next((name for name, c in self.controls.items() if c is control), None)
-        params, values = self._scene.params, self.values
-        near = len(ahead.plan(params, values, self.precompute, moved))
-        self._ahead.queue(
-            ahead.plan(params, values, None if self.sweep else self.precompute, moved), near=near
+        planned, near = ahead.plan_near(
+            self._scene.params, self.values, self.precompute, moved, whole=self.sweep
         )
+        self._ahead.queue(planned, near=near)
 
     def _render_ahead(self, values: dict) -> bool:
         key = frame_key(self.controls, values)

@@ -175,9 +175,9 @@ def value_grid(param: Param, count: int | None = None) -> list:
     return [_value_at(param, position) for position in positions]
 
 
-def grid_index(param: Param, value) -> int:
-    """Find the index of the grid value nearest ``value`` on a slider's grid (:func:`value_grid`)."""
-    grid = value_grid(param)
+def grid_index(param: Param, value, grid: list | None = None) -> int:
+    """Find the index of the grid value nearest ``value`` (``grid``: its :func:`value_grid`, if at hand)."""
+    grid = value_grid(param) if grid is None else grid
     where = param.position(value)
     return min(range(len(grid)), key=lambda i: abs(param.position(grid[i]) - where))
 
@@ -187,7 +187,7 @@ def neighbours(param: Param, value, count: int) -> list:
     if count <= 0 or param.kind not in ("float", "int", "log"):
         return []
     grid = value_grid(param)
-    index = grid_index(param, value)
+    index = grid_index(param, value, grid)
     out = []
     for distance in range(1, count + 1):
         for i in (index + distance, index - distance):
