@@ -140,3 +140,47 @@ def test_the_students_server_wire_loads_no_course_numerics():
 def test_the_package_loads_a_public_name_only_when_it_is_used():
     assert _loaded_after("import lecture12") == []
     assert "numpy" in _loaded_after("from lecture12 import lqr")
+
+
+def _imported(path: Path) -> set[str]:
+    import ast
+
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            found.add(node.module)
+            if "." not in node.module:  # from a package import a module
+                found |= {f"{node.module}.{alias.name}" for alias in node.names}
+    return found
+
+
+def test_the_trusted_side_imports_only_the_protocol_and_the_codec_of_the_sandbox_package():
+    allowed = {"l12sandbox", "l12sandbox.protocol", "l12sandbox.plain"}
+    reached = {}
+    for path in sorted((ROOT / "lecture12").rglob("*.py")):
+        inside = {name for name in _imported(path) if name.split(".")[0] == "l12sandbox"}
+        if inside - allowed:
+            reached[str(path.relative_to(ROOT))] = sorted(inside - allowed)
+    assert reached == {}
+    users = {
+        str(path.relative_to(ROOT))
+        for path in (ROOT / "lecture12").rglob("*.py")
+        if any(name.split(".")[0] == "l12sandbox" for name in _imported(path))
+    }
+    assert users and all(user.startswith("lecture12/grade/") for user in users), users
+
+
+def test_the_sandbox_package_imports_only_the_standard_library_numpy_and_the_sandbox_edition():
+    import sys
+
+    allowed_roots = set(sys.stdlib_module_names) | {"numpy", "l12sandbox"}
+    edition = {"lecture12", "lecture12._stepping", "lecture12._grading", "lecture12.checks"}
+    edition |= {"lecture12.quiz", "lecture12.widgets", "control", "scipy.integrate", "scipy.linalg"}
+    wrong = {}
+    for path in sorted((ROOT / "l12sandbox").rglob("*.py")):
+        names = {name for name in _imported(path) if name.split(".")[0] not in allowed_roots}
+        if names - edition:
+            wrong[path.name] = sorted(names - edition)
+    assert wrong == {}

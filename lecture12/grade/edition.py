@@ -8,8 +8,8 @@ small stand-ins for ``checks``, ``quiz`` and ``widgets`` so that the course's im
 checker, no reference solution, no quiz answer, nothing of ``grade``, ``hub``, ``slides`` or the notebooks.
 Delegating an exercise then fails however the call is spelled (``getattr`` strings, threads, ``exec``).
 
-Next to it goes ``l12sandbox`` (:mod:`lecture12.grade.worker` and :mod:`lecture12.grade.plain`), the code
-the sandbox runs.
+The stand-ins are files of the :mod:`l12sandbox` package (``standins/``), copied in; next to the edition
+goes that package itself (without its stand-ins), the code the sandbox runs.
 """
 
 from __future__ import annotations
@@ -32,7 +32,17 @@ DELEGATION: dict[str, tuple[str, ...]] = {
     ),
     "double_integrator_matrices": ("lecture12.double_integrator", "lecture12.linearize"),
     "p_closed_loop": ("lecture12.simulate",),
-    "pid_loop": ("lecture12.simulate", "lecture12.PID", "lecture12.pid_step"),
+    "pid_loop": (
+        "lecture12.simulate",
+        "lecture12.PID",
+        "lecture12.pid_step",
+        # the loops simulate closes: a controller's matrices, or a policy, on any plant
+        "lecture12._stepping.run_linear_law",
+        "lecture12._stepping.run_policy",
+        "lecture12._stepping._linear_loop",
+        "lecture12._stepping._sampled",
+        "lecture12._stepping._runge_kutta",
+    ),
     "lyapunov_rate": (
         "lecture12.lyapunov_rate",
         "lecture12.lyapunov_decay_rate",
@@ -45,38 +55,6 @@ DELEGATION: dict[str, tuple[str, ...]] = {
     "riccati_recursion": ("lecture12.riccati_recursion", "lecture12.dlqr", "lecture12.TimeVaryingFeedback"),
     "linearize_drone": ("lecture12.linearize",),
 }
-
-_GRADING = '''"""Raised in the grader's sandbox by the package functions that already compute an exercise."""
-
-#: the denied functions student code called, in order (read by the sandbox worker)
-DENIED = []
-
-
-class NotAvailableWhileGrading(RuntimeError):
-    """A package function that does an exercise's job was called while grading."""
-
-
-def denied(name):
-    """Record and refuse a call of ``name``."""
-    if name not in DENIED:
-        DENIED.append(name)
-    raise NotAvailableWhileGrading(
-        f"{name} computes the answer of an exercise, so it is not available while grading: "
-        "write it yourself from the lecture's equations"
-    )
-'''
-
-_STAND_IN = '''"""lecture12.{name} is not available while grading (only solution cells run there)."""
-
-{extra}
-
-def __getattr__(name):
-    raise AttributeError(f"lecture12.{name}.{{name}} is not available while grading")
-'''
-
-_CHECKS_EXTRA = '''class CheckFailed(AssertionError):
-    """An exercise check failed (checks do not run in the sandbox; the grader runs them)."""
-'''
 
 
 def _targets() -> dict[str, set[str]]:
@@ -92,22 +70,32 @@ def _targets() -> dict[str, set[str]]:
 
 
 class _Deny(ast.NodeTransformer):
+    """Replace each named module-level function's body, and every method of each named class, by a refusal.
+
+    A class gets a refusing ``__new__`` too, and every method of its own refuses, so that
+    ``object.__new__(cls)`` followed by a method call computes nothing either.
+    """
+
     def __init__(self, module: str, names: set[str]):
         self.module, self.names, self.done = module, names, set()
 
-    def _call(self, name: str) -> ast.stmt:
-        return ast.parse(f"import lecture12._grading as _g\n_g.denied('lecture12.{name}')").body
+    def _call(self, name: str) -> list[ast.stmt]:
+        dotted = f"lecture12.{self.module}.{name}" if self.module.startswith("_") else f"lecture12.{name}"
+        return ast.parse(f"import lecture12._grading as _g\n_g.denied({dotted!r})").body
 
     def visit_FunctionDef(self, node):  # noqa: N802 - ast's visitor name
         if node.name in self.names and node.col_offset == 0:
-            node.body = [*self._call(node.name)]
+            node.body = self._call(node.name)
             self.done.add(node.name)
         return node
 
     def visit_ClassDef(self, node):  # noqa: N802 - ast's visitor name
         if node.name in self.names and node.col_offset == 0:
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef):
+                    item.body = self._call(node.name)
             new = ast.parse("def __new__(cls, *args, **kwargs):\n    pass").body[0]
-            new.body = [*self._call(node.name)]
+            new.body = self._call(node.name)
             node.body.append(new)
             self.done.add(node.name)
         return node
@@ -128,14 +116,15 @@ def _imports(path: Path) -> set[str]:
 
 def build(folder) -> Path:
     """Write the sandbox edition into ``folder`` (``lecture12/`` and ``l12sandbox/``); return ``folder``."""
+    import l12sandbox
     import lecture12
-    from lecture12.grade import plain, worker
 
     source = Path(lecture12.__file__).parent
+    inside = Path(l12sandbox.__file__).parent
     folder = Path(folder)
     package = folder / "lecture12"
     package.mkdir(parents=True)
-    stand_ins = {"checks": _CHECKS_EXTRA, "quiz": "", "widgets": ""}
+    stand_ins = ("checks", "quiz", "widgets")
     wanted, todo = set(), ["__init__"]
     while todo:
         name = todo.pop()
@@ -156,14 +145,12 @@ def build(folder) -> Path:
                 raise RuntimeError(f"the sandbox edition could not replace {sorted(missing)} in {path.name}")
             text = ast.unparse(ast.fix_missing_locations(tree))
         (package / path.name).write_text(text, encoding="utf-8")
-    (package / "_grading.py").write_text(_GRADING, encoding="utf-8")
-    for name, extra in stand_ins.items():
-        (package / f"{name}.py").write_text(_STAND_IN.format(name=name, extra=extra), encoding="utf-8")
+    for name in ("_grading", *stand_ins):
+        shutil.copy(inside / "standins" / f"{name}.py", package / f"{name}.py")
     runner = folder / "l12sandbox"
     runner.mkdir()
-    (runner / "__init__.py").write_text('"""The code the grader\'s sandbox runs."""\n', encoding="utf-8")
-    for module in (plain, worker):
-        shutil.copy(module.__file__, runner / Path(module.__file__).name)
+    for path in sorted(inside.glob("*.py")):
+        shutil.copy(path, runner / path.name)
     compileall.compile_dir(folder, quiet=1)
     for path in folder.rglob("*"):
         path.chmod(0o755 if path.is_dir() else 0o644)

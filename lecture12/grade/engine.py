@@ -18,7 +18,7 @@ from pathlib import Path
 
 from lecture12.grade import edition, hidden, verdict
 from lecture12.grade.inputs import GradeError, find_submissions
-from lecture12.grade.sandbox import Limits, Slot, available, cleanup, slot_uids
+from lecture12.grade.sandbox import Limits, Slot, SlotGroups, available, cleanup, slot_uids
 
 __all__ = ["Course", "Row", "grade_class", "graded_function"]
 
@@ -120,14 +120,29 @@ _STATE: dict = {}
 def _start_slot() -> None:
     from multiprocessing.util import Finalize
 
-    uid = _STATE["uids"].get()  # this slot's own (see sandbox.slot_uids)
-    slot = _STATE["slot"] = Slot(_STATE["edition"], _STATE["limits"], isolated=_STATE["isolated"], uid=uid)
+    uid, name = _STATE["uids"].get()  # this slot's own (see sandbox.slot_uids) and its cgroups' name
+    slot = _STATE["slot"] = Slot(
+        _STATE["edition"],
+        _STATE["limits"],
+        isolated=_STATE["isolated"],
+        uid=uid,
+        groups=_STATE["groups"],
+        name=name,
+    )
     Finalize(slot, slot.stop, exitpriority=10)  # when the slot process ends: the sandbox and its scratch
-    slot.start()
 
 
 def _grade_student(student: str, notebooks: dict) -> list[Row]:
     """Every exercise of the course for one student (runs in a slot process)."""
+    slot = _STATE["slot"]
+    slot.stop()  # a fresh sandbox for each student: nothing of the one before meets them
+    try:
+        return _grade_exercises(student, notebooks)
+    finally:
+        slot.stop()
+
+
+def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
     from lecture12.chapter import ChapterError, read_chapter
 
     course, limits, slot, cases = _STATE["course"], _STATE["limits"], _STATE["slot"], _STATE["hidden"]
@@ -225,14 +240,25 @@ def grade_class(
     found = find_submissions(submissions, course.chapters)
     folder = Path(tempfile.mkdtemp(prefix="lecture12-edition-"))
     os.chmod(folder, 0o755)
+    groups = None
     try:
         built = edition.build(folder / "edition")
         context = get_context("fork")
         uids = context.SimpleQueue()
-        for uid in slot_uids(jobs):
-            uids.put(uid)
+        if sandbox and SlotGroups.usable():
+            groups = SlotGroups(limits, jobs)
+        for number, uid in enumerate(slot_uids(jobs)):
+            uids.put((uid, f"slot{number}"))
+            if groups is not None:
+                groups.prepare(f"slot{number}")
         _STATE.update(
-            course=course, limits=limits, edition=built, hidden=hidden.make(seed), isolated=sandbox, uids=uids
+            course=course,
+            limits=limits,
+            edition=built,
+            hidden=hidden.make(seed),
+            isolated=sandbox,
+            uids=uids,
+            groups=groups,
         )
         results: dict[str, list[Row]] = {}
         students = list(found.students.items())
@@ -248,13 +274,15 @@ def grade_class(
     finally:
         _STATE.clear()
         cleanup(folder)
+        if groups is not None:
+            groups.remove()
     rows = [row for student in sorted(results) for row in results[student]]
     return rows, found.problems
 
 
 def edition_fix() -> str:
     """How to make isolation available (shown when it is not)."""
-    from lecture12.grade.sandbox import HOW_TO_FIX
+    from lecture12.grade.bwrap import HOW_TO_FIX
 
     return HOW_TO_FIX + "; or pass --no-sandbox to grade without isolation (only for code you trust)"
 

@@ -17,11 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lecture12.grade.sandbox import Broken, Limits, Session
+from lecture12.grade.sandbox import Limits
+from lecture12.grade.session import Broken, Session
 
 __all__ = ["STATUSES", "Decision", "decide"]
 
 STATUSES = ("passed", "failed", "not attempted", "error", "timeout", "delegated", "missing")
+#: the exit status of a child whose refusal of a package function could not be recorded
+DENIAL_UNRECORDED = 75
 
 
 @dataclass(frozen=True)
@@ -191,16 +194,19 @@ def _run_checker(checker, session: Session, function: str, hidden, reference):
     answer = session.answer
     if answer is None:
         return "error", "the grader could not read your exercise's first answer", False
-    if answer.get("error") is not None:
-        return "error", str(answer["error"])[:4000], False
+    error = answer.get("error")
+    if error is not None:
+        if type(error) is not str:
+            return "error", "the sandbox sent a malformed first answer", False
+        return "error", error[:4000], False
     if answer.get("callable") is True:
         subject = Proxy(session)
     else:
-        from lecture12.grade.plain import decode
+        from l12sandbox.plain import ProtocolError, decode
 
         try:
             subject = decode(answer.get("value"))
-        except (ValueError, TypeError, KeyError, AttributeError, OverflowError, RecursionError) as error:
+        except ProtocolError as error:
             return "error", f"the sandbox sent a malformed result ({str(error)[:200]})", False
     try:
         result = checker(subject)
@@ -228,12 +234,30 @@ def _run_checker(checker, session: Session, function: str, hidden, reference):
 
 
 def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=None) -> Decision:
-    """Run one exercise in ``slot`` and decide its status (see the module docstring)."""
+    """Run one exercise in ``slot`` and decide its status (see the module docstring).
+
+    Whatever the sandbox sends, the exercise ends here: every failure to read it is that exercise's
+    ``error``, the child is always finished, and a sandbox whose exercise did not end cleanly is replaced
+    before the next one.
+    """
     session = slot.exercise(job)
-    status, feedback, grader_error = _run_checker(checker, session, job["function"], hidden, reference)
-    ended = session.finish()
+    try:
+        status, feedback, grader_error = _run_checker(checker, session, job["function"], hidden, reference)
+    except Exception as error:  # noqa: BLE001 - the boundary: nothing the sandbox sent may escape it
+        status, feedback, grader_error = "error", f"grader error: {type(error).__name__}: {error}", True
+    finally:
+        ended = session.finish()
+    if ended.get("lost") or not ended.get("clean"):
+        slot.stop()  # the next exercise gets a fresh sandbox
     if ended.get("lost"):
         return Decision("error", "your code ended the grader's sandbox (the sandbox was restarted)")
+    raw = ended["status"]
+    if os.WIFEXITED(raw) and os.WEXITSTATUS(raw) == DENIAL_UNRECORDED and not session.denied:
+        return Decision(
+            "delegated",
+            "your solution called a package function that already computes the answer, after closing the "
+            "grader's record of such calls: it scores 0.",
+        )
     if session.denied:
         return Decision(
             "delegated",
@@ -242,7 +266,6 @@ def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=N
             "asks you to write it yourself (from the lecture's equations), so it scores 0.",
         )
     cpu = ended.get("cpu")
-    raw = ended["status"]
     signalled = os.WIFSIGNALED(raw) and os.WTERMSIG(raw) in (signal.SIGXCPU, signal.SIGKILL)
     if isinstance(cpu, float) and (cpu >= limits.cpu or (signalled and cpu >= limits.cpu - 1)):
         return Decision(

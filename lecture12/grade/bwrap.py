@@ -1,0 +1,152 @@
+"""The bubblewrap command line of a grading sandbox: its namespaces, mounts, environment and start.
+
+See :mod:`lecture12.grade.sandbox` for what the sandbox is for. Everything here is the one description of
+what a student's code sees: the system's ``/usr`` and Python read-only, the sandbox edition at
+:data:`INSIDE` (and over the package's own folders), fresh tmpfs ``/tmp`` and ``/dev/shm``, a read-only
+``/dev``, a cleared environment, cwd ``/``, and the seccomp filter of :mod:`lecture12.grade.seccomp`.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from lecture12.grade import seccomp
+
+__all__ = ["BOOT", "BWRAP", "INSIDE", "NOBODY", "available", "command", "environment"]
+
+NOBODY = 65534
+#: where the sandbox finds its own code and the sandbox edition
+INSIDE = "/opt/l12sandbox"
+#: how the worker starts: no '' (the working folder) on its path, its own folder first
+BOOT = (
+    "import sys; sys.path[:] = [{inside!r}] + [p for p in sys.path if p not in ('', '.')]; "
+    "from l12sandbox.worker import main; main()"
+)
+BWRAP = "/usr/bin/bwrap"
+HOW_TO_FIX = (
+    "install bubblewrap (as root: apt-get install bubblewrap) and, when not root, allow unprivileged user "
+    "namespaces (sysctl kernel.unprivileged_userns_clone=1 or kernel.apparmor_restrict_unprivileged_userns=0)"
+)
+
+
+def available() -> str:
+    """Return why sandboxes cannot run here ('' when they can)."""
+    if not Path(BWRAP).is_file():
+        return f"{BWRAP} is missing"
+    if seccomp.available():
+        return seccomp.available()
+    result = subprocess.run(
+        [BWRAP, *_namespaces(), "--ro-bind", "/", "/", "--proc", "/proc", "--dev", "/dev", "true"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if result.returncode != 0:
+        return f"bwrap cannot create namespaces here: {result.stderr.strip()[:300]}"
+    return ""
+
+
+def _namespaces() -> list[str]:
+    flags = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
+    if os.geteuid() == 0:
+        return [*flags, "--cap-add", "CAP_SETUID,CAP_SETGID"]  # the worker drops to its slot's uid at once
+    return [*flags, "--unshare-user"]
+
+
+def _mounts(edition: Path, tmpfs: int) -> list[str]:
+    """Return the sandbox's mounts: system and Python read-only, the edition, a tmpfs; nothing else."""
+    import lecture12
+
+    # The tmpfs first: a checkout (and so its venv) may itself live under /tmp, and a bind made before
+    # the tmpfs would be hidden by it; binds under /tmp then land inside the tmpfs.
+    made = {"/", "/tmp"}
+    args: list[str] = ["--perms", "01777", "--size", str(tmpfs), "--tmpfs", "/tmp"]
+    made.add("/opt")
+
+    def parents(path: str) -> None:
+        parts = Path(path).parts
+        for i in range(2, len(parts)):
+            folder = str(Path(*parts[:i]))
+            if folder not in made:
+                made.add(folder)
+                args.extend(["--perms", "0755", "--dir", folder])
+
+    def bind(source: str, target: str | None = None) -> None:
+        target = target or source
+        parents(target)
+        args.extend(["--ro-bind", source, target])
+        made.add(target)
+
+    bind("/usr")
+    for name in ("bin", "lib", "lib64", "sbin"):
+        path = Path("/") / name
+        if path.is_symlink():
+            args.extend(["--symlink", os.readlink(path), str(path)])
+        elif path.is_dir():
+            bind(str(path))
+    for name in ("/etc/ld.so.cache", "/etc/localtime"):
+        if Path(name).exists():
+            bind(name)
+    prefixes = {str(Path(p).resolve()) for p in (sys.base_prefix, sys.prefix)}
+    args += ["--perms", "0755", "--dir", "/opt"]
+    for prefix in sorted(prefixes):
+        if not prefix.startswith("/usr"):
+            bind(prefix)
+    package = str(Path(lecture12.__file__).resolve().parent)
+    bind(str(edition / "lecture12"), package)  # over the real package, wherever Python would look
+    # and over any other copy on the path (a checkout on PYTHONPATH beside an installed one): the sandbox's
+    # Python imports the first it finds, and a student could read or import each of them
+    for entry in sys.path:
+        other = Path(entry or os.getcwd()) / "lecture12"
+        if (other / "__init__.py").is_file() and str(other.resolve()) not in made:
+            bind(str(edition / "lecture12"), str(other.resolve()))
+    bind(str(edition / "l12sandbox"), f"{INSIDE}/l12sandbox")
+    bind(str(edition / "lecture12"), f"{INSIDE}/lecture12")
+    args += ["--proc", "/proc", "--dev", "/dev"]
+    args += ["--perms", "01777", "--size", str(tmpfs), "--tmpfs", "/dev/shm", "--remount-ro", "/dev"]
+    return args
+
+
+def environment(control_fd: int, uid: int = NOBODY, isolated: bool = True) -> dict[str, str]:
+    """Return the worker's whole environment (bwrap clears everything else)."""
+    return {
+        "L12_ISOLATED": "1" if isolated else "0",
+        "PATH": "/usr/bin:/bin",
+        "HOME": "/tmp",
+        "PYTHONHASHSEED": "0",
+        "MPLBACKEND": "Agg",
+        "MPLCONFIGDIR": "/tmp/.matplotlib",
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "L12_UID": str(uid),
+        "L12_CONTROL_FD": str(control_fd),
+    }
+
+
+def command(edition: Path, tmpfs: int, control_fd: int, seccomp_fd: int, uid: int = NOBODY) -> list[str]:
+    """Return the bwrap command line of one sandbox running the worker (as ``uid``, when root)."""
+    env = environment(control_fd, uid)
+    setenv = [item for key, value in env.items() for item in ("--setenv", key, value)]
+    python = str(Path(sys.prefix) / "bin" / "python")
+    return [
+        BWRAP,
+        *_namespaces(),
+        "--die-with-parent",
+        "--new-session",
+        "--clearenv",
+        *setenv,
+        *_mounts(edition, tmpfs),
+        "--seccomp",
+        str(seccomp_fd),
+        "--chdir",
+        "/",
+        python,
+        "-s",
+        "-B",
+        "-c",
+        BOOT.format(inside=INSIDE),
+    ]
