@@ -84,9 +84,8 @@ def course(tmp_path_factory):
     shutil.copytree(course_notebooks()[0].parent, notebooks)
     # this checkout's package, where another user can read it: run by the hub venv's python (its
     # dependencies), so the unprivileged run grades with the code under test, not an older install
-    shutil.copytree(
-        ROOT / "lecture12", base / "src" / "lecture12", ignore=shutil.ignore_patterns("__pycache__")
-    )
+    for package in ("lecture12", "l12sandbox"):
+        shutil.copytree(ROOT / package, base / "src" / package, ignore=shutil.ignore_patterns("__pycache__"))
     student = base / "student-edition"
     editions.write_student_edition(notebooks, student)
     chapters = {p.name: read_chapter(p) for p in course_notebooks(notebooks).values()}

@@ -1,22 +1,11 @@
-"""Each student's memory, CPU share and process count, held by the kernel's cgroups.
+"""Each student's memory, CPU share and process count on the hub, held by the kernel's cgroups.
 
 Every student's server, and with it each kernel, terminal and process the student starts, runs in cgroups of
-their own: the kernel, not Python, stops a student who allocates past their memory (the OOM killer ends
-that student's biggest process, their kernel, and Jupyter restarts it), spins a loop on every core (their
-share is capped at ``cpus`` cores and weighed equally with every other student's), or forks without end
-(``fork`` fails once they hold ``tasks`` threads). It is what The Littlest JupyterHub does through systemd;
-with no systemd here, the hub writes the cgroups itself:
-
-- cgroup v2 where it is the only hierarchy (``/sys/fs/cgroup/cgroup.controllers``): ``memory.max``,
-  ``memory.swap.max = 0``, ``cpu.max``, ``pids.max`` in one group per student;
-- else cgroup v1 (``/sys/fs/cgroup/{memory,cpu,pids}``): ``memory.limit_in_bytes`` (and
-  ``memory.memsw.limit_in_bytes``, so no swap either, where the kernel accounts it),
-  ``memory.swappiness = 0``, ``cpu.cfs_quota_us``, ``pids.max``.
-
-The groups live under one folder per hub (``lecture12-hub-<port>``). A student's server joins its groups
-in the spawner's ``preexec_fn`` (as root, after the fork and before it becomes the student), so nothing of
-theirs starts outside them. When the hub stops, :meth:`Limits.remove` kills whatever is still in a student's
-groups (a process that left its session and cleared its environment included) and removes the groups.
+their own (:mod:`lecture12.cgroups` writes them): what The Littlest JupyterHub does through systemd. The
+groups live under one folder per hub (``lecture12-hub-<port>``); a student's server joins them in the
+spawner's ``preexec_fn`` (as root, after the fork and before it becomes the student), so nothing of theirs
+starts outside them. When the hub stops, :meth:`~lecture12.cgroups.Limits.remove` kills whatever is still in
+a student's groups and removes them.
 """
 
 from __future__ import annotations
