@@ -267,3 +267,29 @@ def test_a_90_degree_tilt_sinks_the_real_drone_twice_as_far():
     )
     question = _question(9, 4)
     assert f"about {sink[90.0]:.2f} m ({sink[60.0]:.2f} m at 60°)" in question.feedback[question.answer]
+
+
+def test_the_90_degree_feedback_tells_the_flight_fly_90_gives():
+    """The thrust swings past the vertical and lifts more than the weight; the early speed still sinks it."""
+    hover = widgets.quadrotor_hover()
+    nonlinear, _ = hover.scene.fly(90.0)
+    drone = hover.scene.drone
+    t, tilt, z = nonlinear.t, np.degrees(nonlinear.x[:, 2]), nonlinear.x[:, 1]
+    lift = nonlinear.u[:, 0] * np.cos(nonlinear.x[:, 2]) / (drone.mass * drone.gravity)  # in units of mg
+    crosses_level = float(t[np.flatnonzero(tilt < 0)[0]])
+    lifts_more_than_weight = float(t[np.flatnonzero(lift > 1)[0]])
+    figures = {
+        "crosses level": f"level at about {crosses_level:.2f} s",
+        "overshoot": f"overshoots to about −{-tilt.min():.0f}°",
+        "lift above weight": f"lift exceeds weight from about {lifts_more_than_weight:.1f} s",
+        "bottom": f"down until about {float(t[z.argmin()]):.2f} s",
+        "sink": f"{-z.min():.2f} m",
+    }
+    assert tilt.min() < -30 and lift.max() > 1.2 and lifts_more_than_weight < crosses_level
+    question = _question(9, 4)
+    right, climbs = question.feedback[question.answer], question.feedback[3]
+    assert f"peak about {lift.max():.2f} mg" in right
+    for name, figure in figures.items():
+        assert figure in right and figure in climbs, name
+    for wrong in ("never points beyond", "less lift than weight all along", "until the drone levels"):
+        assert wrong not in right + climbs
