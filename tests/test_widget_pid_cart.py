@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from widget_helpers import assert_ok, drive_and_render, grid, line_xy, make, module_of
+from widget_helpers import assert_ok, drive, drive_and_render, grid, line_xy, make, module_of
 
 import lecture12 as l12
 
@@ -129,3 +129,84 @@ def test_pid_cart_render_changes_with_each_control():
         drive_and_render(widget, **{name: value})
         images.append(widget.render())
     assert len(set(images)) == len(images)
+
+
+def _slowest(kp, kd, ki):
+    """The closed loop's slowest root, from the characteristic polynomial (independent of the widget)."""
+    roots = np.roots([1.0, kd, kp, ki])
+    return roots[np.argmax(roots.real)]
+
+
+MOVES = {
+    "raise K_i": lambda kp, kd, ki, step: (kp, kd, ki + step["ki"]),
+    "lower K_i": lambda kp, kd, ki, step: (kp, kd, ki - step["ki"]),
+    "raise K_d": lambda kp, kd, ki, step: (kp, kd + step["kd"], ki),
+    "lower K_d": lambda kp, kd, ki, step: (kp, kd - step["kd"], ki),
+}
+
+
+@pytest.fixture(scope="module")
+def pid_statuses():
+    """The status of every stable setting with an integral on a grid of the sliders (wind 0.4)."""
+    widget = make("pid_cart")
+    statuses = {}
+    for kp in grid(widget, "kp", 6):
+        for kd in grid(widget, "kd", 7):
+            for ki in grid(widget, "ki", 9)[1:]:
+                if _slowest(kp, kd, ki).real < -1e-9:
+                    statuses[kp, kd, ki] = (
+                        drive(widget, kp=kp, kd=kd, ki=ki, wind=0.4),
+                        line_xy(widget.scene.line),
+                    )
+    return widget, statuses
+
+
+def test_following_the_status_advice_never_slows_the_slowest_root(pid_statuses):
+    widget, statuses = pid_statuses
+    step = {name: widget.scene.params[name].step for name in ("kd", "ki")}
+    advised = 0
+    for (kp, kd, ki), (status, _) in statuses.items():
+        if "to finish sooner" not in status:
+            continue
+        advice = status.split(": ")[-1]
+        moves = [name for name in MOVES if name in advice]
+        assert moves, status
+        slowest = _slowest(kp, kd, ki)
+        if abs(slowest.imag) > 1e-6:  # a swinging pair: more K_i pushes it toward the axis
+            assert "raise K_i" not in advice and "swinging pair" in status, status
+        for move in moves:
+            advised += 1
+            after = _slowest(*MOVES[move](kp, kd, ki, step))
+            assert after.real <= slowest.real + 1e-12, (kp, kd, ki, move, slowest, after)
+    assert advised > 100
+
+
+def test_the_issue_settings_are_told_to_lower_ki_not_raise_it():
+    """At the demo's defaults and at Ch3 Q3's setting the slow mode swings: raising K_i backfires."""
+    widget = make("pid_cart")
+    for kp, kd, ki in ((2.0, 0.5, 0.8), (4.0, 0.5, 1.5)):
+        status = drive(widget, kp=kp, kd=kd, ki=ki, wind=0.4)
+        assert "lower K_i" in status and "raise K_i" not in status, status
+        assert abs(_slowest(kp, kd, ki + 0.05).real) < abs(_slowest(kp, kd, ki).real)  # raising it is slower
+
+
+def test_erased_the_offset_only_when_the_last_swing_is_inside_the_band(pid_statuses):
+    """The verdict looks at a whole period of the slowest swing, not one sample at 20 s."""
+    _, statuses = pid_statuses
+    erased = 0
+    for (kp, kd, ki), (status, (t, x)) in statuses.items():
+        slowest = _slowest(kp, kd, ki)
+        real = abs(slowest.imag) <= 1e-6 * max(1.0, abs(slowest))
+        window = min(1 / abs(slowest.real) if real else 2 * np.pi / abs(slowest.imag), t[-1] / 2)
+        last_max = np.abs(x[t >= t[-1] - window - 1e-9]).max()
+        if "erased the offset" in status:
+            erased += 1
+            assert last_max <= 0.02, (kp, kd, ki, status)
+        else:
+            assert "is erasing the offset" in status and last_max > 0.02, (kp, kd, ki, status)
+    assert erased > 10
+    widget = make("pid_cart")
+    status = drive(widget, kp=1.0, kd=1.5, ki=0.95, wind=0.4)
+    t, x = line_xy(widget.scene.line)
+    assert abs(x[-1]) <= 0.02 and np.abs(x[t >= 15]).max() > 0.2  # one sample on target, still swinging
+    assert "is erasing the offset" in status and "swinging pair" in status

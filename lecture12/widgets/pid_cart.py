@@ -25,8 +25,10 @@ T_FINAL = 20.0
 DT = 0.02
 VIEW = (-1.6, 1.6)
 BOUND = 1e3
-#: |x(T_FINAL)| below this counts as "on the target"
+#: the cart counts as "on the target" when |x| stays below this over the last period of its slowest swing
 SETTLED = 0.02
+#: a root whose imaginary part is below this (relative to its size) is counted as real
+REAL_TOL = 1e-6
 
 
 def loop_matrix(kp: float, kd: float, ki: float) -> np.ndarray:
@@ -42,6 +44,70 @@ def loop_matrix(kp: float, kd: float, ki: float) -> np.ndarray:
     A = [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
     B = [[0.0], [1.0], [0.0]]
     return closed_loop(A, B, [[kp, kd, ki]])
+
+
+def loop_roots(kp: float, kd: float, ki: float) -> np.ndarray:
+    """Return the closed loop's eigenvalues, the slowest (largest real part) first."""
+    roots = np.linalg.eigvals(loop_matrix(kp, kd, ki))
+    return roots[np.argsort(-roots.real, kind="stable")]
+
+
+def _is_real(root: complex) -> bool:
+    return abs(root.imag) <= REAL_TOL * max(1.0, abs(root))
+
+
+def last_period(roots: np.ndarray) -> float:
+    """Return the window the "on the target" verdict looks at, in seconds.
+
+    If the slowest root swings, one period ``2 pi / |Im s|`` of it, so a cart that still swings is seen at
+    both ends of its swing; if the slowest root is real (a creep that only shrinks), one time constant
+    ``1 / |Re s|`` of it. Never longer than half the run.
+    """
+    slowest = roots[0]
+    window = 1.0 / max(abs(slowest.real), 1e-12) if _is_real(slowest) else 2 * np.pi / abs(slowest.imag)
+    return float(min(window, T_FINAL / 2))
+
+
+def _moves(kp: float, kd: float, ki: float) -> dict[str, tuple[float, float, float]]:
+    """Return the gains after one slider step of K_i or K_d either way, within the sliders' ranges."""
+    ki_step, kd_step = PIDCart.params["ki"], PIDCart.params["kd"]
+    moves = {
+        "raise K_i": (kp, kd, ki + ki_step.step),
+        "lower K_i": (kp, kd, ki - ki_step.step),
+        "raise K_d": (kp, kd + kd_step.step, ki),
+        "lower K_d": (kp, kd - kd_step.step, ki),
+    }
+    limits = {1: kd_step, 2: ki_step}
+    return {
+        name: gains
+        for name, gains in moves.items()
+        if all(limits[i].min - 1e-9 <= gains[i] <= limits[i].max + 1e-9 for i in limits) and gains[2] > 1e-12
+    }
+
+
+def speed_advice(kp: float, kd: float, ki: float) -> str:
+    """Return what to move to make a stable PID loop settle sooner, read off its roots.
+
+    The slowest root sets how soon the cart arrives. If it is real, it is the integral's creep onto the
+    target and more ``K_i`` speeds it; if it is a swinging pair, more ``K_i`` pushes the pair toward the
+    axis, and less ``K_i`` (or a better ``K_d``) is what speeds it. Only moves of one slider step that
+    really make the slowest root faster are advised; when none does, the status says so.
+    """
+    slowest = loop_roots(kp, kd, ki)[0]
+    if _is_real(slowest):
+        described = f"the slowest root s = {slowest.real:.2f} is real, the integral's creep onto the target"
+        order = ["raise K_i", "raise K_d", "lower K_d"]
+    else:
+        described = (
+            f"the slowest roots {slowest.real:.2f} ± {abs(slowest.imag):.2f}i are a swinging pair, "
+            "which more K_i would push toward the axis"
+        )
+        order = ["lower K_i", "raise K_d", "lower K_d"]
+    moves = _moves(kp, kd, ki)
+    helps = [name for name in order if name in moves and loop_roots(*moves[name])[0].real < slowest.real]
+    if not helps:
+        return f"{described}; one step of K_i or K_d no longer speeds it."
+    return f"{described}: {' or '.join(helps[:2])} to finish sooner."
 
 
 def run(kp: float, kd: float, ki: float, wind: float):
@@ -98,6 +164,10 @@ class PIDCart(Scene):
 
         stability = classify(loop_matrix(kp, kd, ki))
         final = abs(float(trajectory.position[-1]) - TARGET)
+        if ki != 0 and stability == EXPONENTIALLY_STABLE:
+            window = last_period(loop_roots(kp, kd, ki))
+            tail = trajectory.t >= T_FINAL - window - 1e-9
+            swing = float(np.abs(trajectory.position[tail] - TARGET).max())
         if ki == 0 and stability == MARGINALLY_STABLE:
             status = (
                 f"{stability}: with K_d = 0 nothing damps it, so it rings forever around the offset "
@@ -108,15 +178,15 @@ class PIDCart(Scene):
                 f"{stability}; it settles at the steady offset wind/K_p = {offset:.2f}. "
                 "Try K_d = 0 first (rings), then raise it. Then raise K_i to erase the offset."
             )
-        elif stability == EXPONENTIALLY_STABLE and final <= SETTLED:
+        elif stability == EXPONENTIALLY_STABLE and swing <= SETTLED:
             status = (
                 f"{stability}; the integral erased the offset wind/K_p = {offset:.2f}: "
-                f"|x({T_FINAL:g} s)| = {final:.3f}."
+                f"|x({T_FINAL:g} s)| = {final:.3f}, and |x| ≤ {swing:.3f} over the last {window:.1f} s."
             )
         elif stability == EXPONENTIALLY_STABLE:
             status = (
-                f"{stability}; the integral is erasing the offset wind/K_p = {offset:.2f}, still "
-                f"|x({T_FINAL:g} s)| = {final:.3f}: raise K_i to finish sooner."
+                f"{stability}; the integral is erasing the offset wind/K_p = {offset:.2f}, but |x| still "
+                f"reaches {swing:.3f} in the last {window:.1f} s; {speed_advice(kp, kd, ki)}"
             )
         elif stability == MARGINALLY_STABLE:
             status = (
