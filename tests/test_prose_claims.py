@@ -333,6 +333,21 @@ def test_ch7_detectability_ties_the_stabilizing_root_to_the_optimum():
     assert "$2P - P^2 = 0$ has the stabilizing root $P = 2$, so $K = 2$ and\n$A - BK = -1$" in text
 
 
+def test_ch7_the_glosses_count_the_modes_on_the_axis():
+    """xdot = u, Q = 0, R = 1: no unstable mode, yet no stabilizing solution; the glosses must exclude it."""
+    text = " ".join(cell(7, "73ff63b0").split())
+    gloss = "every mode with $\\operatorname{Re}\\lambda \\ge 0$"
+    assert f"**stabilizable** ({gloss} can be reached" in text and f"**detectable** ({gloss} shows up" in text
+    assert "every unstable mode" not in text
+    assert "$\\dot x = u$ with $Q = 0$, $R = 1$" in text and "`l12.lqr` refuses it" in text
+    for P in np.linspace(0.0, 3.0, 31):  # the ARE is -P^2 = 0: its only root P = 0 leaves A - BK = 0
+        assert (-(P**2) == pytest.approx(0.0)) == (P == 0.0)
+    assert l12.classify([[0.0 - 1.0 * 0.0]]) == "marginally stable"
+    with pytest.raises(ValueError, match="no stabilizing solution") as raised:
+        l12.lqr([[0.0]], [[1.0]], [[0.0]], [[1.0]])
+    assert "invisible to Q" in str(raised.value) and "penalize that state in Q" in str(raised.value)
+
+
 def test_ch8_whether_p_grows_depends_on_qf_against_the_limit():
     text = " ".join(cell(8, "bacd70b1").split())
     stepper = widgets.riccati_stepper()
