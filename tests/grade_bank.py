@@ -13,12 +13,14 @@ import nbformat
 
 from lecture12.chapter import Role, read_chapter
 
-#: three plausible wrong solutions per exercise (body of the function, after its def line)
+#: plausible wrong solutions per exercise, three or more (body of the function, after its def line)
 WRONG = {
     "hold_target": [
         "return 10.0 * (x[0] - 1.0) + 6.0 * x[1]",  # positive feedback
         "return -10.0 * (x[0] - 1.0)",  # no damping
         "return -10.0 * x[0] - 6.0 * x[1]",  # holds 0, not the target
+        "return -10.0 * (x[0] - 1.2) - 6.0 * x[1]",  # holds 1.2, inside the loose band
+        "return -50.0 * (x[0] - 0.8) - 14.0 * x[1]",  # holds 0.8, stiff: no offset to blame
     ],
     "double_integrator_matrices": [
         "return np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.0], [1.0]])",

@@ -63,6 +63,11 @@ HOLD = dict(
         ("ignores the target", lambda t, x: -2.0 * x[0] - 2.0 * x[1], "error from the target, x[0] - TARGET"),
         ("too soft", lambda t, x: -0.3 * (x[0] - TARGET) - 1.0 * x[1], "stiffer position gain"),
         ("velocity only", lambda t, x: -2.0 * x[1], "ignores the position"),
+        ("aims at 1.2", lambda t, x: -10.0 * (x[0] - 1.2) - 6.0 * x[1], "holds about 1.2, not TARGET"),
+        ("stiff, at 1.2", lambda t, x: -50.0 * (x[0] - 1.2) - 14.0 * x[1], "holds about 1.2, not TARGET"),
+        ("aims at 0.8", lambda t, x: -10.0 * (x[0] - 0.8) - 6.0 * x[1], "holds about 0.8, not TARGET"),
+        ("stiff, at 0.8", lambda t, x: -50.0 * (x[0] - 0.8) - 14.0 * x[1], "holds about 0.8, not TARGET"),
+        ("still swinging", lambda t, x: -1.0 * (x[0] - TARGET) - 0.5 * x[1], "has not come to rest"),
         ("wrong shape", lambda t, x: np.array([1.0, 2.0]) * hold_target(t, x), "must be a single number"),
     ],
 )

@@ -29,19 +29,23 @@ from ._core import (
 
 #: the position the Chapter 0 cart must hold
 TARGET = 1.0
-#: how close to TARGET the cart must stay over the last seconds of a run
+#: how close to TARGET the cart must stay over the last seconds of a run (a steady push leaves an offset)
 SETTLE_TOL = 0.25
+#: with no push left at the end, how close to TARGET it must rest
+REST_TOL = 0.02
+#: under a steady push, how close to TARGET + push / stiffness (the policy's measured stiffness) it must rest
+OFFSET_TOL = 0.05
 #: run length, s, and the window at the end that must stay within SETTLE_TOL
 RUN_TIME = 20.0
 SETTLED_AFTER = 15.0
 
-# (start state, push, what the push is)
+# (start state, push, the push still acting at the end, what the push is)
 _HOLD_CASES = (
-    ((0.0, 0.0), constant(0.2), "a steady push of +0.2"),
-    ((2.0, 0.0), constant(-0.2), "a steady push of -0.2"),
-    ((1.0, 0.0), pulse(1.0, 1.0, 1.5), "a shove of 1.0 for 0.5 s"),
-    ((0.5, -0.5), pulse(-3.0, 2.0, 2.3), "a shove of -3.0 for 0.3 s"),
-    ((-1.0, 0.8), None, "no push"),
+    ((0.0, 0.0), constant(0.2), 0.2, "a steady push of +0.2"),
+    ((2.0, 0.0), constant(-0.2), -0.2, "a steady push of -0.2"),
+    ((1.0, 0.0), pulse(1.0, 1.0, 1.5), 0.0, "a shove of 1.0 for 0.5 s"),
+    ((0.5, -0.5), pulse(-3.0, 2.0, 2.3), 0.0, "a shove of -3.0 for 0.3 s"),
+    ((-1.0, 0.8), None, 0.0, "no push"),
 )
 
 
@@ -92,7 +96,7 @@ def check_hold_target(hold_target: Callable) -> CheckResult:
         )
 
     verified = []
-    for x0, push, described in _HOLD_CASES:
+    for x0, push, steady, described in _HOLD_CASES:
         run = simulate_policy(double_integrator(), x0, RUN_TIME, policy, disturbance=push)
         start = f"from x0 = {list(x0)} with {described}"
         if run.diverged:
@@ -125,13 +129,48 @@ def check_hold_target(hold_target: Callable) -> CheckResult:
                 f"your cart settles at {fmt(rest, 3)} {start}, not within {SETTLE_TOL} of TARGET = {TARGET}."
                 + advice
             )
+        _rests_where_its_stiffness_says(position, velocity, steady, stiffness, start)
         verified.append(f"{start}: within {worst:.3f} of TARGET from t = {SETTLED_AFTER:g} s on")
     return CheckResult(
         "hold_target",
         (
             "u reads the state (closed loop), pushes back toward TARGET and opposes the velocity",
             *verified,
+            f"with no push left it rests within {REST_TOL} of TARGET; under a steady push, within "
+            f"{OFFSET_TOL} of TARGET + push / stiffness (your stiffness: {stiffness:.3g})",
         ),
+    )
+
+
+def _rests_where_its_stiffness_says(position, velocity, steady, stiffness, start) -> None:
+    """Refuse a cart that rests off TARGET by more than the push it feels explains.
+
+    A policy of stiffness k under a steady push d rests at TARGET + d / k, and with no push on TARGET
+    itself; a policy aimed at another point rests there instead, which the loose band alone would pass.
+    """
+    expected = TARGET + steady / stiffness
+    tol = REST_TOL if steady == 0 else OFFSET_TOL
+    worst = float(np.abs(position - expected).max())
+    if worst <= tol:
+        return
+    rest = float(position[-1])
+    if np.ptp(position) > tol or np.abs(velocity).max() > 0.05:
+        raise CheckFailed(
+            f"your cart has not come to rest {start}: it still moves between {fmt(position.min(), 3)} and "
+            f"{fmt(position.max(), 3)} after {SETTLED_AFTER:g} s. Add damping (a larger velocity gain) or "
+            "stiffness, so it settles within the run."
+        )
+    if steady == 0:
+        explained = "with no push left it should rest on TARGET itself"
+    else:
+        explained = (
+            f"a push of {steady:+g} against your stiffness {stiffness:.3g} explains a rest at "
+            f"TARGET + push / stiffness = {fmt(expected, 3)}"
+        )
+    raise CheckFailed(
+        f"your cart rests at {fmt(rest, 3)} {start}, but {explained}: your policy holds about "
+        f"{fmt(rest - steady / stiffness, 3)}, not TARGET = {TARGET}. Measure the error from TARGET: "
+        "u = -kp (x[0] - TARGET) - kd x[1]."
     )
 
 
