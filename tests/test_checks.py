@@ -334,7 +334,7 @@ STABLE = dict(
                 if discrete
                 else np.all(np.linalg.eigvals(A_cl).real <= 0)
             ),
-            "you used <= where the test is strict",
+            re.compile(r"you used <= where the test is strict.*unstable if defective \(a Jordan block\)"),
         ),
         (
             "real part against 1",
@@ -827,7 +827,7 @@ def test_effort_accepts_the_boundary_its_hint_describes():
     run = l12.simulate(plant, [1.0, 0.0], 60.0, policy=K, dt=0.01)
     assert np.abs(run.u).max() == pytest.approx(0.5, rel=1e-12)  # on the limit, up to round-off
     text = repr(checks.check_effort_limited_lqr(the_hints_boundary))
-    assert "u_max = 0.5: K = [0.5, 1. ], peak |u| = 0.5, |x| <= 0.02 from t = 8.4 s on" in text
+    assert "u_max = 0.5: K = [0.5, 1. ], peak |u| = 0.5, |position| <= 0.02 from t = 8.4 s on" in text
     for variant in (np.eye(2), np.diag([1.0, 0.0])):
         assert "passed" in repr(checks.check_effort_limited_lqr(lambda u, Q=variant: (Q, 1.0 / u**2)))
 
@@ -845,11 +845,14 @@ def test_effort_prompt_states_the_band_the_checker_uses():
     cells = nbformat.read(course_notebooks()[7], as_version=4).cells
     (prompt,) = [c.source for c in cells if c.id == "2586588b"]
     assert (
-        "$|x(t)| \\le 0.02$" in prompt and "$t = 25$ s" in prompt and "within 2% of the target" not in prompt
+        "$|x_1(t)| \\le 0.02$" in prompt
+        and "$t = 25$ s" in prompt
+        and "within 2% of the target" not in prompt
+        and "Only the position is checked." in prompt
     )
     # a run that reaches the band |x| <= 0.02 only after 25 s is refused, in the prompt's own terms
     with pytest.raises(
-        CheckFailed, match=r"\|x\| stays within 0\.02 of the target 0 only from t = 26\.7 s on"
+        CheckFailed, match=r"the position stays within 0\.02 of the target 0 only from t = 26\.7 s on"
     ):
         checks.check_effort_limited_lqr(lambda u: (np.diag([1.0, 0.0]), np.array([[(10 / u) ** 2]])))
 

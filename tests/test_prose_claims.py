@@ -140,7 +140,10 @@ def test_ch3_offset_and_integral(pid):
     assert "the integral erased the offset" in status
     left = number_after(status, "|x(20 s)| =")
     assert 0 < left and f"$|x(20\\text{{ s}})| = {left:.3f}$" in text and "Exactly on the target" not in text
-    assert "provided the loop with the integrator is stable" in cell(3, "cc5ddb46")
+    routh = " ".join(cell(3, "cc5ddb46").split())
+    assert "provided the loop with the integrator is asymptotically stable" in routh
+    assert "asks $K_d > 0$, $K_i > 0$ and $K_pK_d > K_i$" in routh and "only marginally stable" in routh
+    assert pid.update(kp=2.0, kd=0.5, ki=1.0, wind=0.4).startswith("marginally stable")  # the edge Ki = KpKd
     assert "$K_i = 2 > K_pK_d = 1$" in cell(3, "cc5ddb46")
 
 
@@ -348,6 +351,92 @@ def test_ch7_the_glosses_count_the_modes_on_the_axis():
     assert "invisible to Q" in str(raised.value) and "penalize that state in Q" in str(raised.value)
 
 
+def test_ch4_the_flavours_table_pictures_each_rung_rightly():
+    text = " ".join(cell(4, "f673f07f").split())
+    assert "a bounded response alone is not enough" in text and "for every distance $\\varepsilon$" in text
+    assert "$\\dot x = -x^3$: from $x_0$, $x(t) = x_0/\\sqrt{1 + 2x_0^2t}$" in text
+    assert (
+        "heavily damped: it snaps back" not in text and "the same pendulum with a little friction" not in text
+    )
+    t = np.linspace(0.0, 50.0, 5001)
+    closed_form = 1.0 / np.sqrt(1 + 2 * t)  # x0 = 1
+    np.testing.assert_allclose(np.gradient(closed_form, t), -(closed_form**3), rtol=2e-2, atol=1e-4)
+    rates = -np.log(closed_form[1:]) / t[1:]  # an exponential bound would keep this above a constant
+    assert rates[-1] < 0.05 and np.all(np.diff(rates[100:]) < 0)
+    flavours = widgets.stability_flavours()  # the light-friction pendulum of the demo: exponentially stable
+    assert flavours.update(damping=0.1).startswith("exponentially stable")
+
+
+def test_ch4_lasalle_is_stated_with_its_hypotheses():
+    text = " ".join(cell(4, "c4lasalle").split())
+    assert "compact set $\\Omega$ that is positively invariant" in text
+    assert "the largest invariant set *inside* $\\{x \\in \\Omega : \\dot V(x) = 0\\}$" in text
+
+
+def test_ch4_the_identity_lyapunov_function_is_only_sufficient():
+    text = " ".join(cell(4, "58a5149d").split())
+    K = np.array([[1.0, 10.0], [0.0, 1.0]])
+    np.testing.assert_allclose(np.linalg.eigvals(K), [1.0, 1.0])
+    np.testing.assert_allclose(np.linalg.eigvalsh((K + K.T) / 2), [-4.0, 6.0])
+    assert l12.classify(-K) == "exponentially stable" and l12.lyapunov_rate(K, [1.0, -1.0]) > 0
+    P = l12.lyapunov_certificate(-K)
+    assert np.linalg.eigvalsh(P).min() > 0
+    assert (
+        "K = \\begin{bmatrix} 1 & 10 \\\\ 0 & 1\\end{bmatrix}" in text
+        and "(eigenvalues $6$ and $-4$)" in text
+    )
+    assert "`l12.lyapunov_certificate`" in text and "sufficient, not necessary" in text
+
+
+def test_ch5_the_state_rate_is_not_called_lambda():
+    for cell_id in ("5256eecf", "c55c30e1"):
+        text = cell(5, cell_id)
+        assert "e^{-rt}" in text and "e^{-\\lambda t}" not in text and "\\lambda < 1" not in text, cell_id
+
+
+def test_ch5_the_jordan_caveat_holds_on_the_unit_circle():
+    text = " ".join(cell(5, "12a8d88b").split())
+    assert "marginally stable only if it is semisimple" in text and "$t\\lambda^{t-1}$" in text
+    jordan = np.array([[1.0, 1.0], [0.0, 1.0]])  # the discrete double integrator's |lambda| = 1 block
+    assert l12.classify(jordan, discrete=True) == "unstable"
+    assert l12.classify(np.diag([1.0, -1.0]), discrete=True) == "marginally stable"
+    assert np.linalg.matrix_power(jordan, 50)[0, 1] == pytest.approx(50.0)  # t lambda^(t-1)
+    assert "a semisimple $0$ on the axis is a frozen mode, not an oscillation" in " ".join(
+        cell(9, "355e60d0").split()
+    )
+
+
+def test_ch6_the_steady_offset_is_not_the_peak_error_of_a_ringing_loop():
+    import scipy.signal
+
+    text = " ".join(cell(6, "c6issexample").split())
+    assert "an underdamped loop's peak error under a bounded $d$ can exceed its DC gain" in text
+    # xddot + 0.4 xdot + x = d: DC gain 1, yet |d| <= 1 switching with the ringing drives |x| far past 1
+    loop = scipy.signal.lti([1.0], [1.0, 0.4, 1.0])
+    t = np.linspace(0.0, 60.0, 60001)
+    d = np.sign(np.sin(np.sqrt(1 - 0.04) * t))
+    _, x, _ = scipy.signal.lsim(loop, d, t)
+    assert np.abs(x).max() > 3.0 and float(loop.freqresp([0.0])[1][0].real) == pytest.approx(1.0)
+    for chapter, cell_id in ((6, "f3f80c8d"), (6, "256c89af")):
+        assert "steady offset" in cell(chapter, cell_id)
+
+
+def test_ch8_and_ch9_state_the_hypotheses_they_use():
+    assert "$Q \\succeq 0$, $Q_f \\succeq 0$ and $R \\succ 0$" in " ".join(cell(8, "3e976ebc").split())
+    bridge = " ".join(cell(9, "43140938").split())
+    assert "**Lyapunov's indirect method**" in bridge and "$f$ is $C^1$" in bridge
+    assert "the linearization decides nothing" in bridge and "applies to this linear model" in bridge
+
+
+def test_ch7_the_notation_defines_q_by_the_slider():
+    demo = " ".join(cell(7, "8a8d3038").split())
+    assert "diag(Q/R" not in demo and "$Q = \\mathrm{diag}(q,\\ 0)$" in demo and "with $q$ the slider" in demo
+    assert "the ratio $Q/R$" not in cell(7, "1caf9bee")
+    plant = l12.double_integrator()  # scaling Q and R together leaves K alone: only q / r matters
+    scaled, plain = (l12.lqr(plant.A, plant.B, np.diag([2.0 * c, 0.0]), c)[0] for c in (3.0, 1.0))
+    np.testing.assert_allclose(scaled, plain)
+
+
 def test_ch8_whether_p_grows_depends_on_qf_against_the_limit():
     text = " ".join(cell(8, "bacd70b1").split())
     stepper = widgets.riccati_stepper()
@@ -375,6 +464,14 @@ SLIDES_CORRECTED = {
     (5, "5f45680b"): "marginal stability",
     (7, "73ff63b0"): "derived for Apollo",
     (8, "b56f8292"): '"the algebraic Riccati equation from Chapter 7"',
+    (3, "cc5ddb46"): "to exactly zero",
+    (4, "f673f07f"): "a little friction",
+    (4, "c4theorem"): "$\\dot V \\le -\\alpha V$ gives exponential stability",
+    (5, "c55c30e1"): "decays like $e^{-t}$",
+    (6, "64a2e455"): "exponential stability implies ISS",
+    (7, "8a8d3038"): "large $R$ is cheap control",
+    (8, "bacd70b1"): "earlier states have more steps",
+    (9, "355e60d0"): "equivalent for linear systems",
 }
 
 

@@ -194,7 +194,15 @@ def test_a_stiffer_spring_moves_the_routh_edge_in_the_pid_demo():
     status = cart.update(kp=4.0, kd=0.5, ki=1.5, wind=0.4)
     assert _verdict(status) == "exponentially stable" and "leaves the view" not in status
     assert "unstable at Ki = 1.5" in _question(3, 3).question
-    assert "settles onto the target" in _right(3, 3) and "Kp Kd = 2 exceeds Ki = 1.5" in _right(3, 3)
+    assert "still rings after 20 s" in _right(3, 3) and "Kp Kd = 2 exceeds Ki = 1.5" in _right(3, 3)
+    t, x = curve(cart, "cart position")
+    slowest = max(np.roots([1.0, 0.5, 4.0, 1.5]), key=lambda root: root.real)
+    last = t >= t[-1] - 2 * np.pi / abs(slowest.imag)  # the last period of the slowest swing
+    question = _question(3, 3)
+    feedback = question.feedback[question.answer]
+    assert f"between about ${x[last].min():.2f}$ and $+{x[last].max():.2f}$" in feedback
+    assert f"${slowest.real:.2f} \\pm {abs(slowest.imag):.2f}i$" in feedback and abs(x[-1]) > 0.1
+    assert "0.10" not in " ".join(question.choices + question.feedback)  # Q4's answer, wind/Kp at Kp = 4
 
 
 def test_slightly_negative_damping_grows_the_energy_slowly():

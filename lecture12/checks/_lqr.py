@@ -91,20 +91,20 @@ def check_effort_limited_lqr(effort_limited_lqr: Callable) -> CheckResult:
             )
             raise CheckFailed(
                 f"for u_max = {u_max} your weights give {gains}: the peak |u| = {peak:.3g} is within "
-                f"the limit, but |x| {took} (limit {SETTLE_LIMIT:g} s). Your control is too timid: "
+                f"the limit, but the position {took} (limit {SETTLE_LIMIT:g} s). Your control is too timid: "
                 "lower R (or raise Q) toward the effort limit."
             )
         verified.append(
             f"u_max = {u_max}: {gains}, peak |u| = {peak:.3g}, "
-            f"|x| <= {SETTLE_BAND:g} from t = {settle:.1f} s on"
+            f"|position| <= {SETTLE_BAND:g} from t = {settle:.1f} s on"
         )
     return CheckResult(
         "effort_limited_lqr",
         (
             "LQR (lecture12.lqr) with your Q, R from x0 = [1, 0] on the double integrator, for "
             f"{len(_EFFORT_LIMITS)} "
-            "limits: the peak |u| does not exceed u_max (up to round-off) and |x| <= "
-            f"{SETTLE_BAND:g} for good before t = {SETTLE_LIMIT:g} s",
+            "limits: the peak |u| does not exceed u_max (up to round-off) and the position stays within "
+            f"{SETTLE_BAND:g} of 0 for good before t = {SETTLE_LIMIT:g} s",
             *verified,
         ),
     )

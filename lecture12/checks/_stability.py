@@ -219,7 +219,8 @@ def _mistaken_answers(A_cl, discrete):
         "you applied the discrete-time test (|lambda| < 1) to a continuous system: for xdot = A_cl x every "
         "eigenvalue needs a negative real part": None if discrete else bool(np.all(np.abs(eigenvalues) < 1)),
         "you used <= where the test is strict: an eigenvalue ON the boundary (real part 0, or |lambda| = 1) "
-        "is only marginally stable, not exponentially stable": bool(
+        "never decays: it is marginally stable if semisimple and unstable if defective (a Jordan block), "
+        "never exponentially stable": bool(
             np.all(np.abs(eigenvalues) <= 1) if discrete else np.all(eigenvalues.real <= 0)
         ),
         "you compared the real part with 1 in discrete time: a complex eigenvalue can have real part < 1 and "
