@@ -1,5 +1,6 @@
 """The chapter quizzes: the bank's data, the pure grader, the shuffle, and the widget driven headless."""
 
+import functools
 import html
 import json
 import re
@@ -90,14 +91,50 @@ def _strategy_scores() -> dict[str, float]:
     }
     for index, letter in enumerate(quiz.LETTERS):
         scores[f"always {letter}"] = score(lambda q, index=index: index)
+    scores["the lone term or formula"] = _cue_score(QUESTIONS)
     return scores
+
+
+#: a formula a choice carries: a token with a letter or digit and one of these symbols (d/Kp, t²/2, √q)
+_FORMULA = re.compile(r"\S*[/√²×≤≥]\S*")
+
+
+@functools.cache
+def _chapter_terms(chapter: int) -> frozenset[str]:
+    """The chapter's terms: what its markdown cells set in bold (**Hurwitz**, **detectable**)."""
+    from lecture12.chapter import course_notebooks, read_chapter
+
+    text = " ".join(cell.source for cell in read_chapter(course_notebooks()[chapter]).cells)
+    return frozenset(t.strip().lower() for t in re.findall(r"\*\*([^*$]+)\*\*", text) if len(t.strip()) > 3)
+
+
+def _cue_marks(choice: str, terms: frozenset[str]) -> set[str]:
+    tokens = (token.strip(".,;:()") for token in _FORMULA.findall(choice))
+    formulas = {token for token in tokens if re.search(r"[A-Za-z0-9]", token)}
+    return formulas | {term for term in terms if term in choice.lower()}
+
+
+def _cue_score(questions) -> float:
+    """Pick the choice that alone carries most of the chapter's terms and formulas (ties split evenly).
+
+    A student who knows only which words the chapter made bold, and that answers quote formulas, scores
+    this much; it stays low when a distractor carries the same term, misapplied.
+    """
+    terms = {chapter: _chapter_terms(chapter) for chapter in {q.chapter for q in questions}}
+    total = 0.0
+    for q in questions:
+        marks = [_cue_marks(choice, terms[q.chapter]) for choice in q.choices]
+        lone = [len(marks[i] - set().union(*(marks[j] for j in range(4) if j != i))) for i in range(4)]
+        tied = [i for i in range(4) if lone[i] == max(lone)]
+        total += (q.answer in tied) / len(tied)
+    return total / len(questions)
 
 
 def test_no_strategy_that_ignores_the_content_scores_above_35_percent():
     scores = _strategy_scores()
     print(f"\nquiz bank: {len(QUESTIONS)} questions; scores of content-blind strategies:")
     for name, value in scores.items():
-        print(f"  {name:<22} {value:6.1%}")
+        print(f"  {name:<26} {value:6.1%}")
     assert max(scores.values()) <= 0.35, scores
 
 
@@ -110,6 +147,16 @@ def test_the_strategy_test_can_fail():
     ]
     share = sum(max(range(4), key=lambda i: len(q.choices[i])) == q.answer for q in rigged) / len(rigged)
     assert share > 0.35
+    # and a bank whose right choice alone names a chapter term is caught by the cue strategy
+    cued = [
+        quiz.Question(
+            q.chapter, q.number, q.kind, q.question,
+            tuple(c + (" (Hurwitz, √q)" if i == q.answer else "") for i, c in enumerate(q.choices)),
+            q.feedback, q.answer,
+        )
+        for q in QUESTIONS
+    ]  # fmt: skip
+    assert _cue_score(cued) > 0.8
 
 
 def test_loaded_questions_are_immutable():

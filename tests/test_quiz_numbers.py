@@ -69,10 +69,11 @@ def routh_edge() -> str:
     cart = widgets.pid_cart()
     edge = None
     for ki in np.arange(0.05, 2.0001, 0.05):
-        if "unstable" in cart.update(kp=2.0, kd=0.5, ki=float(ki), wind=0.4).split(":")[0].split(";")[0]:
+        if "unstable" in cart.update(kp=3.0, kd=0.5, ki=float(ki), wind=0.4).split(":")[0].split(";")[0]:
             edge = round(float(ki) - 0.05, 2)
             break
-    assert edge == pytest.approx(2.0 * 0.5), "Routh-Hurwitz: stable iff Kd Kp > Ki"
+    assert edge == pytest.approx(3.0 * 0.5), "Routh-Hurwitz: stable iff Kd Kp > Ki"
+    assert "Kp = 3 and Kd = 0.5" in _question(5, 2).question  # not the Kp = 2 edge the chapter prints
     return f"Ki = {edge:.2f}"
 
 
@@ -174,12 +175,13 @@ def test_a_quarter_of_the_push_doubles_the_time_to_leave_the_view():
     assert run_length == pytest.approx(8.0) and 14 > run_length and "within the 8 s run" in four_times
 
 
-def test_halving_k_doubles_the_time_constant():
+def test_four_times_the_gain_quarters_the_time_constant():
     gain = widgets.p_gain()
-    before = float(gain.update(k=0.8).split("every ")[1].split(" s")[0])
-    after = float(gain.update(k=0.4).split("every ")[1].split(" s")[0])
-    assert after == pytest.approx(2 * before, abs=0.01) and after < 5.0  # still inside the plot
+    before = float(gain.update(k=0.5).split("every ")[1].split(" s")[0])
+    after = float(gain.update(k=2.0).split("every ")[1].split(" s")[0])
+    assert after == pytest.approx(before / 4, abs=0.01) and before < 5.0  # both inside the plot
     question = _question(2, 3)
+    assert "from 0.5 to 2" in question.question and "halve" not in question.question
     assert f"to {after:.2f} s" in _right(2, 3)
     assert f"from {before:.2f} s to {after:.2f} s" in question.feedback[question.answer]
 
