@@ -17,9 +17,10 @@ Each chapter N has a file ``lecture12/quizzes/chapter_NN.json``::
     }
 
 Every question has exactly four choices, each with its own feedback, and ``answer`` is the 0-based index of
-the right one *in the file*. ``kind`` says what the question does: ``lecture`` (the lecture's own question,
-exactly one per chapter, first), ``objective`` (one of the chapter's learning goals), ``number`` (the
-student works a number out) or ``predict`` (what a plot or a widget setting will do). Choice texts are
+the right one *in the file*. ``kind`` says what the question does: ``lecture`` (the lecture's own
+question: first, and exactly one in each chapter of :data:`LECTURE_ASKS`, none elsewhere), ``objective``
+(one of the chapter's learning goals), ``number`` (the student works a number out) or ``predict`` (what a
+plot or a widget setting will do). Choice texts are
 plain Unicode, because radio-button labels do not render LaTeX.
 
 The choices are shown in an order shuffled per question with a fixed seed (the chapter and the question's
@@ -43,6 +44,8 @@ N_CHOICES = 4
 LETTERS = "ABCD"
 #: What a question can be.
 KINDS = ("lecture", "objective", "number", "predict")
+#: The chapters whose lecture text ends with a question of its own (Chapter 9 asks none).
+LECTURE_ASKS = frozenset(range(9))
 #: Where the packaged quiz files live.
 QUIZ_DIR = Path(__file__).with_name("quizzes")
 
@@ -206,10 +209,15 @@ def _parse(data, chapter: int, source: str) -> ChapterQuiz:
         raise QuizDataError(f"{source}: field 'questions' must be a non-empty list of questions")
     parsed = tuple(_question(entry, chapter, i, source) for i, entry in enumerate(questions))
     kinds = [question.kind for question in parsed]
-    if kinds[0] != "lecture" or kinds.count("lecture") != 1:
+    if chapter in LECTURE_ASKS and (kinds[0] != "lecture" or kinds.count("lecture") != 1):
         raise QuizDataError(
             f"{source}: field 'questions' must start with the lecture's own question (kind 'lecture') "
             f"and have exactly one, got kinds {kinds}"
+        )
+    if chapter not in LECTURE_ASKS and "lecture" in kinds:
+        raise QuizDataError(
+            f"{source}: field 'questions' must have no question of kind 'lecture': the lecture asks none in "
+            f"chapter {chapter}, got kinds {kinds}"
         )
     texts = [question.question for question in parsed]
     for i, text in enumerate(texts):

@@ -10,6 +10,7 @@ import ipywidgets
 import pytest
 
 from lecture12 import quiz
+from lecture12._quizbank import LECTURE_ASKS
 
 CHAPTERS = list(quiz.CHAPTERS)
 BANK = {chapter: quiz.load(chapter) for chapter in CHAPTERS}
@@ -46,7 +47,10 @@ def test_every_chapter_has_a_quiz_file_and_nothing_else():
 def test_each_chapter_has_the_lecture_question_and_three_more_with_a_number_and_a_prediction(chapter):
     kinds = [question.kind for question in BANK[chapter].questions]
     assert len(kinds) >= 4
-    assert kinds[0] == "lecture" and kinds.count("lecture") == 1
+    if chapter in LECTURE_ASKS:
+        assert kinds[0] == "lecture" and kinds.count("lecture") == 1
+    else:  # the lecture text asks no question of its own in this chapter
+        assert "lecture" not in kinds
     assert "number" in kinds, "at least one question asks for a number the student works out"
     assert "predict" in kinds, "at least one question asks what a plot or a widget setting will do"
     assert [q.number for q in BANK[chapter].questions] == list(range(1, len(kinds) + 1))
@@ -345,6 +349,18 @@ def test_malformed_file_names_the_field(quiz_dir, case):
         quiz.load(3, directory=folder)
     assert field in str(error.value)
     assert isinstance(error.value, ValueError)
+
+
+def test_the_lecture_kind_follows_the_lecture_text(tmp_path):
+    """Chapters 0 to 8 of the lecture end with a question; Chapter 9 asks none, so its quiz claims none."""
+    assert LECTURE_ASKS == frozenset(range(9))
+    for chapter in LECTURE_ASKS:
+        assert BANK[chapter].questions[0].kind == "lecture"
+    data = json.loads((quiz.QUIZ_DIR / "chapter_09.json").read_text(encoding="utf-8"))
+    data["questions"][0]["kind"] = "lecture"
+    (tmp_path / "chapter_09.json").write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(quiz.QuizDataError, match="the lecture asks none in chapter 9"):
+        quiz.load(9, directory=tmp_path)
 
 
 def test_invalid_json_and_missing_file_are_clear(tmp_path):
