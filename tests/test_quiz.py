@@ -1,5 +1,6 @@
 """The chapter quizzes: the bank's data, the pure grader, the shuffle, and the widget driven headless."""
 
+import functools
 import html
 import json
 import re
@@ -9,6 +10,7 @@ import ipywidgets
 import pytest
 
 from lecture12 import quiz
+from lecture12._quizbank import LECTURE_ASKS
 
 CHAPTERS = list(quiz.CHAPTERS)
 BANK = {chapter: quiz.load(chapter) for chapter in CHAPTERS}
@@ -45,7 +47,10 @@ def test_every_chapter_has_a_quiz_file_and_nothing_else():
 def test_each_chapter_has_the_lecture_question_and_three_more_with_a_number_and_a_prediction(chapter):
     kinds = [question.kind for question in BANK[chapter].questions]
     assert len(kinds) >= 4
-    assert kinds[0] == "lecture" and kinds.count("lecture") == 1
+    if chapter in LECTURE_ASKS:
+        assert kinds[0] == "lecture" and kinds.count("lecture") == 1
+    else:  # the lecture text asks no question of its own in this chapter
+        assert "lecture" not in kinds
     assert "number" in kinds, "at least one question asks for a number the student works out"
     assert "predict" in kinds, "at least one question asks what a plot or a widget setting will do"
     assert [q.number for q in BANK[chapter].questions] == list(range(1, len(kinds) + 1))
@@ -90,14 +95,50 @@ def _strategy_scores() -> dict[str, float]:
     }
     for index, letter in enumerate(quiz.LETTERS):
         scores[f"always {letter}"] = score(lambda q, index=index: index)
+    scores["the lone term or formula"] = _cue_score(QUESTIONS)
     return scores
+
+
+#: a formula a choice carries: a token with a letter or digit and one of these symbols (d/Kp, t²/2, √q)
+_FORMULA = re.compile(r"\S*[/√²×≤≥]\S*")
+
+
+@functools.cache
+def _chapter_terms(chapter: int) -> frozenset[str]:
+    """The chapter's terms: what its markdown cells set in bold (**Hurwitz**, **detectable**)."""
+    from lecture12.chapter import course_notebooks, read_chapter
+
+    text = " ".join(cell.source for cell in read_chapter(course_notebooks()[chapter]).cells)
+    return frozenset(t.strip().lower() for t in re.findall(r"\*\*([^*$]+)\*\*", text) if len(t.strip()) > 3)
+
+
+def _cue_marks(choice: str, terms: frozenset[str]) -> set[str]:
+    tokens = (token.strip(".,;:()") for token in _FORMULA.findall(choice))
+    formulas = {token for token in tokens if re.search(r"[A-Za-z0-9]", token)}
+    return formulas | {term for term in terms if term in choice.lower()}
+
+
+def _cue_score(questions) -> float:
+    """Pick the choice that alone carries most of the chapter's terms and formulas (ties split evenly).
+
+    A student who knows only which words the chapter made bold, and that answers quote formulas, scores
+    this much; it stays low when a distractor carries the same term, misapplied.
+    """
+    terms = {chapter: _chapter_terms(chapter) for chapter in {q.chapter for q in questions}}
+    total = 0.0
+    for q in questions:
+        marks = [_cue_marks(choice, terms[q.chapter]) for choice in q.choices]
+        lone = [len(marks[i] - set().union(*(marks[j] for j in range(4) if j != i))) for i in range(4)]
+        tied = [i for i in range(4) if lone[i] == max(lone)]
+        total += (q.answer in tied) / len(tied)
+    return total / len(questions)
 
 
 def test_no_strategy_that_ignores_the_content_scores_above_35_percent():
     scores = _strategy_scores()
     print(f"\nquiz bank: {len(QUESTIONS)} questions; scores of content-blind strategies:")
     for name, value in scores.items():
-        print(f"  {name:<22} {value:6.1%}")
+        print(f"  {name:<26} {value:6.1%}")
     assert max(scores.values()) <= 0.35, scores
 
 
@@ -110,6 +151,16 @@ def test_the_strategy_test_can_fail():
     ]
     share = sum(max(range(4), key=lambda i: len(q.choices[i])) == q.answer for q in rigged) / len(rigged)
     assert share > 0.35
+    # and a bank whose right choice alone names a chapter term is caught by the cue strategy
+    cued = [
+        quiz.Question(
+            q.chapter, q.number, q.kind, q.question,
+            tuple(c + (" (Hurwitz, √q)" if i == q.answer else "") for i, c in enumerate(q.choices)),
+            q.feedback, q.answer,
+        )
+        for q in QUESTIONS
+    ]  # fmt: skip
+    assert _cue_score(cued) > 0.8
 
 
 def test_loaded_questions_are_immutable():
@@ -298,6 +349,18 @@ def test_malformed_file_names_the_field(quiz_dir, case):
         quiz.load(3, directory=folder)
     assert field in str(error.value)
     assert isinstance(error.value, ValueError)
+
+
+def test_the_lecture_kind_follows_the_lecture_text(tmp_path):
+    """Chapters 0 to 8 of the lecture end with a question; Chapter 9 asks none, so its quiz claims none."""
+    assert LECTURE_ASKS == frozenset(range(9))
+    for chapter in LECTURE_ASKS:
+        assert BANK[chapter].questions[0].kind == "lecture"
+    data = json.loads((quiz.QUIZ_DIR / "chapter_09.json").read_text(encoding="utf-8"))
+    data["questions"][0]["kind"] = "lecture"
+    (tmp_path / "chapter_09.json").write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(quiz.QuizDataError, match="the lecture asks none in chapter 9"):
+        quiz.load(9, directory=tmp_path)
 
 
 def test_invalid_json_and_missing_file_are_clear(tmp_path):

@@ -69,10 +69,11 @@ def routh_edge() -> str:
     cart = widgets.pid_cart()
     edge = None
     for ki in np.arange(0.05, 2.0001, 0.05):
-        if "unstable" in cart.update(kp=2.0, kd=0.5, ki=float(ki), wind=0.4).split(":")[0].split(";")[0]:
+        if "unstable" in cart.update(kp=3.0, kd=0.5, ki=float(ki), wind=0.4).split(":")[0].split(";")[0]:
             edge = round(float(ki) - 0.05, 2)
             break
-    assert edge == pytest.approx(2.0 * 0.5), "Routh-Hurwitz: stable iff Kd Kp > Ki"
+    assert edge == pytest.approx(3.0 * 0.5), "Routh-Hurwitz: stable iff Kd Kp > Ki"
+    assert "Kp = 3 and Kd = 0.5" in _question(5, 2).question  # not the Kp = 2 edge the chapter prints
     return f"Ki = {edge:.2f}"
 
 
@@ -174,12 +175,13 @@ def test_a_quarter_of_the_push_doubles_the_time_to_leave_the_view():
     assert run_length == pytest.approx(8.0) and 14 > run_length and "within the 8 s run" in four_times
 
 
-def test_halving_k_doubles_the_time_constant():
+def test_four_times_the_gain_quarters_the_time_constant():
     gain = widgets.p_gain()
-    before = float(gain.update(k=0.8).split("every ")[1].split(" s")[0])
-    after = float(gain.update(k=0.4).split("every ")[1].split(" s")[0])
-    assert after == pytest.approx(2 * before, abs=0.01) and after < 5.0  # still inside the plot
+    before = float(gain.update(k=0.5).split("every ")[1].split(" s")[0])
+    after = float(gain.update(k=2.0).split("every ")[1].split(" s")[0])
+    assert after == pytest.approx(before / 4, abs=0.01) and before < 5.0  # both inside the plot
     question = _question(2, 3)
+    assert "from 0.5 to 2" in question.question and "halve" not in question.question
     assert f"to {after:.2f} s" in _right(2, 3)
     assert f"from {before:.2f} s to {after:.2f} s" in question.feedback[question.answer]
 
@@ -194,7 +196,15 @@ def test_a_stiffer_spring_moves_the_routh_edge_in_the_pid_demo():
     status = cart.update(kp=4.0, kd=0.5, ki=1.5, wind=0.4)
     assert _verdict(status) == "exponentially stable" and "leaves the view" not in status
     assert "unstable at Ki = 1.5" in _question(3, 3).question
-    assert "settles onto the target" in _right(3, 3) and "Kp Kd = 2 exceeds Ki = 1.5" in _right(3, 3)
+    assert "still rings after 20 s" in _right(3, 3) and "Kp Kd = 2 exceeds Ki = 1.5" in _right(3, 3)
+    t, x = curve(cart, "cart position")
+    slowest = max(np.roots([1.0, 0.5, 4.0, 1.5]), key=lambda root: root.real)
+    last = t >= t[-1] - 2 * np.pi / abs(slowest.imag)  # the last period of the slowest swing
+    question = _question(3, 3)
+    feedback = question.feedback[question.answer]
+    assert f"between about ${x[last].min():.2f}$ and $+{x[last].max():.2f}$" in feedback
+    assert f"${slowest.real:.2f} \\pm {abs(slowest.imag):.2f}i$" in feedback and abs(x[-1]) > 0.1
+    assert "0.10" not in " ".join(question.choices + question.feedback)  # Q4's answer, wind/Kp at Kp = 4
 
 
 def test_slightly_negative_damping_grows_the_energy_slowly():
@@ -267,3 +277,29 @@ def test_a_90_degree_tilt_sinks_the_real_drone_twice_as_far():
     )
     question = _question(9, 4)
     assert f"about {sink[90.0]:.2f} m ({sink[60.0]:.2f} m at 60°)" in question.feedback[question.answer]
+
+
+def test_the_90_degree_feedback_tells_the_flight_fly_90_gives():
+    """The thrust swings past the vertical and lifts more than the weight; the early speed still sinks it."""
+    hover = widgets.quadrotor_hover()
+    nonlinear, _ = hover.scene.fly(90.0)
+    drone = hover.scene.drone
+    t, tilt, z = nonlinear.t, np.degrees(nonlinear.x[:, 2]), nonlinear.x[:, 1]
+    lift = nonlinear.u[:, 0] * np.cos(nonlinear.x[:, 2]) / (drone.mass * drone.gravity)  # in units of mg
+    crosses_level = float(t[np.flatnonzero(tilt < 0)[0]])
+    lifts_more_than_weight = float(t[np.flatnonzero(lift > 1)[0]])
+    figures = {
+        "crosses level": f"level at about {crosses_level:.2f} s",
+        "overshoot": f"overshoots to about −{-tilt.min():.0f}°",
+        "lift above weight": f"lift exceeds weight from about {lifts_more_than_weight:.1f} s",
+        "bottom": f"down until about {float(t[z.argmin()]):.2f} s",
+        "sink": f"{-z.min():.2f} m",
+    }
+    assert tilt.min() < -30 and lift.max() > 1.2 and lifts_more_than_weight < crosses_level
+    question = _question(9, 4)
+    right, climbs = question.feedback[question.answer], question.feedback[3]
+    assert f"peak about {lift.max():.2f} mg" in right
+    for name, figure in figures.items():
+        assert figure in right and figure in climbs, name
+    for wrong in ("never points beyond", "less lift than weight all along", "until the drone levels"):
+        assert wrong not in right + climbs
