@@ -208,24 +208,40 @@ def _collect(args: argparse.Namespace) -> int:
         )
     except collect.CollectError as error:
         raise SystemExit(f"lecture12 collect: {error}") from None
+    from lecture12.untrusted import printable
+
     print(
-        f"wrote {Path(args.out) / 'manifest.json'}; "
-        f"grade with: lecture12 grade {Path(args.out) / collect.GRADED} --out GRADED_OUT"
+        f"wrote {printable(Path(args.out) / 'manifest.json')}; "
+        f"grade with: lecture12 grade {printable(Path(args.out) / collect.GRADED)} --out GRADED_OUT"
     )
     return 0 if manifest else 1
 
 
 def _return(args: argparse.Namespace) -> int:
-    from lecture12.hub import handback
+    from lecture12.hub import handback, launch
     from lecture12.report import ReportError
+    from lecture12.untrusted import printable
 
     if os.geteuid() != 0:
         raise SystemExit("lecture12 return: must run as root (it writes as each student)")
+    if not args.timeout > 0:
+        raise SystemExit(
+            f"lecture12 return: --timeout must be a positive number of seconds, got {args.timeout}"
+        )
     try:
-        problems = handback.return_feedback(args.graded_out, collection=args.collection, log=print)
+        problems = handback.return_feedback(
+            args.graded_out,
+            state=Path(args.state) if args.state else launch.default_state(),
+            collection=args.collection,
+            timeout=args.timeout,
+            log=print,
+        )
     except (ReportError, OSError, ValueError) as error:
-        raise SystemExit(f"lecture12 return: {error}") from None
-    return 1 if any(problems.values()) else 0
+        raise SystemExit(f"lecture12 return: {printable(error)}") from None
+    missed = [name for name, said in problems.items() if said]
+    if missed:
+        print(f"lecture12 return: {len(missed)} of {len(problems)} students did not get all their feedback")
+    return 1 if missed else 0
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -436,6 +452,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     give.add_argument("graded_out", metavar="GRADED_OUT", help="the folder `lecture12 grade --out` wrote")
     give.add_argument("--collection", metavar="DIR", help="the folder `lecture12 collect` wrote (late work)")
+    give.add_argument(
+        "--state", metavar="DIR", help="the hub's state folder: only the students it made are written to"
+    )
+    give.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        metavar="SECONDS",
+        help="how long one student's writer may take before it is killed (default 10)",
+    )
     give.set_defaults(func=_return)
 
     report = sub.add_parser(

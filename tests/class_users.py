@@ -8,6 +8,7 @@ sessions never make users at the same time. The homes live under a fresh world-t
 
 from __future__ import annotations
 
+import json
 import os
 import pwd
 import secrets
@@ -31,23 +32,36 @@ def root_or_skip():
         pytest.skip("needs root, useradd and /usr/bin/python3 (real Unix users are made)")
 
 
+class Roster(list):
+    """The students' pwd entries, in the order made; ``state`` is the hub's state folder that made them
+    (what ``lecture12 collect --state`` and ``lecture12 return --state`` take)."""
+
+    state: Path
+
+
 @contextmanager
-def class_users(count: int):
-    """Make ``count`` students (``l12t<random>-<i>``) with a course folder each; yield their pwd entries."""
+def class_users(count: int, *, names=None):
+    """Make ``count`` students (``l12t<random>-<i>``, or ``l12t<random>-<name>`` for each of ``names``)
+    with a course folder each; yield their pwd entries as a :class:`Roster`."""
     base = Path(tempfile.mkdtemp(prefix="l12-users-"))
     base.chmod(0o755)
-    state = base / "state"
-    state.mkdir(mode=0o700)
+    (base / "state").mkdir(mode=0o700)
+    accounts_state = base / "state" / "hub"  # where the hub records the users it made
+    accounts_state.mkdir(mode=0o700)
     tag = secrets.token_hex(3)
+    suffixes = list(names) if names is not None else [str(i) for i in range(count)]
     try:
-        entries = []
-        for i in range(count):
-            entry, _ = accounts.ensure_user(f"l12t{tag}-{i}", home_root=base / "home", state_dir=state)
+        entries = Roster()
+        entries.state = base / "state"
+        for suffix in suffixes:
+            entry, _ = accounts.ensure_user(
+                f"l12t{tag}-{suffix}", home_root=base / "home", state_dir=accounts_state
+            )
             entries.append(entry)
             run_as(entry, f"import os; os.makedirs({COURSE_FOLDER!r})")
         yield entries
     finally:
-        accounts.remove_created_users(state)
+        accounts.remove_created_users(accounts_state)
         shutil.rmtree(base, ignore_errors=True)
 
 
@@ -82,4 +96,30 @@ def write_as(entry: pwd.struct_passwd, relative: str, text: str, *, mtime: float
     run_as(entry, code, stdin=text)
 
 
-__all__ = ["SYSTEM_PYTHON", "class_users", "root_or_skip", "run_as", "write_as"]
+def graded(rows, out: Path) -> Path:
+    """Write what ``lecture12 grade`` writes for ``rows`` into ``out``: its own reports, with each test of
+    every ``results.json`` carrying ``extra_data`` (notebook, exercise, lecture12's status, the whole message)
+    as the grader records it."""
+    from lecture12.grade import write_reports
+
+    rows = list(rows)
+    write_reports(out, rows)
+    for student in dict.fromkeys(row.student for row in rows):
+        path = out / student / "results.json"
+        results = json.loads(path.read_text(encoding="utf-8"))
+        own = [row for row in rows if row.student == student]
+        for test, row in zip(results["tests"], own, strict=True):
+            test.setdefault(
+                "extra_data",
+                {
+                    "notebook": row.notebook,
+                    "exercise": row.exercise,
+                    "status": row.status,
+                    "feedback": row.feedback,
+                },
+            )
+        path.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+    return out
+
+
+__all__ = ["SYSTEM_PYTHON", "Roster", "class_users", "graded", "root_or_skip", "run_as", "write_as"]

@@ -34,7 +34,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("simulate", "_stepping"),
     ("laws", "stability", "linearize", "controllers", "signals"),
     ("models",),
-    ("_validate", "environment", "wire"),
+    ("_validate", "environment", "wire", "untrusted"),
 )
 #: third-party packages a layer and everything below it must not import
 FORBIDDEN_BELOW = {"__init__": ("matplotlib", "ipywidgets"), "plots": ("ipywidgets",)}

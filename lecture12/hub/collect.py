@@ -19,48 +19,48 @@ deadline is left out of the on-time snapshot and recorded so. With ``--late-unti
 taken then; a student whose notebooks differ from the on-time ones is graded from it, and the manifest lists
 those notebooks under ``late``.
 
-A snapshot reads only the student's own course folder, as root but never through a link: the home and every
-folder below are opened relative to their parent's file descriptor with ``O_NOFOLLOW``, listed with
-``os.scandir`` on that descriptor without following anything, and each file is opened with ``O_NOFOLLOW``
-and checked with ``fstat`` on the open descriptor: it must be a regular file, owned by the student, on the
-home's file system. A symbolic link (to ``/etc/shadow``, to another student's home), a device, a FIFO, a
-socket, a file someone else owns (a hard link to another's file), or anything past the size cap per student
-is not copied and is recorded under ``refused`` with the reason.
+A snapshot (:mod:`lecture12.hub.snapshot`) reads only the student's own course folder, as root but never
+through a link, relative to open folder descriptors on both sides, with caps per student on names, folders,
+bytes and depth. A symbolic link, a device, a FIFO, a socket, a file someone else owns, a file changed while
+it was copied, or anything past a cap is not copied and is recorded under ``refused`` with the reason. A
+failure for one student is recorded for that student; every other student is collected and the manifest is
+always written. A collection that starts more than :data:`LATE_GRACE` seconds after its moment (the hub was
+down at the deadline) judges the folders' ctimes too. Every name a student chose is logged through
+:func:`lecture12.untrusted.printable`: no control character reaches the instructor's terminal, under any
+locale.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import pwd
-import stat
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from lecture12.hub.course import COURSE_FOLDER
+from lecture12.hub.snapshot import Record, iso, take
+from lecture12.untrusted import printable, valid_utf8
 
 __all__ = [
     "DEFAULT_CAP",
+    "GRADED",
+    "LATE_GRACE",
     "CollectError",
     "Student",
     "class_students",
     "collect",
     "parse_time",
-    "snapshot",
 ]
 
 #: bytes copied per student at most (a course folder is ten notebooks and a few small files)
 DEFAULT_CAP = 50 << 20
-#: files per student at most
-MAX_FILES = 2000
-#: folders that are not the student's work: nbgitpuller's clone, Jupyter's checkpoints, returned feedback
-SKIPPED = frozenset({".git", ".ipynb_checkpoints", "feedback", "__pycache__"})
-_CHUNK = 1 << 16
+#: seconds after its moment past which a snapshot is a late collection (folders are judged by ctime)
+LATE_GRACE = 2.0
 #: the folder of OUT that ``lecture12 grade`` reads
 GRADED = "submissions"
+_FOLDER = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0)
 
 
 class CollectError(ValueError):
@@ -80,8 +80,8 @@ class Student:
         """Look the Unix user ``name`` up in the password database."""
         try:
             entry = pwd.getpwnam(name)
-        except KeyError:
-            raise CollectError(f"student {name!r}: no such Unix user") from None
+        except (KeyError, ValueError):
+            raise CollectError(f"student {printable(name)!r}: no such Unix user") from None
         return cls(name, entry.pw_uid, Path(entry.pw_dir))
 
 
@@ -98,187 +98,132 @@ def parse_time(text: str, option: str) -> datetime:
         value = datetime.fromisoformat(text.strip().replace("Z", "+00:00").replace("z", "+00:00"))
     except ValueError:
         raise CollectError(
-            f"{option}: expected an ISO 8601 time such as 2026-12-17T14:00Z, got {text!r}"
+            f"{option}: expected an ISO 8601 time such as 2026-12-17T14:00Z, got {printable(text)!r}"
         ) from None
     if value.tzinfo is None:
-        raise CollectError(f"{option}: {text!r} has no time zone (add Z for UTC, or +01:00)")
+        raise CollectError(f"{option}: {printable(text)!r} has no time zone (add Z for UTC, or +01:00)")
     return value
-
-
-def _iso(moment: float | datetime) -> str:
-    if not isinstance(moment, datetime):
-        moment = datetime.fromtimestamp(moment, timezone.utc)
-    return moment.astimezone(timezone.utc).isoformat(timespec="microseconds").replace("+00:00", "Z")
-
-
-class _Budget:
-    def __init__(self, cap: int):
-        self.left, self.files = cap, 0
-
-
-def _copy_file(fd: int, target: Path, budget: _Budget) -> tuple[str, int] | str:
-    """Copy an open regular file to ``target`` (0600); its sha256 and size, or why it was not copied."""
-    size = os.fstat(fd).st_size
-    if size > budget.left:
-        return f"over the size cap per student ({size} bytes, {max(budget.left, 0)} left)"
-    digest, copied = hashlib.sha256(), 0
-    out = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
-    try:
-        while chunk := os.read(fd, _CHUNK):
-            copied += len(chunk)
-            if copied > budget.left:  # it grew while we read
-                break
-            digest.update(chunk)
-            os.write(out, chunk)
-    finally:
-        os.close(out)
-    if copied > budget.left:
-        target.unlink()
-        return f"over the size cap per student (grew past {budget.left} bytes while read)"
-    budget.left -= copied
-    return digest.hexdigest(), copied
-
-
-def _walk(dir_fd: int, relative: str, target: Path, student: Student, device: int, budget: _Budget, record):
-    with os.scandir(dir_fd) as entries:
-        names = sorted(entry.name for entry in entries)
-    for name in names:
-        path = f"{relative}{name}"
-        if name in SKIPPED:
-            continue
-        if budget.files >= MAX_FILES:
-            record["refused"].append({"path": path, "reason": f"over {MAX_FILES} files per student"})
-            continue
-        try:
-            info = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
-        except FileNotFoundError:
-            continue  # deleted while we looked
-        if stat.S_ISLNK(info.st_mode):
-            try:
-                where = os.readlink(name, dir_fd=dir_fd)
-            except OSError:
-                where = "?"
-            record["refused"].append({"path": path, "reason": f"a symbolic link (to {where}): not followed"})
-            continue
-        if not (stat.S_ISREG(info.st_mode) or stat.S_ISDIR(info.st_mode)):
-            record["refused"].append(
-                {"path": path, "reason": "not a regular file or folder (device, FIFO, socket)"}
-            )
-            continue
-        flags = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0)
-        if stat.S_ISDIR(info.st_mode):
-            flags |= os.O_DIRECTORY
-        try:
-            fd = os.open(name, flags, dir_fd=dir_fd)
-        except OSError as error:  # ELOOP: swapped for a link since the stat; ENOTDIR: for a file
-            record["refused"].append({"path": path, "reason": f"changed while collected ({error.strerror})"})
-            continue
-        try:
-            opened = os.fstat(fd)
-            if opened.st_uid != student.uid:
-                owner = _owner(opened.st_uid)
-                record["refused"].append({"path": path, "reason": f"owned by {owner}, not by {student.name}"})
-            elif opened.st_dev != device:
-                record["refused"].append({"path": path, "reason": "on another file system (a mount point)"})
-            elif stat.S_ISDIR(opened.st_mode):
-                (target / name).mkdir(mode=0o700)
-                _walk(fd, f"{path}/", target / name, student, device, budget, record)
-            elif stat.S_ISREG(opened.st_mode):
-                budget.files += 1
-                copied = _copy_file(fd, target / name, budget)
-                if isinstance(copied, str):
-                    record["refused"].append({"path": path, "reason": copied})
-                else:
-                    record["files"][path] = {
-                        "sha256": copied[0],
-                        "size": copied[1],
-                        "taken": _iso(time.time()),
-                        "mtime": _iso(opened.st_mtime),
-                        "ctime": _iso(opened.st_ctime),
-                    }
-            else:
-                record["refused"].append(
-                    {"path": path, "reason": "not a regular file (changed while collected)"}
-                )
-        finally:
-            os.close(fd)
-
-
-def _owner(uid: int) -> str:
-    try:
-        return pwd.getpwuid(uid).pw_name
-    except KeyError:
-        return f"uid {uid}"
-
-
-def snapshot(student: Student, target: Path, *, cap: int = DEFAULT_CAP) -> dict:
-    """Copy ``student``'s course folder into ``target`` (made, mode 0700); return its manifest record.
-
-    Returns
-    -------
-    dict
-        ``{"taken": ISO time, "files": {path: {"sha256", "size", "taken", "mtime", "ctime"}},
-        "refused": [{"path", "reason"}], "error": str or None}``; paths are relative to the course folder.
-    """
-    record: dict = {"taken": _iso(time.time()), "files": {}, "refused": [], "error": None}
-    target.mkdir(mode=0o700)
-    try:
-        home = os.open(student.home, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
-    except OSError as error:
-        record["error"] = f"cannot open the home {student.home} ({error.strerror}; a link is not followed)"
-        return record
-    try:
-        info = os.fstat(home)
-        if info.st_uid != student.uid:
-            record["error"] = (
-                f"the home {student.home} is owned by {_owner(info.st_uid)}, not by {student.name}"
-            )
-            return record
-        try:
-            folder = os.open(COURSE_FOLDER, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=home)
-        except FileNotFoundError:
-            record["error"] = f"no course folder ~/{COURSE_FOLDER}"
-            return record
-        except OSError as error:
-            record["refused"].append(
-                {"path": ".", "reason": f"~/{COURSE_FOLDER} is not a folder of its own ({error.strerror})"}
-            )
-            return record
-        try:
-            opened = os.fstat(folder)
-            if opened.st_uid != student.uid:
-                record["refused"].append({"path": ".", "reason": f"owned by {_owner(opened.st_uid)}"})
-            else:
-                _walk(folder, "", target, student, info.st_dev, _Budget(cap), record)
-        finally:
-            os.close(folder)
-    finally:
-        os.close(home)
-    return record
 
 
 def _wait_until(moment: datetime, log) -> None:
     left = moment.timestamp() - time.time()
     if left > 0:
-        log(f"lecture12 collect: waiting {left:.0f} s for {_iso(moment)} (hub clock)")
+        log(f"lecture12 collect: waiting {left:.0f} s for {iso(moment)} (hub clock)")
     while (left := moment.timestamp() - time.time()) > 0:
         time.sleep(min(left, 30.0))
 
 
-def _link_tree(source: Path, target: Path) -> None:
-    """Hard-link the snapshot ``source`` (our own tree: no links in it) as ``target``."""
-    for folder, _, files in os.walk(source):
-        here = target / Path(folder).relative_to(source)
-        here.mkdir(mode=0o700, parents=True, exist_ok=True)
-        for name in files:
-            os.link(Path(folder) / name, here / name)
+def _link_tree(source: int, parent: int, name: str) -> None:
+    """Hard-link our snapshot in folder ``source`` as the new folder ``name`` in ``parent``.
+
+    The snapshot is ours (folders and regular files only, at most the snapshot's depth), walked with its
+    own stack relative to descriptors like the copy itself, so a long chain of names never reaches
+    ``PATH_MAX``.
+    """
+    os.mkdir(name, 0o700, dir_fd=parent)
+    stack = [(os.dup(source), os.open(name, _FOLDER, dir_fd=parent))]
+    pending = [sorted(os.listdir(stack[0][0]), reverse=True)]
+    try:
+        while stack:
+            here, there = stack[-1]
+            if not pending[-1]:
+                os.close(here)
+                os.close(there)
+                stack.pop()
+                pending.pop()
+                continue
+            entry = pending[-1].pop()
+            if os.stat(entry, dir_fd=here, follow_symlinks=False).st_mode & 0o170000 == 0o040000:
+                os.mkdir(entry, 0o700, dir_fd=there)
+                below = os.open(entry, _FOLDER, dir_fd=here)
+                stack.append((below, os.open(entry, _FOLDER, dir_fd=there)))
+                pending.append(sorted(os.listdir(below), reverse=True))
+            else:
+                os.link(entry, entry, src_dir_fd=here, dst_dir_fd=there, follow_symlinks=False)
+    finally:
+        for here, there in stack:
+            os.close(here)
+            os.close(there)
 
 
-def _make_out(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise CollectError(f"OUT {str(out)!r} exists and is not an empty folder")
-    out.mkdir(mode=0o700, parents=True, exist_ok=True)
-    os.chmod(out, 0o700)
+def _make_out(out: Path) -> int:
+    """Make ``out`` (new or empty, ours, mode 0700) and return a descriptor of it."""
+    if out.is_symlink() or (out.exists() and (not out.is_dir() or any(out.iterdir()))):
+        raise CollectError(f"OUT {printable(out)!r} exists and is not an empty folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(mode=0o700)
+    except FileExistsError:
+        pass
+    fd = os.open(out, _FOLDER)
+    info = os.fstat(fd)
+    if info.st_uid != os.geteuid():
+        os.close(fd)
+        raise CollectError(f"OUT {printable(out)!r} belongs to uid {info.st_uid}, not to this collection")
+    os.fchmod(fd, 0o700)
+    return fd
+
+
+def _write_manifest(out: int, manifest: dict) -> None:
+    fd = os.open("manifest.json", os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600, dir_fd=out)
+    with os.fdopen(fd, "w", encoding="utf-8") as handle:
+        json.dump(manifest, handle, indent=1)
+        handle.write("\n")
+
+
+def _entry(manifest: dict, student: Student) -> dict:
+    return manifest["students"].setdefault(
+        student.name, {"home": str(student.home), "snapshots": {}, "late": [], "graded_folder": None}
+    )
+
+
+def _collect_one(kind_fd: int, student: Student, moment: datetime, cap: int, judge_folders: bool) -> dict:
+    try:
+        record = take(student, kind_fd, moment=moment, cap=cap, judge_folders=judge_folders)
+    except Exception as error:  # noqa: BLE001 - one student's failure is recorded for that student
+        record = Record(taken=iso(time.time()))
+        record.error = f"not collected: {type(error).__name__}: {error}"
+    return record
+
+
+def _log_record(log, name: str, record: Record) -> None:
+    for refused in record.as_dict()["refused"]:
+        log(
+            f"lecture12 collect: {printable(name)}: {printable(refused['path'])}: refused, "
+            f"{printable(refused['reason'])}"
+        )
+    if record.error:
+        log(f"lecture12 collect: {printable(name)}: {printable(record.error)}")
+
+
+def _graded(out_fd: int, manifest: dict, records: dict, log) -> None:
+    """Choose each student's graded snapshot and hard-link it into ``OUT/submissions/<student>``."""
+    os.mkdir(GRADED, 0o700, dir_fd=out_fd)
+    graded = os.open(GRADED, _FOLDER, dir_fd=out_fd)
+    try:
+        for name, entry in manifest["students"].items():
+            on_time = records[name]["on-time"].files
+            late = records[name]["late"].files if "late" in records[name] else {}
+            changed = sorted(
+                path
+                for path, item in late.items()
+                if path.endswith(".ipynb") and on_time.get(path, {}).get("sha256") != item["sha256"]
+            )
+            entry["late"] = [valid_utf8(path) for path in changed]
+            entry["graded_from"] = "late" if changed else "on-time"
+            try:
+                source = os.open(f"{entry['graded_from']}/{name}", _FOLDER, dir_fd=out_fd)
+                try:
+                    _link_tree(source, graded, name)
+                finally:
+                    os.close(source)
+                entry["graded_folder"] = f"{GRADED}/{name}"
+            except OSError as error:
+                entry["graded_folder"] = None
+                entry["error"] = f"not linked for grading: {error}"
+                log(f"lecture12 collect: {printable(name)}: {printable(entry['error'])}")
+    finally:
+        os.close(graded)
 
 
 def collect(out, students, *, deadline=None, late_until=None, cap: int = DEFAULT_CAP, log=print) -> dict:
@@ -297,12 +242,12 @@ def collect(out, students, *, deadline=None, late_until=None, cap: int = DEFAULT
     cap : int
         Bytes copied per student, per snapshot.
     log : callable
-        Receives progress and every refused path.
+        Receives progress and every refused path, escaped (:func:`lecture12.untrusted.printable`).
 
     Returns
     -------
     dict
-        The manifest, also written to ``out/manifest.json`` (mode 0600).
+        The manifest, also written to ``out/manifest.json`` (mode 0600), whatever happened to a student.
 
     Raises
     ------
@@ -310,62 +255,48 @@ def collect(out, students, *, deadline=None, late_until=None, cap: int = DEFAULT
         If ``out`` is not new or empty, or ``late_until`` is not after ``deadline``.
     """
     out = Path(out)
-    students = list(students)
+    students = list({student.name: student for student in students}.values())
     now = datetime.now(timezone.utc)
     deadline = deadline or now
     if late_until is not None and late_until <= deadline:
-        raise CollectError(f"--late-until {_iso(late_until)} must be after --deadline {_iso(deadline)}")
+        raise CollectError(f"--late-until {iso(late_until)} must be after --deadline {iso(deadline)}")
     if cap <= 0:
         raise CollectError(f"--cap must be a positive number of bytes, got {cap}")
-    _make_out(out)
+    for student in students:
+        if "/" in student.name or student.name in ("", ".", "..", GRADED):
+            raise CollectError(f"student {printable(student.name)!r}: not a name a folder can have")
+    out_fd = _make_out(out)
     manifest: dict = {
-        "deadline": _iso(deadline),
-        "late_until": _iso(late_until) if late_until else None,
+        "deadline": iso(deadline),
+        "late_until": iso(late_until) if late_until else None,
         "cap": cap,
+        "collected_late": {},
         "students": {},
     }
-    snapshots = [("on-time", deadline)] + ([("late", late_until)] if late_until else [])
-    for kind, moment in snapshots:
-        _wait_until(moment, log)
-        (out / kind).mkdir(mode=0o700)
-        for student in students:
-            record = snapshot(student, out / kind / student.name, cap=cap)
-            entry = manifest["students"].setdefault(
-                student.name, {"home": str(student.home), "snapshots": {}, "late": [], "graded_folder": None}
-            )
-            # a file changed after this snapshot's moment (the collection ran late) is not of this snapshot
-            for path, item in list(record["files"].items()):
-                if datetime.fromisoformat(item["ctime"].replace("Z", "+00:00")) > moment:
-                    (out / kind / student.name / path).unlink()
-                    del record["files"][path]
-                    record["refused"].append(
-                        {"path": path, "reason": f"changed at {item['ctime']}, after {_iso(moment)}"}
-                    )
-            entry["snapshots"][kind] = record
-            for refused in record["refused"]:
-                log(f"lecture12 collect: {student.name}: {refused['path']}: refused, {refused['reason']}")
-            if record["error"]:
-                log(f"lecture12 collect: {student.name}: {record['error']}")
-    (out / GRADED).mkdir(mode=0o700)
-    for name, entry in manifest["students"].items():
-        on_time = entry["snapshots"]["on-time"]["files"]
-        late = entry["snapshots"].get("late", {"files": {}})["files"]
-        changed = sorted(
-            path
-            for path, item in late.items()
-            if path.endswith(".ipynb") and on_time.get(path, {}).get("sha256") != item["sha256"]
-        )
-        entry["late"] = changed
-        entry["graded_from"] = "late" if changed else "on-time"
-        entry["graded_folder"] = f"{GRADED}/{name}"
-        _link_tree(out / entry["graded_from"] / name, out / GRADED / name)
-    path = out / "manifest.json"
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
-    with os.fdopen(fd, "w", encoding="utf-8") as handle:
-        json.dump(manifest, handle, indent=1)
-        handle.write("\n")
-    log(
-        f"lecture12 collect: {len(students)} students into {out}; late: "
-        + (", ".join(n for n, e in manifest["students"].items() if e["late"]) or "nobody")
-    )
+    records: dict[str, dict[str, Record]] = {student.name: {} for student in students}
+    try:
+        snapshots = [("on-time", deadline)] + ([("late", late_until)] if late_until else [])
+        for kind, moment in snapshots:
+            _wait_until(moment, log)
+            judge_folders = time.time() > moment.timestamp() + LATE_GRACE
+            manifest["collected_late"][kind] = judge_folders
+            if judge_folders:
+                log(f"lecture12 collect: {kind} snapshot taken late, folders changed after {iso(moment)} too")
+            os.mkdir(kind, 0o700, dir_fd=out_fd)
+            kind_fd = os.open(kind, _FOLDER, dir_fd=out_fd)
+            try:
+                for student in students:
+                    record = _collect_one(kind_fd, student, moment, cap, judge_folders)
+                    records[student.name][kind] = record
+                    _entry(manifest, student)["snapshots"][kind] = record.as_dict()
+                    _log_record(log, student.name, record)
+            finally:
+                os.close(kind_fd)
+        _graded(out_fd, manifest, records, log)
+    finally:
+        _write_manifest(out_fd, manifest)
+        os.close(out_fd)
+    late = [printable(name) for name, entry in manifest["students"].items() if entry["late"]]
+    said = ", ".join(late) or "nobody"
+    log(f"lecture12 collect: {len(students)} students into {printable(out)}; late: {said}")
     return manifest
