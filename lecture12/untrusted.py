@@ -80,9 +80,14 @@ def printable(text, limit: int = 500) -> str:
 
     Control characters (an ANSI escape, a carriage return, an OSC 52 clipboard write), line separators,
     bidirectional overrides and lone surrogates are shown as Python-style escapes (``\\x1b``); a
-    backslash is doubled so an escape cannot be forged.
+    backslash of the text is doubled first, so an escape cannot be forged (a file name that is not UTF-8
+    shows as ``\\udcff``, one literally named so as ``\\\\udcff``).
     """
-    return cap(_controls_escaped(valid_utf8(text).replace("\\", "\\\\")), limit)
+    if isinstance(text, bytes | bytearray):
+        text = bytes(text).decode("utf-8", "surrogateescape")
+    elif type(text) is not str:
+        text = valid_utf8(text)
+    return cap(_controls_escaped(valid_utf8(text.replace("\\", "\\\\"))), limit)
 
 
 def _controls_escaped(text: str) -> str:

@@ -34,17 +34,26 @@ def root_or_skip():
 
 class Roster(list):
     """The students' pwd entries, in the order made; ``state`` is the hub's state folder that made them
-    (what ``lecture12 collect --state`` and ``lecture12 return --state`` take)."""
+    (what ``lecture12 collect --state`` and ``lecture12 return --state`` take), ``base`` a root-only folder
+    beside the homes for the test's outputs."""
 
     state: Path
+    base: Path
 
 
 @contextmanager
-def class_users(count: int, *, names=None):
+def class_users(count: int, *, names=None, tmpfs: bool = False):
     """Make ``count`` students (``l12t<random>-<i>``, or ``l12t<random>-<name>`` for each of ``names``)
-    with a course folder each; yield their pwd entries as a :class:`Roster`."""
+    with a course folder each; yield their pwd entries as a :class:`Roster`.
+
+    With ``tmpfs``, the homes (and ``roster.base``, a root-only folder for the test's outputs) are on a
+    tmpfs of their own, unmounted at the end: a class that plants tens of thousands of names is made and
+    removed in seconds, where a busy disk takes minutes to delete them.
+    """
     base = Path(tempfile.mkdtemp(prefix="l12-users-"))
     base.chmod(0o755)
+    if tmpfs:
+        subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2g,mode=755", "l12-users", str(base)], check=True)
     (base / "state").mkdir(mode=0o700)
     accounts_state = base / "state" / "hub"  # where the hub records the users it made
     accounts_state.mkdir(mode=0o700)
@@ -53,6 +62,8 @@ def class_users(count: int, *, names=None):
     try:
         entries = Roster()
         entries.state = base / "state"
+        entries.base = base / "out"
+        entries.base.mkdir(mode=0o700)
         for suffix in suffixes:
             entry, _ = accounts.ensure_user(
                 f"l12t{tag}-{suffix}", home_root=base / "home", state_dir=accounts_state
@@ -62,6 +73,8 @@ def class_users(count: int, *, names=None):
         yield entries
     finally:
         accounts.remove_created_users(accounts_state)
+        if tmpfs:
+            subprocess.run(["umount", str(base)], check=False)
         shutil.rmtree(base, ignore_errors=True)
 
 
@@ -81,6 +94,22 @@ def run_as(
         text=True,
         check=check,
         timeout=60,
+    )
+
+
+def start_as(entry: pwd.struct_passwd, code: str) -> subprocess.Popen:
+    """Start Python ``code`` as the student in the background (its stdout a pipe); the caller kills it."""
+    return subprocess.Popen(
+        [SYSTEM_PYTHON, "-u", "-c", code],
+        user=entry.pw_uid,
+        group=entry.pw_gid,
+        extra_groups=[],
+        cwd=entry.pw_dir,
+        env={"HOME": entry.pw_dir, "PATH": "/usr/bin:/bin"},
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
     )
 
 
@@ -122,4 +151,13 @@ def graded(rows, out: Path) -> Path:
     return out
 
 
-__all__ = ["SYSTEM_PYTHON", "Roster", "class_users", "graded", "root_or_skip", "run_as", "write_as"]
+__all__ = [
+    "SYSTEM_PYTHON",
+    "Roster",
+    "class_users",
+    "graded",
+    "root_or_skip",
+    "run_as",
+    "start_as",
+    "write_as",
+]

@@ -187,7 +187,12 @@ def _collect_one(kind_fd: int, student: Student, moment: datetime, cap: int, jud
 
 
 def _log_record(log, name: str, record: Record) -> None:
-    for refused in record.as_dict()["refused"]:
+    summary = (
+        [{"path": "...", "reason": f"{record.more_refused} more names refused"}]
+        if record.more_refused
+        else []
+    )
+    for refused in record.refused + summary:  # as the file system gave them: printable escapes them once
         log(
             f"lecture12 collect: {printable(name)}: {printable(refused['path'])}: refused, "
             f"{printable(refused['reason'])}"
