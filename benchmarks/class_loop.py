@@ -97,7 +97,7 @@ def make_users(class_dir: Path, base: Path, count: int) -> list:
     users = []
     for number, folder in enumerate(sorted(class_dir.iterdir())[:count]):
         entry, _ = accounts.ensure_user(
-            f"l12b{tag}-{number:03d}", home_root=base / "home", state_dir=base / "state"
+            f"l12b{tag}-{number:03d}", home_root=base / "home", state_dir=base / "state" / "hub"
         )
         course = Path(entry.pw_dir) / COURSE_FOLDER
         shutil.copytree(folder, course)
@@ -176,7 +176,9 @@ def our_loop(work: Path, users, label: str) -> dict:
     steps = {}
     steps["collect"] = timed([*LECTURE12, "collect", str(out), *students])
     steps["grade"] = timed([*LECTURE12, "grade", str(out / "submissions"), "--out", str(graded)])
-    steps["return"] = timed([*LECTURE12, "return", str(graded), "--collection", str(out)])
+    steps["return"] = timed(
+        [*LECTURE12, "return", str(graded), "--collection", str(out), "--state", str(work / "state")]
+    )
     steps["report"] = timed([*LECTURE12, "report", str(graded), "--collection", str(out)])
     notebooks = sum(1 for _ in (out / "submissions").glob("*/*.ipynb"))
     return {"steps": steps, "notebooks": notebooks}
@@ -195,7 +197,7 @@ def main(argv=None) -> int:
     work.chmod(0o755)
     try:
         build_class(work / "class", args.students)
-        (work / "state").mkdir(mode=0o700)
+        (work / "state" / "hub").mkdir(mode=0o700, parents=True)
         start = time.perf_counter()
         users = make_users(work / "class", work, args.students)
         print(f"{len(users)} Unix users with their course folders in {time.perf_counter() - start:.1f} s")
@@ -228,7 +230,7 @@ def main(argv=None) -> int:
         )
         print(f"load average after: {os.getloadavg()}")
     finally:
-        removed = accounts.remove_created_users(work / "state")
+        removed = accounts.remove_created_users(work / "state" / "hub")
         shutil.rmtree(work, ignore_errors=True)
         print(f"removed {len(removed)} users")
     return 0

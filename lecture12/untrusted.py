@@ -31,7 +31,7 @@ _FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n", "\uff1d", "\uff0b", "\uf
 
 
 def valid_utf8(text) -> str:
-    """Return ``text`` as a str that encodes as UTF-8: lone surrogates become ``\\udXXX`` escapes.
+    r"""Return ``text`` as a str that encodes as UTF-8: lone surrogates become ``\\udXXX`` escapes.
 
     Bytes are decoded as UTF-8 with the same escapes for what does not decode; anything else is ``str()``-ed
     (a failing ``__str__`` gives ``<unprintable>``).
@@ -76,7 +76,7 @@ _UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\u200e\u200f\u202a-\u2
 
 
 def printable(text, limit: int = 500) -> str:
-    """Return ``text`` for a terminal or a log line: one line, no escape sequence, valid UTF-8, capped.
+    r"""Return ``text`` for a terminal or a log line: one line, no escape sequence, valid UTF-8, capped.
 
     Control characters (an ANSI escape, a carriage return, an OSC 52 clipboard write), line separators,
     bidirectional overrides and lone surrogates are shown as Python-style escapes (``\\x1b``); a
@@ -95,10 +95,10 @@ def _controls_escaped(text: str) -> str:
 
 
 def csv_cell(value, limit: int = CELL_LIMIT) -> str:
-    """Return ``value`` as a spreadsheet cell that no spreadsheet runs: a leading ``= + - @``, tab or CR
-    gets a ``'`` before it (OWASP's advice), and the text is valid UTF-8 and capped.
+    """Return ``value`` as a spreadsheet cell that no spreadsheet runs.
 
-    A number given as int or float is written as it is (``-1`` stays a number).
+    A leading ``= + - @``, tab or CR gets a ``'`` before it (OWASP's advice), and the text is valid UTF-8
+    and capped. A number given as int or float is written as it is (``-1`` stays a number).
     """
     if isinstance(value, int | float) and not isinstance(value, bool):
         return f"{value:g}"

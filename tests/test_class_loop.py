@@ -208,7 +208,7 @@ def test_hand_out_solve_collect_grade_return_and_report_on_the_real_hub(tmp_path
         }
 
         cli("grade", str(collection / "submissions"), "--out", str(graded), "--seed=20", timeout=600)
-        cli("return", str(graded), f"--collection={collection}")
+        cli("return", str(graded), f"--collection={collection}", f"--state={hub.state}")
         cli("report", str(graded), f"--collection={collection}")
 
         with open(graded / "grades.csv", newline="", encoding="utf-8") as handle:

@@ -189,3 +189,31 @@ def test_collect_names_bad_options(tmp_path):
         cli.main(["collect", str(tmp_path / "b"), "--deadline", "tomorrow", "--student", "root"])
     with pytest.raises(SystemExit, match="no such Unix user"):
         cli.main(["collect", str(tmp_path / "b"), "--student", "no-such-user-l12"])
+
+
+def test_a_file_written_into_while_it_is_copied_is_refused_not_kept(tmp_path, monkeypatch):
+    """The moment of the race made certain: the file is written into after the copy has read its first bytes
+    (a student woken by inotify when the collection opens it writes while root reads)."""
+    with class_users(2) as (racer, honest):
+        write_as(racer, "03_pid.ipynb", "x" * 300_000)
+        write_as(honest, "03_pid.ipynb", NOTEBOOK % 3)
+        path = Path(racer.pw_dir) / COURSE_FOLDER / "03_pid.ipynb"
+        inode, real_read, written = path.stat().st_ino, os.read, []
+
+        def read(fd, size):
+            data = real_read(fd, size)
+            if not written and os.fstat(fd).st_ino == inode:
+                with open(path, "r+b") as handle:
+                    handle.seek(-5, 2)
+                    written.append(handle.write(b"LATE!"))
+            return data
+
+        monkeypatch.setattr(os, "read", read)
+        manifest = collect(
+            tmp_path / "out", [Student.of(racer.pw_name), Student.of(honest.pw_name)], log=print
+        )
+        monkeypatch.undo()
+        assert written == [5]
+        assert reasons(manifest, racer.pw_name)["03_pid.ipynb"].startswith("changed while it was copied")
+        assert not (tmp_path / "out" / "on-time" / racer.pw_name / "03_pid.ipynb").exists()
+        assert (tmp_path / "out" / "on-time" / honest.pw_name / "03_pid.ipynb").read_text() == NOTEBOOK % 3

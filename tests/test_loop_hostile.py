@@ -162,7 +162,10 @@ def collected(klass):
         iso = deadline.isoformat().replace("+00:00", "Z")
         out, base_out = roster.base / "hostile", roster.base / "baseline"
         run = cli("collect", str(out), f"--deadline={iso}", f"--state={roster.state}")
-        appended = watcher.communicate(timeout=10)[0]
+        try:
+            appended = watcher.communicate(timeout=10)[0]
+        except subprocess.TimeoutExpired:  # the collection never opened that notebook
+            appended = ""
     finally:
         watcher.kill()
         watcher.wait()
@@ -361,7 +364,10 @@ def returned(klass, collected, tmp_path_factory):
     try:
         assert stopper.stdout.readline().strip() == "ready"
         run = cli("return", str(hostile_out), f"--state={roster.state}", f"--timeout={WRITER_TIMEOUT}")
-        stopped = stopper.communicate(timeout=10)[0]
+        try:
+            stopped = stopper.communicate(timeout=10)[0]
+        except subprocess.TimeoutExpired:  # the writer never opened that file
+            stopped = ""
     finally:
         stopper.kill()
         stopper.wait()
@@ -429,7 +435,6 @@ def test_return_logs_no_control_character_and_keeps_its_record_private(klass, re
     info = (returned["out"] / "returned.json").stat()
     assert (info.st_uid, stat.S_IMODE(info.st_mode)) == (0, 0o600)
     for entry in klass[0]:
-        for path in (Path(entry.pw_dir) / COURSE_FOLDER / "feedback").glob("*.md"):
-            info = path.lstat()
-            if stat.S_ISREG(info.st_mode) and info.st_nlink == 1:
-                assert (info.st_uid, stat.S_IMODE(info.st_mode)) == (entry.pw_uid, 0o600), path
+        for name in returned["record"][entry.pw_name]["written"]:
+            info = (Path(entry.pw_dir) / COURSE_FOLDER / "feedback" / name).lstat()
+            assert (info.st_uid, stat.S_IMODE(info.st_mode), info.st_nlink) == (entry.pw_uid, 0o600, 1)

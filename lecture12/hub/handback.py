@@ -101,8 +101,8 @@ def _write_file(folder: int, name: str, text: str) -> str | None:
             return "not a regular file (a FIFO, socket or device): not written"
         if info.st_nlink != 1:
             return f"a file with {info.st_nlink} hard links (a name for a file elsewhere): not written"
-        os.ftruncate(fd, 0)
         os.fchmod(fd, 0o600)
+        os.ftruncate(fd, 0)
         data = memoryview(text.encode("utf-8"))
         while data:
             data = data[os.write(fd, data) :]
