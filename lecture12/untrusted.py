@@ -31,7 +31,7 @@ _FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n", "\uff1d", "\uff0b", "\uf
 
 
 def valid_utf8(text) -> str:
-    r"""Return ``text`` as a str that encodes as UTF-8: lone surrogates become ``\\udXXX`` escapes.
+    r"""Return ``text`` as a str that encodes as UTF-8: lone surrogates become ``\udXXX`` escapes.
 
     Bytes are decoded as UTF-8 with the same escapes for what does not decode; anything else is ``str()``-ed
     (a failing ``__str__`` gives ``<unprintable>``).
@@ -79,9 +79,9 @@ def printable(text, limit: int = 500) -> str:
     r"""Return ``text`` for a terminal or a log line: one line, no escape sequence, valid UTF-8, capped.
 
     Control characters (an ANSI escape, a carriage return, an OSC 52 clipboard write), line separators,
-    bidirectional overrides and lone surrogates are shown as Python-style escapes (``\\x1b``); a
+    bidirectional overrides and lone surrogates are shown as Python-style escapes (``\x1b``); a
     backslash of the text is doubled first, so an escape cannot be forged (a file name that is not UTF-8
-    shows as ``\\udcff``, one literally named so as ``\\\\udcff``).
+    shows as ``\udcff``, one literally named so as ``\\udcff``).
     """
     if isinstance(text, bytes | bytearray):
         text = bytes(text).decode("utf-8", "surrogateescape")
