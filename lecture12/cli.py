@@ -229,18 +229,22 @@ def _return(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from lecture12 import report
+    from lecture12 import report, untrusted
 
+    umask = os.umask(0o077)  # the page and the exports hold every student's grades: the instructor's alone
     try:
         page = report.build_report(
             args.graded_out,
             out=args.out,
             collection=args.collection,
             quiz_records=args.quiz_records,
+            allow_shared_out=args.allow_shared_out,
         )
     except report.ReportError as error:
-        raise SystemExit(f"lecture12 report: {error}") from None
-    print(f"wrote {page} (and canvas.csv, moodle.csv beside it)")
+        raise SystemExit(f"lecture12 report: {untrusted.printable(error, 2000)}") from None
+    finally:
+        os.umask(umask)
+    print(f"wrote {untrusted.printable(page)} (and canvas.csv, moodle.csv beside it)")
     return 0
 
 
@@ -456,7 +460,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="FILE",
-        help="the hub's own quiz records, JSON Lines (repeatable); a bad line is an error",
+        help="the hub's own quiz records, JSON Lines (repeatable); a bad line is skipped and listed",
+    )
+    report.add_argument(
+        "--allow-shared-out",
+        action="store_true",
+        help="write into an existing folder that others can read or another user owns (refused by default: "
+        "the report holds every student's grades)",
     )
     report.set_defaults(func=_report)
     return parser

@@ -113,9 +113,12 @@ def ask_service(action: str, body: dict) -> dict:
         with urllib.request.urlopen(request, timeout=20) as response:
             return json.loads(response.read())
     except urllib.error.HTTPError as error:
-        raise QuizServiceError(
-            f"the hub's quiz service refused ({error.code}): {error.read()[:300]!r}"
-        ) from None
+        said = error.read(2000)
+        try:  # the service says why in {"error": ...} (429: too many requests; 409: no wrong try yet)
+            said = str(json.loads(said)["error"])[:300]
+        except (ValueError, KeyError, TypeError):
+            said = repr(said[:300])
+        raise QuizServiceError(f"the hub's quiz service refused ({error.code}): {said}") from None
     except (OSError, ValueError) as error:
         raise QuizServiceError(f"the hub's quiz service could not be reached: {error}") from None
 

@@ -14,13 +14,14 @@ import random
 import re
 from collections import Counter, defaultdict
 from pathlib import Path
+from urllib.parse import unquote
 
 import pytest
 from bs4 import BeautifulSoup
 
 from lecture12 import cli
 from lecture12.grade import STATUSES, Row, write_reports
-from lecture12.report import ReportError, build_report
+from lecture12.report import build_report
 from lecture12.report.exports import CANVAS_FIXED
 
 QUIZ_DIR = Path(__file__).resolve().parents[1] / "lecture12" / "quizzes"
@@ -83,6 +84,7 @@ def graded(tmp_path_factory):
             rows.append(Row(student, notebook, exercise, score, points, status, feedback + "\nmore detail"))
     graded = root / "graded"
     write_reports(graded, rows)
+    graded.chmod(0o700)  # as `lecture12 grade --out` leaves it: the report refuses a folder others can read
     records = make_records(rng)
     trusted = root / "hub-quiz.jsonl"
     trusted.write_text("".join(json.dumps(r) + "\n" for r in records if r["student"] != STUDENTS[0]))
@@ -228,36 +230,51 @@ def check_messages_and_absent_students(graded) -> dict[str, list[str]]:
 
 
 def test_quiz_rates_and_the_most_picked_wrong_choice_with_its_feedback(graded):
-    records = graded["records"]
-    firsts = {}
-    for r in records:
-        if r["first"]:
-            firsts.setdefault((r["chapter"], r["question"], r["student"]), r)
-    rows = table(graded["soup"], "quiz-table")[1:]
-    by_question = defaultdict(list)
-    for (chapter, question, _), record in firsts.items():
-        by_question[chapter, question].append(record)
-    assert len(rows) == len(by_question)
-    for row, ((chapter, question), own) in zip(rows, sorted(by_question.items()), strict=True):
-        data = quiz_file(chapter)["questions"][question]
-        assert row[0] == f"ch {chapter} Q{question + 1}"
-        assert row[1] == data["question"]
-        right = sum(r["choice"] == data["answer"] for r in own)
-        assert (int(row[2]), int(row[3])) == (len(own), right)
-        assert row[4] == f"{100 * right / len(own):.0f}%"
-        wrong = Counter(r["choice"] for r in own if r["choice"] != data["answer"])
-        choice, count = min(wrong.items(), key=lambda item: (-item[1], item[0]))
-        assert row[5].split(". ", 1)[1] == data["choices"][choice]["text"]
-        assert int(row[6]) == count
-        assert row[7] == data["choices"][choice]["feedback"]
+    """The hub's records and the students' own files are counted apart, each in its own table."""
+    own_file = STUDENTS[0]
+    for table_id, kept in (
+        ("quiz-table", lambda s: s != own_file),
+        ("self-quiz-table", lambda s: s == own_file),
+    ):
+        records = [r for r in graded["records"] if kept(r["student"])]
+        firsts = {}
+        for r in records:
+            if r["first"]:
+                firsts.setdefault((r["chapter"], r["question"], r["student"]), r)
+        rows = table(graded["soup"], table_id)[1:]
+        by_question = defaultdict(list)
+        for (chapter, question, _), record in firsts.items():
+            by_question[chapter, question].append(record)
+        assert len(rows) == len(by_question)
+        for row, ((chapter, question), own) in zip(rows, sorted(by_question.items()), strict=True):
+            data = quiz_file(chapter)["questions"][question]
+            assert row[0] == f"ch {chapter} Q{question + 1}"
+            assert row[1] == data["question"]
+            right = sum(r["choice"] == data["answer"] for r in own)
+            assert (int(row[2]), int(row[3])) == (len(own), right)
+            assert row[4] == f"{100 * right / len(own):.0f}%"
+            wrong = Counter(r["choice"] for r in own if r["choice"] != data["answer"])
+            if not wrong:
+                assert row[5:8] == ["none", "0", ""]
+                continue
+            choice, count = min(wrong.items(), key=lambda item: (-item[1], item[0]))
+            assert row[5].split(". ", 1)[1] == data["choices"][choice]["text"]
+            assert int(row[6]) == count
+            assert row[7] == data["choices"][choice]["feedback"]
+            assert row[8] == "0"  # nobody's answer was shown by the hub in this class
+        if table_id == "quiz-table":
+            assert len(by_question[3, 0]) == len(STUDENTS) - 4  # 3 never opened a quiz, 1 is self-checked
+        else:
+            assert {r["student"] for r in records} == {own_file}
     # the student's own file: the good lines count, the bad line and the forged one are named, not used
-    assert len(by_question[3, 0]) == len(STUDENTS) - 3
     problems = graded["soup"].find("section", attrs={"aria-labelledby": "problems"}).get_text()
     assert "line" in problems and "not JSON" in problems
     assert f"names student '{STUDENTS[1]}'" in problems
+    skipped = graded["soup"].find(id="quiz-skipped").get_text(" ", strip=True)
+    assert "0 in the hub's records, 2 in the students' own files" in skipped
 
 
-def test_a_bad_trusted_quiz_record_is_an_error_naming_the_line(graded, tmp_path):
+def test_a_bad_hub_quiz_record_is_skipped_named_and_counted(graded, tmp_path):
     good = json.dumps(graded["records"][0])
     cases = {
         '{"student": "a"}': "missing field 'chapter'",
@@ -269,12 +286,17 @@ def test_a_bad_trusted_quiz_record_is_an_error_naming_the_line(graded, tmp_path)
     }
     flipped = dict(graded["records"][0], correct=not graded["records"][0]["correct"])
     cases[json.dumps(flipped)] = "field 'correct'"
-    for line, message in cases.items():
-        path = tmp_path / "records.jsonl"
-        path.write_text(f"{good}\n\n{line}\n")
-        with pytest.raises(ReportError) as caught:
-            build_report(graded["dir"], out=tmp_path / "out", quiz_records=[path])
-        assert f"{path}: line 3: " in str(caught.value) and message in str(caught.value), line
+    path = tmp_path / "records.jsonl"
+    path.write_text(f"{good}\n\n" + "".join(f"{line}\n" for line in cases))
+    page = build_report(graded["dir"], out=tmp_path / "out", quiz_records=[path])
+    soup = BeautifulSoup(page.read_text(encoding="utf-8"), "html.parser")
+    problems = [
+        li.get_text() for li in soup.find("section", attrs={"aria-labelledby": "problems"}).find_all("li")
+    ]
+    for number, (line, message) in enumerate(cases.items(), start=3):
+        assert any(p.startswith(f"{path}: line {number}: ") and message in p for p in problems), line
+    assert f"{len(cases)} in the hub's records" in soup.find(id="quiz-skipped").get_text(" ", strip=True)
+    assert table(soup, "quiz-table")[1][2] == "1"  # the good line still counts
 
 
 def test_canvas_export_has_the_documented_columns_and_the_chapter_sums(graded):
@@ -317,11 +339,11 @@ def test_moodle_export_has_an_identifier_column_and_one_column_per_grade_item(gr
 
 
 def test_the_page_links_every_export(graded):
-    links = {a["href"] for a in graded["soup"].find_all("a")}
-    assert {"canvas.csv", "moodle.csv"} <= links
-    assert {f"{student}/results.json" for student in STUDENTS} <= links
+    links = {a["href"] for a in graded["soup"].find_all("a") if not a["href"].startswith("#")}
+    assert {"./canvas.csv", "./moodle.csv"} <= links
+    assert {f"./{student}/results.json" for student in STUDENTS} <= links
     for href in links:
-        assert (graded["dir"] / href).is_file()
+        assert (graded["dir"] / unquote(href)).is_file()
 
 
 def test_cli_report_names_bad_input(tmp_path, capsys):

@@ -11,25 +11,75 @@ from the request) to ``records.jsonl``: trusted records, which may count for a g
 
 ``POST {prefix}check`` ``{"chapter", "question", "choice"}`` -> ``{"correct", "feedback", "first"}``;
 ``POST {prefix}reveal`` ``{"chapter", "question"}`` -> ``{"answer", "feedback"}``.
+
+What a student's own code can do with its token is what the page does, and no more:
+
+- ``reveal`` answers only after that user's first wrong ``check`` of the question (409 before it, as the
+  page offers "Show answer" only then), and is recorded (:class:`lecture12.quizrecords.RevealRecord`): no
+  later ``check`` of it is ``first``, across restarts too. So reading the key costs a wrong first try.
+- Each user has a token bucket (:class:`RateLimit`, ``--rate`` requests a second, ``--burst`` at once):
+  past it, 429 with a ``Retry-After`` and a message saying so. A body is at most :data:`MAX_BODY` bytes.
+- The records are ASCII lines whatever the user's name. At start, a bad line (a torn write, an older
+  version's line) is skipped and named in the log, escaped (:func:`lecture12.untrusted.printable`).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import time
 from pathlib import Path
 from urllib.parse import urlparse
 
 from jupyterhub.services.auth import HubAuthenticated
 from tornado import ioloop, web
+from tornado.log import app_log, enable_pretty_logging
 
-from lecture12 import _quizbank, quizrecords
+from lecture12 import _quizbank, quizrecords, untrusted
 
-__all__ = ["NAME", "QuizBank", "main"]
+__all__ = ["MAX_BODY", "NAME", "QuizBank", "RateLimit", "RevealRefused", "main"]
 
 #: the service's name in ``c.JupyterHub.services`` (and in the scope that lets a server call it)
 NAME = "quiz"
+#: the largest request body read, in bytes (a request is three small integers)
+MAX_BODY = 4096
+#: bad lines of the records file named one by one in the log at start; the rest are counted
+LOGGED_PROBLEMS = 20
+
+
+class RateLimit:
+    """A token bucket per user: ``burst`` requests at once, refilled at ``rate`` a second.
+
+    Parameters
+    ----------
+    rate : float
+        Requests a second each user may make in the long run (> 0).
+    burst : int
+        Requests a user may make at once (>= 1).
+    clock : callable
+        Seconds, monotonic (``time.monotonic``).
+    """
+
+    def __init__(self, rate: float, burst: int, *, clock=time.monotonic):
+        if not (isinstance(rate, int | float) and rate > 0 and math.isfinite(rate)):
+            raise ValueError(f"rate must be a positive number of requests a second, got {rate!r}")
+        if not (isinstance(burst, int) and burst >= 1):
+            raise ValueError(f"burst must be a whole number of requests >= 1, got {burst!r}")
+        self.rate, self.burst, self.clock = float(rate), burst, clock
+        self._buckets: dict[str, tuple[float, float]] = {}
+
+    def wait(self, user: str) -> float:
+        """Take one request from ``user``'s bucket: 0 if it may go now, else the seconds until it may."""
+        now = self.clock()
+        tokens, then = self._buckets.get(user, (float(self.burst), now))
+        tokens = min(float(self.burst), tokens + (now - then) * self.rate)
+        if tokens < 1:
+            self._buckets[user] = (tokens, now)
+            return (1 - tokens) / self.rate
+        self._buckets[user] = (tokens - 1, now)
+        return 0.0
 
 
 class QuizBank:
@@ -41,16 +91,48 @@ class QuizBank:
         If a chapter file is missing or malformed, or carries no key.
     """
 
-    def __init__(self, bank: Path, records: Path):
+    def __init__(self, bank: Path, records: Path, *, log=app_log.warning):
         self.records = Path(records)
         self.raw = {}
         for chapter in _quizbank.CHAPTERS:
             if _quizbank.load(chapter, directory=bank).questions[0].answer is None:
                 raise _quizbank.QuizDataError(f"{bank}: chapter {chapter}'s file has no key (answers)")
             self.raw[chapter] = json.loads((Path(bank) / f"chapter_{chapter:02d}.json").read_text())
-        self.answered = set()
+        #: (user, chapter, question) with a check or a reveal: a later check is not first
+        self.answered: set[tuple[str, int, int]] = set()
+        #: (user, chapter, question) with a wrong check: "Show answer" is open
+        self.wrong: set[tuple[str, int, int]] = set()
+        #: (user, chapter, question) whose answer was shown
+        self.revealed: set[tuple[str, int, int]] = set()
+        #: how many lines of the records file were skipped at start
+        self.skipped = 0
         if self.records.exists():
-            self.answered = {(r.student, r.chapter, r.question) for r in quizrecords.read_records(records)}
+            self._load(log)
+
+    def _load(self, log) -> None:
+        checks, reveals, problems = quizrecords.read_log(self.records)
+        for record in checks:
+            key = (record.student, record.chapter, record.question)
+            self.answered.add(key)
+            if not record.correct:
+                self.wrong.add(key)
+        for record in reveals:
+            key = (record.student, record.chapter, record.question)
+            self.answered.add(key)
+            self.revealed.add(key)
+        where = untrusted.printable(self.records)
+        for number, message in problems[:LOGGED_PROBLEMS]:
+            log(f"quiz service: {where}:{number}: skipped, {untrusted.printable(message)}")
+        if len(problems) > LOGGED_PROBLEMS:
+            log(f"quiz service: {where}: {len(problems) - LOGGED_PROBLEMS} more bad lines skipped")
+        self.skipped = len(problems)
+        os.chmod(self.records, 0o600)
+        with open(self.records, "rb+") as handle:  # a torn last line must not swallow the next record
+            size = handle.seek(0, os.SEEK_END)
+            if size:
+                handle.seek(size - 1)
+                if handle.read(1) != b"\n":
+                    handle.write(b"\n")
 
     def question(self, body: dict, *, choice: bool) -> tuple[int, int, int | None, dict]:
         """Check a request's fields; return chapter, question, choice and the question's data."""
@@ -73,17 +155,41 @@ class QuizBank:
         correct = choice == data["answer"]
         key = (student, chapter, question)
         first = key not in self.answered
-        self.answered.add(key)
         record = quizrecords.QuizRecord(
             student, chapter, question, choice, correct, first, quizrecords.utc_now()
         )
         quizrecords.append_record(self.records, record)
+        self.answered.add(key)
+        if not correct:
+            self.wrong.add(key)
         return {"correct": correct, "feedback": data["choices"][choice]["feedback"], "first": first}
 
-    def reveal(self, body: dict) -> dict:
-        """Give the right choice and its feedback (the student pressed "Show answer")."""
-        _, _, _, data = self.question(body, choice=False)
+    def reveal(self, student: str, body: dict) -> dict:
+        """Give the right choice and its feedback (``student`` pressed "Show answer"), and record it.
+
+        Raises
+        ------
+        RevealRefused
+            If ``student`` has not yet checked a wrong answer to that question.
+        """
+        chapter, question, _, data = self.question(body, choice=False)
+        key = (student, chapter, question)
+        if key not in self.wrong:
+            raise RevealRefused(
+                f"the answer to chapter {chapter}, question {question + 1} is shown only after a wrong Check "
+                "of it (as on the page): check an answer first"
+            )
+        if key not in self.revealed:
+            quizrecords.append_record(
+                self.records, quizrecords.RevealRecord(student, chapter, question, quizrecords.utc_now())
+            )
+            self.revealed.add(key)
+            self.answered.add(key)
         return {"answer": data["answer"], "feedback": data["choices"][data["answer"]]["feedback"]}
+
+
+class RevealRefused(ValueError):
+    """``reveal`` before the user's first wrong ``check`` of that question (HTTP 409)."""
 
 
 def _index(value) -> bool:
@@ -93,20 +199,38 @@ def _index(value) -> bool:
 class QuizHandler(HubAuthenticated, web.RequestHandler):
     """``POST check`` / ``POST reveal`` for the hub's authenticated user."""
 
-    def initialize(self, bank: QuizBank):  # noqa: D102 - tornado's hook
-        self.bank = bank
+    def initialize(self, bank: QuizBank, limit: RateLimit):  # noqa: D102 - tornado's hook
+        self.bank, self.limit = bank, limit
 
     @web.authenticated
     def post(self, action: str):  # noqa: D102 - see the module's docstring
         user = self.get_current_user()
+        if user.get("kind", "user") != "user":
+            raise web.HTTPError(403, "the quiz service answers users' servers only")
+        name = user["name"]
+        wait = self.limit.wait(name)
+        if wait:
+            self.set_status(429)
+            self.set_header("Retry-After", str(math.ceil(wait)))
+            self.finish(
+                {
+                    "error": f"too many quiz requests: at most {self.limit.rate:g} a second "
+                    f"({self.limit.burst} at once); try again in {math.ceil(wait)} s"
+                }
+            )
+            return
         try:
             body = json.loads(self.request.body or b"{}")
             if not isinstance(body, dict):
                 raise ValueError("the body must be a JSON object")
-            answer = self.bank.check(user["name"], body) if action == "check" else self.bank.reveal(body)
-        except ValueError as error:
-            self.set_status(400)
+            answer = self.bank.check(name, body) if action == "check" else self.bank.reveal(name, body)
+        except RevealRefused as error:
+            self.set_status(409)
             self.finish({"error": str(error)})
+            return
+        except (ValueError, RecursionError) as error:
+            self.set_status(400)
+            self.finish({"error": untrusted.cap(error, 300)})
             return
         self.finish(answer)
 
@@ -127,7 +251,16 @@ def main(argv=None) -> None:
     )
     parser.add_argument("--records", required=True, help="the JSON Lines file of the records")
     parser.add_argument("--ip", help="the address to listen on (default: the host of JUPYTERHUB_SERVICE_URL)")
+    parser.add_argument(
+        "--rate", type=float, default=2.0, help="requests a second per user, in the long run (%(default)s)"
+    )
+    parser.add_argument("--burst", type=int, default=20, help="requests per user at once (%(default)s)")
     args = parser.parse_args(argv)
+    try:
+        limit = RateLimit(args.rate, args.burst)
+    except ValueError as error:
+        parser.error(f"--rate/--burst: {error}")
+    enable_pretty_logging()
     records = Path(args.records)
     records.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
     try:
@@ -136,8 +269,8 @@ def main(argv=None) -> None:
         parser.error(f"--bank: {error}")
     url = urlparse(os.environ["JUPYTERHUB_SERVICE_URL"])
     prefix = os.environ.get("JUPYTERHUB_SERVICE_PREFIX", f"/services/{NAME}/")
-    app = web.Application([(rf"{prefix}(check|reveal)", QuizHandler, {"bank": bank})])
-    app.listen(url.port, args.ip if args.ip is not None else url.hostname)
+    app = web.Application([(rf"{prefix}(check|reveal)", QuizHandler, {"bank": bank, "limit": limit})])
+    app.listen(url.port, args.ip if args.ip is not None else url.hostname, max_body_size=MAX_BODY)
     ioloop.IOLoop.current().start()
 
 

@@ -9,15 +9,17 @@ and the hub's own quiz records. Beside it, the gradebook exports for Canvas and 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-from lecture12.report._data import QUIZ_FILE, ClassData, ReportError, load_class, parse_quiz_records
+from lecture12.report._data import QUIZ_FILE, ClassData, ReportError, load_class
+from lecture12.report._out import SharedFolder, href, open_private, private_folder
 from lecture12.report._page import quiz_stats, render
+from lecture12.report._quiz import STUDENT_FILE_LIMIT, parse_quiz_records
 from lecture12.report.exports import canvas_csv, moodle_csv
 
 __all__ = [
     "QUIZ_FILE",
+    "STUDENT_FILE_LIMIT",
     "ClassData",
     "ReportError",
     "build_report",
@@ -30,8 +32,19 @@ __all__ = [
 ]
 
 
-def build_report(graded_out, *, out=None, collection=None, quiz_records=(), title="lecture12: the class"):
+def build_report(
+    graded_out,
+    *,
+    out=None,
+    collection=None,
+    quiz_records=(),
+    title="lecture12: the class",
+    allow_shared_out=False,
+):
     """Write ``report.html``, ``canvas.csv`` and ``moodle.csv`` for a graded class; return the page's path.
+
+    The folder is made 0700 and the files 0600 (they hold every student's grades); an existing folder
+    that others can read, or that another user owns, is refused unless ``allow_shared_out``.
 
     Parameters
     ----------
@@ -45,31 +58,35 @@ def build_report(graded_out, *, out=None, collection=None, quiz_records=(), titl
         The hub's quiz-record files (JSON Lines).
     title : str
         The page's heading.
+    allow_shared_out : bool
+        Write into an existing folder that others may read.
 
     Raises
     ------
     ReportError
-        If an input is missing or malformed (the message names it).
+        If an input is missing or malformed, or the output folder is shared (the message names it).
     """
     graded_out = Path(graded_out)
     data = load_class(graded_out, collection=collection, quiz_records=quiz_records)
     if not data.rows:
         raise ReportError(f"GRADED_OUT: {graded_out / 'grades.csv'} has no rows")
-    out = Path(out) if out is not None else graded_out
-    out.mkdir(parents=True, exist_ok=True)
+    option = "--out" if out is not None else "GRADED_OUT (where the report goes without --out)"
+    try:
+        out = private_folder(
+            out if out is not None else graded_out, option=option, allow_shared=allow_shared_out
+        )
+    except SharedFolder as error:
+        raise ReportError(str(error)) from None
     canvas, moodle = canvas_csv(data, out / "canvas.csv"), moodle_csv(data, out / "moodle.csv")
-
-    def link(path: Path) -> str:
-        return Path(os.path.relpath(path, out)).as_posix()
-
     exports = {
-        "Canvas gradebook import (canvas.csv)": link(canvas),
-        "Moodle CSV import (moodle.csv)": link(moodle),
+        "Canvas gradebook import (canvas.csv)": href(canvas, out),
+        "Moodle CSV import (moodle.csv)": href(moodle, out),
     }
     for student in data.students:
         results = graded_out / student / "results.json"
         if results.is_file():
-            exports[f"Gradescope results.json: {student}"] = link(results)
+            exports[f"Gradescope results.json: {student}"] = href(results, out)
     page = out / "report.html"
-    page.write_text(render(data, title=title, exports=exports), encoding="utf-8")
+    with open_private(page, encoding="utf-8") as handle:
+        handle.write(render(data, title=title, exports=exports))
     return page

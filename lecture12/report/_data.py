@@ -11,18 +11,18 @@ import json
 import re
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
-from datetime import datetime
 from pathlib import Path
 
-from lecture12 import _quizbank
 from lecture12.grade import COLUMNS, STATUSES, Row
-from lecture12.quizrecords import RECORDS_FILE, QuizRecord
+from lecture12.quizrecords import RECORDS_FILE, QuizRecord, RevealRecord
+from lecture12.report._quiz import STUDENT_FILE_LIMIT, parse_quiz_records, read_quiz_file
 
 __all__ = [
     "QUIZ_FILE",
     "ClassData",
     "QuizRecord",
     "ReportError",
+    "RevealRecord",
     "load_class",
     "parse_quiz_records",
     "read_grades",
@@ -50,15 +50,24 @@ class ClassData:
     late : dict
         ``late[student]`` is the set of notebook names whose graded copy came from a late snapshot.
     quiz : list of QuizRecord
-        Every accepted quiz record.
+        The checks the hub's quiz service recorded (trusted: the student cannot edit them).
+    self_checks : list of QuizRecord
+        The checks from the students' own ``quiz-records.jsonl`` (the student can edit them).
+    reveals : list of RevealRecord
+        The answers the hub's service showed ("Show answer").
     problems : list of str
-        Inputs that were skipped, each naming the file and line.
+        Inputs that were skipped, each naming the file and line (a few per file, the rest counted).
+    skipped : Counter
+        Bad quiz-record lines skipped, ``hub`` and ``self-check``; ``unread`` bytes past the cap.
     """
 
     rows: list[Row]
     late: dict[str, set[str]] = field(default_factory=dict)
     quiz: list[QuizRecord] = field(default_factory=list)
+    self_checks: list[QuizRecord] = field(default_factory=list)
+    reveals: list[RevealRecord] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    skipped: Counter = field(default_factory=Counter)
 
     @property
     def students(self) -> list[str]:
@@ -128,7 +137,8 @@ def read_grades(path) -> list[Row]:
             f"GRADED_OUT: {path} is missing (run `lecture12 grade SUBMISSIONS --out DIR` first)"
         )
     rows = []
-    with open(path, newline="", encoding="utf-8") as handle:
+    # a name that is not UTF-8 keeps its bytes as \xNN escapes (untrusted.valid_utf8's form)
+    with open(path, newline="", encoding="utf-8", errors="backslashreplace") as handle:
         reader = csv.reader(handle)
         header = next(reader, None)
         if header is None or tuple(header) != COLUMNS:
@@ -147,84 +157,6 @@ def read_grades(path) -> list[Row]:
                 )
             rows.append(Row(**{**data, "score": score, "max_score": max_score}))
     return rows
-
-
-def _check_record(data, source: str) -> QuizRecord:
-    """Return the record in ``data``, its fields checked by QuizRecord and its indices by the quiz bank."""
-    record = QuizRecord.from_dict(data)  # names a missing, unknown or mistyped field
-    try:
-        datetime.fromisoformat(record.time.replace("Z", "+00:00"))
-    except ValueError:
-        raise ValueError(f"field 'time' is not a real date and time: {record.time!r}") from None
-    if record.chapter not in _quizbank.CHAPTERS:
-        raise ValueError(f"field 'chapter' must be 0..9, got {record.chapter}")
-    questions = _file_questions(record.chapter)
-    if not 0 <= record.question < len(questions):
-        raise ValueError(
-            f"field 'question' must be 0..{len(questions) - 1} for chapter {record.chapter}, "
-            f"got {record.question}"
-        )
-    if not 0 <= record.choice < _quizbank.N_CHOICES:
-        raise ValueError(f"field 'choice' must be 0..{_quizbank.N_CHOICES - 1}, got {record.choice}")
-    right = questions[record.question]["answer"]
-    if record.correct != (record.choice == right):
-        raise ValueError(
-            f"field 'correct' is {record.correct} but choice {record.choice} is "
-            f"{'not ' * (record.choice != right)}the answer"
-        )
-    return record
-
-
-_QUESTIONS: dict[int, list[dict]] = {}
-
-
-def _file_questions(chapter: int) -> list[dict]:
-    """Return the chapter's questions in file order (the quiz bank validates the file first)."""
-    if chapter not in _QUESTIONS:
-        _quizbank.load(chapter)  # validates the file
-        path = _quizbank.QUIZ_DIR / f"chapter_{chapter:02d}.json"
-        _QUESTIONS[chapter] = json.loads(path.read_text(encoding="utf-8"))["questions"]
-    return _QUESTIONS[chapter]
-
-
-def file_question(chapter: int, question: int) -> dict:
-    """One question of a chapter's quiz file, choices in file order: ``question``, ``choices``, ``answer``."""
-    return _file_questions(chapter)[question]
-
-
-def parse_quiz_records(text: str, source: str, *, student: str | None = None):
-    """Check every line of a quiz-records file; return ``(records, problems)``.
-
-    Parameters
-    ----------
-    text : str
-        The file's content, one JSON object a line (blank lines are skipped).
-    source : str
-        The file's name, for the messages.
-    student : str, optional
-        When the file comes from a student's own folder: the only student its records may name.
-
-    Returns
-    -------
-    records : list of QuizRecord
-    problems : list of str
-        One message per bad line, naming ``source``, the line number and what is wrong.
-    """
-    records, problems = [], []
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        try:
-            record = _check_record(json.loads(line), source)
-            if student is not None and record.student != student:
-                raise ValueError(f"names student {record.student!r} in {student!r}'s own folder")
-        except json.JSONDecodeError as error:
-            problems.append(f"{source}: line {number}: not JSON ({error.msg})")
-        except ValueError as error:
-            problems.append(f"{source}: line {number}: {error}")
-        else:
-            records.append(record)
-    return records, problems
 
 
 def _read_manifest(collection: Path) -> dict:
@@ -246,29 +178,31 @@ def load_class(graded_out, *, collection=None, quiz_records=()) -> ClassData:
         The folder ``lecture12 grade`` wrote (``grades.csv``).
     collection : path, optional
         The folder ``lecture12 collect`` wrote: its manifest says who was late, and each student's
-        snapshot may hold a ``quiz-records.jsonl``.
+        snapshot may hold a ``quiz-records.jsonl`` (self-checks, read up to
+        :data:`lecture12.report._quiz.STUDENT_FILE_LIMIT` bytes).
     quiz_records : iterable of path
-        Quiz-record files kept by the hub (trusted): a bad line is an error. For a student named in them,
-        the copy in the student's own folder is not read.
+        Quiz-record files kept by the hub's service (trusted). For a student named in them, the copy in
+        the student's own folder is not read.
+
+    A bad quiz-record line is skipped, named in :attr:`ClassData.problems` and counted in
+    :attr:`ClassData.skipped`.
 
     Raises
     ------
     ReportError
-        If ``grades.csv`` or the manifest is missing or malformed, or a trusted quiz-record line is bad.
+        If ``grades.csv`` or the manifest is missing or malformed, or a hub records file cannot be read.
     """
     data = ClassData(read_grades(Path(graded_out) / "grades.csv"))
-    trusted_students: set[str] = set()
     for path in quiz_records:
-        path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
+            log = read_quiz_file(path)
         except OSError as error:
-            raise ReportError(f"--quiz-records: cannot read {path}: {error.strerror}") from None
-        records, problems = parse_quiz_records(text, str(path))
-        if problems:
-            raise ReportError(f"--quiz-records: {problems[0]}")
-        data.quiz += records
-        trusted_students |= {record.student for record in records}
+            raise ReportError(f"--quiz-records: cannot read {path}: {error.strerror or error}") from None
+        data.quiz += log.checks
+        data.reveals += log.reveals
+        data.problems += log.problems
+        data.skipped["hub"] += log.skipped
+    trusted_students = {record.student for record in (*data.quiz, *data.reveals)}
     if collection is not None:
         collection = Path(collection)
         manifest = _read_manifest(collection)
@@ -280,10 +214,15 @@ def load_class(graded_out, *, collection=None, quiz_records=()) -> ClassData:
             if student in trusted_students or not folder:
                 continue
             path = collection / folder / QUIZ_FILE
-            if path.is_file() and not path.is_symlink():
-                records, problems = parse_quiz_records(
-                    path.read_text(encoding="utf-8", errors="replace"), str(path), student=student
-                )
-                data.quiz += records
-                data.problems += problems
+            try:
+                log = read_quiz_file(path, student=student, limit=STUDENT_FILE_LIMIT)
+            except FileNotFoundError:
+                continue
+            except OSError as error:
+                data.problems.append(f"{path}: not read ({error.strerror or error})")
+                continue
+            data.self_checks += log.checks
+            data.problems += log.problems
+            data.skipped["self-check"] += log.skipped
+            data.skipped["unread"] += log.unread
     return data

@@ -10,9 +10,10 @@ import html
 from collections import Counter
 from dataclasses import dataclass
 
-from lecture12 import _quizbank, plots
+from lecture12 import _quizbank, plots, untrusted
 from lecture12.grade import STATUSES
-from lecture12.report._data import LATE, ClassData, file_question
+from lecture12.report._data import LATE, ClassData
+from lecture12.report._quiz import file_question
 
 __all__ = ["QuizStat", "quiz_stats", "render"]
 
@@ -62,13 +63,16 @@ class QuizStat:
         return self.right / self.answered if self.answered else 0.0
 
 
-def quiz_stats(data: ClassData) -> list[QuizStat]:
+def quiz_stats(records) -> list[QuizStat]:
     """Per question answered, the first-try correct rate and the most-picked wrong first choice.
 
-    A student's first try is their record marked ``first`` (the earliest, if several are).
+    ``records`` are the checks of one kind (the hub's, or the self-checks; a :class:`ClassData` gives the
+    hub's). A student's first try is their record marked ``first`` (the earliest, if several are).
     """
+    if isinstance(records, ClassData):
+        records = records.quiz
     first: dict[tuple[int, int, str], object] = {}
-    for record in sorted(data.quiz, key=lambda r: r.time):
+    for record in sorted(records, key=lambda r: r.time):
         key = (record.chapter, record.question, record.student)
         if record.first and key not in first:
             first[key] = record
@@ -85,7 +89,7 @@ def quiz_stats(data: ClassData) -> list[QuizStat]:
 
 
 def _e(text) -> str:
-    return html.escape(str(text), quote=True)
+    return html.escape(untrusted.valid_utf8(text), quote=True)
 
 
 def _num(value: float) -> str:
@@ -176,15 +180,15 @@ def _messages_section(data: ClassData) -> str:
     )
 
 
-def _quiz_section(data: ClassData) -> str:
-    stats = quiz_stats(data)
+def _quiz_table(records, reveals, *, table_id: str, caption: str) -> str:
+    stats = quiz_stats(records)
     if not stats:
-        return (
-            '<section aria-labelledby="quiz"><h2 id="quiz">Quizzes</h2><p>No quiz records were given.</p>'
-            "</section>"
-        )
+        return f"<p>No {caption.lower()}.</p>"
+    shown = Counter(
+        (r.chapter, r.question) for r in {(r.student, r.chapter, r.question): r for r in reveals}.values()
+    )
     labels = [f"ch {s.chapter} Q{s.question + 1}" for s in stats]
-    alt = "First-try correct rate per quiz question. " + "; ".join(
+    alt = f"First-try correct rate per quiz question, {caption.lower()}. " + "; ".join(
         f"{label}: {s.right} of {s.answered}" for label, s in zip(labels, stats, strict=True)
     )
     rows = []
@@ -203,17 +207,46 @@ def _quiz_section(data: ClassData) -> str:
         rows.append(
             f"<tr><th scope=row>{_e(label)}</th><td>{_e(question['question'])}</td>"
             f"<td class=n>{stat.answered}</td><td class=n>{stat.right}</td>"
-            f"<td class=n>{100 * stat.rate:.0f}%</td>{wrong}</tr>"
+            f"<td class=n>{100 * stat.rate:.0f}%</td>{wrong}"
+            f"<td class=n>{shown[stat.chapter, stat.question]}</td></tr>"
         )
     return (
-        '<section aria-labelledby="quiz"><h2 id="quiz">Quizzes (self-checks, not marks)</h2>'
-        + _image(plots.rate_bars(labels, [s.rate for s in stats]), alt)
-        + '<table id="quiz-table"><caption>First tries per question</caption><tr><th scope=col>question</th>'
+        _image(plots.rate_bars(labels, [s.rate for s in stats]), alt)
+        + f'<table id="{table_id}"><caption>{_e(caption)}: first tries per question</caption>'
+        "<tr><th scope=col>question</th>"
         "<th scope=col>text</th><th scope=col class=n>answered</th><th scope=col class=n>right first</th>"
         "<th scope=col class=n>rate</th><th scope=col>wrong choice picked most</th>"
-        "<th scope=col class=n>picked by</th><th scope=col>its feedback</th></tr>"
-        + "".join(rows)
-        + "</table></section>"
+        "<th scope=col class=n>picked by</th><th scope=col>its feedback</th>"
+        "<th scope=col class=n>answer shown to</th></tr>" + "".join(rows) + "</table>"
+    )
+
+
+def _quiz_section(data: ClassData) -> str:
+    if not data.quiz and not data.self_checks and not data.skipped:
+        return (
+            '<section aria-labelledby="quiz"><h2 id="quiz">Quizzes</h2><p>No quiz records were given.</p>'
+            "</section>"
+        )
+    skipped = (
+        f"<p id=quiz-skipped>Bad quiz-record lines skipped: {data.skipped['hub']} in the hub's records, "
+        f"{data.skipped['self-check']} in the students' own files; {data.skipped['unread']} bytes of the "
+        'students\' files past the cap not read (listed under <a href="#problems">Inputs skipped</a>).</p>'
+        if data.skipped.total()
+        else ""
+    )
+    return (
+        '<section aria-labelledby="quiz"><h2 id="quiz">Quizzes</h2>'
+        + skipped
+        + '<h3 id="quiz-hub">Checked by the hub\'s quiz service (trusted records)</h3>'
+        "<p>The hub checked and recorded these under each student's hub login; a student cannot edit them. "
+        "<i>answer shown to</i> counts the students who pressed \u201cShow answer\u201d (after a wrong "
+        "first try).</p>"
+        + _quiz_table(data.quiz, data.reveals, table_id="quiz-table", caption="Hub-checked answers")
+        + '<h3 id="quiz-self">Self-checks from the students\' own files (not marks)</h3>'
+        "<p>Read from each student's collected <code>quiz-records.jsonl</code>, which the student can edit: "
+        "for teaching, not for marks.</p>"
+        + _quiz_table(data.self_checks, (), table_id="self-quiz-table", caption="Self-checked answers")
+        + "</section>"
     )
 
 
@@ -235,6 +268,10 @@ def _absent_section(data: ClassData) -> str:
 def _exports_section(exports: dict[str, str]) -> str:
     def items(links) -> str:
         return "".join(f'<li><a href="{_e(href)}">{_e(label)}</a></li>' for label, href in links)
+
+    for href in exports.values():  # a student's name must never become a scheme (javascript:) or a host
+        if not href.startswith("./"):
+            raise ValueError(f"an export's address must start with ./, got {href!r}")
 
     gradebooks = [(label, href) for label, href in exports.items() if not label.startswith("Gradescope")]
     gradescope = [(label, href) for label, href in exports.items() if label.startswith("Gradescope")]

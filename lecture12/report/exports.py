@@ -10,12 +10,19 @@ Each chapter notebook is one assignment (grade item); its score is the sum of it
   so it fills both SIS columns with it and leaves ID and Section empty.
 - Moodle (Grade administration > Import > CSV file): a header row, then one row per student. On import the
   ``username`` column is mapped to "Identify user by: username", and each chapter column to its grade item.
+
+Every text cell goes through :func:`lecture12.untrusted.csv_cell`: a name a spreadsheet would run
+(``=HYPERLINK(...)``, ``+cmd``, ``@x``, a leading tab) is written with a ``'`` before it, so that student's
+row does not match on import (their trick costs them only) and nothing runs. Files are 0600.
 """
 
 from __future__ import annotations
 
 import csv
 from pathlib import Path
+
+from lecture12.report._out import open_private
+from lecture12.untrusted import csv_cell
 
 __all__ = ["CANVAS_FIXED", "canvas_csv", "moodle_csv"]
 
@@ -31,20 +38,25 @@ def _table(data):
 
 
 def _number(value: float) -> str:
-    return f"{value:g}"
+    return csv_cell(float(value))
+
+
+def _items(notebooks) -> list[str]:
+    return [csv_cell(f"lecture12 {nb.removesuffix('.ipynb')}") for nb in notebooks]
 
 
 def canvas_csv(data, path) -> Path:
     """Write the class's chapter scores in Canvas's gradebook-import layout to ``path``; return it."""
     scores, notebooks, possible = _table(data)
     path = Path(path)
-    with open(path, "w", newline="", encoding="utf-8") as handle:
+    with open_private(path, newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow([*CANVAS_FIXED, *(f"lecture12 {nb.removesuffix('.ipynb')}" for nb in notebooks)])
+        writer.writerow([*CANVAS_FIXED, *_items(notebooks)])
         writer.writerow(["Points Possible", "", "", "", "", *map(_number, possible)])
         for student in data.students:
             row = [_number(scores[nb].get(student, (0.0, 0.0))[0]) for nb in notebooks]
-            writer.writerow([student, "", student, student, "", *row])
+            name = csv_cell(student)
+            writer.writerow([name, "", name, name, "", *row])
     return path
 
 
@@ -52,9 +64,10 @@ def moodle_csv(data, path) -> Path:
     """Write the class's chapter scores in a layout Moodle's CSV grade import maps: ``username`` + items."""
     scores, notebooks, _ = _table(data)
     path = Path(path)
-    with open(path, "w", newline="", encoding="utf-8") as handle:
+    with open_private(path, newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["username", *(f"lecture12 {nb.removesuffix('.ipynb')}" for nb in notebooks)])
+        writer.writerow(["username", *_items(notebooks)])
         for student in data.students:
-            writer.writerow([student, *(_number(scores[nb].get(student, (0.0, 0.0))[0]) for nb in notebooks)])
+            row = [_number(scores[nb].get(student, (0.0, 0.0))[0]) for nb in notebooks]
+            writer.writerow([csv_cell(student), *row])
     return path
