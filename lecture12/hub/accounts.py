@@ -24,6 +24,7 @@ import subprocess
 from pathlib import Path
 
 __all__ = [
+    "RESERVED",
     "SECRETS_FILE",
     "USERNAME",
     "AccountError",
@@ -37,8 +38,16 @@ __all__ = [
     "validate_username",
 ]
 
-#: what a student name may look like: a portable Unix user name (also a valid JupyterHub name)
-USERNAME = re.compile(r"^[a-z_][a-z0-9_-]{0,30}$")
+#: what a student name may look like: a portable Unix user name (also a valid JupyterHub name); ``\Z``,
+#: not ``$``, which would let a trailing newline through
+USERNAME = re.compile(r"\A[a-z_][a-z0-9_-]{0,30}\Z")
+#: names that are folders of the class loop's layouts, so a student of that name would be mistaken for one:
+#: ``lecture12 collect``'s OUT (``on-time``, ``late``, ``submissions``) and nbgrader's course folders
+#: (``submitted``: ``lecture12 grade`` reads a folder holding it as nbgrader's tree, and would grade what
+#: that student put inside as students)
+RESERVED = frozenset(
+    {"on-time", "late", "submissions", "submitted", "source", "release", "autograded", "feedback"}
+)
 _RECORD = "created_users.txt"
 #: the file in the hub's private folder with each student's first secret (mode 0600, for the instructor)
 SECRETS_FILE = "first-secrets.txt"
@@ -49,7 +58,9 @@ class AccountError(ValueError):
 
 
 def validate_username(name: str, *, where: str = "username") -> str:
-    """Return ``name`` if it can be a Unix user name, else raise ``ValueError`` saying where it came from.
+    """Return ``name`` if it can be a student's user name, else raise ``ValueError`` saying where it is from.
+
+    A name must match :data:`USERNAME` and not be one of :data:`RESERVED`.
 
     Examples
     --------
@@ -60,6 +71,11 @@ def validate_username(name: str, *, where: str = "username") -> str:
         raise ValueError(
             f"{where}: expected a Unix user name (lower-case letters, digits, '_' or '-', starting with a "
             f"letter or '_', at most 31 characters), got {name!r}"
+        )
+    if name in RESERVED:
+        raise ValueError(
+            f"{where}: {name!r} is reserved (a folder of the class loop's layouts: "
+            f"{', '.join(sorted(RESERVED))}); give this student another user name"
         )
     return name
 

@@ -58,7 +58,8 @@ class ClassData:
     problems : list of str
         Inputs that were skipped, each naming the file and line (a few per file, the rest counted).
     skipped : Counter
-        Bad quiz-record lines skipped, ``hub`` and ``self-check``; ``unread`` bytes past the cap.
+        Bad quiz-record lines skipped, ``hub`` and ``self-check``; ``unread`` bytes past the cap and
+        ``unread lines`` after too many bad ones, in the students' files.
     """
 
     rows: list[Row]
@@ -225,4 +226,5 @@ def load_class(graded_out, *, collection=None, quiz_records=()) -> ClassData:
             data.problems += log.problems
             data.skipped["self-check"] += log.skipped
             data.skipped["unread"] += log.unread
+            data.skipped["unread lines"] += log.unread_lines
     return data

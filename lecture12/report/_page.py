@@ -229,8 +229,9 @@ def _quiz_section(data: ClassData) -> str:
         )
     skipped = (
         f"<p id=quiz-skipped>Bad quiz-record lines skipped: {data.skipped['hub']} in the hub's records, "
-        f"{data.skipped['self-check']} in the students' own files; {data.skipped['unread']} bytes of the "
-        'students\' files past the cap not read (listed under <a href="#problems">Inputs skipped</a>).</p>'
+        f"{data.skipped['self-check']} in the students' own files; of those files, "
+        f"{data.skipped['unread']} bytes past the cap and {data.skipped['unread lines']} lines past too many "
+        'bad ones not read (listed under <a href="#problems">Inputs skipped</a>).</p>'
         if data.skipped.total()
         else ""
     )

@@ -2,8 +2,8 @@
 
 A line that is not a valid record is skipped and counted, never fatal: the first few of a file are named
 (file, line, what is wrong, capped), the rest counted in one line. A student's own file is read up to
-:data:`STUDENT_FILE_LIMIT` bytes: what is past it is counted, not read, so a file of junk costs the
-report a bounded amount of time, memory and page.
+:data:`STUDENT_FILE_LIMIT` bytes and :data:`BAD_LINES_READ` bad lines: what is past either is counted, not
+read, so a file of junk costs the report a bounded amount of time, memory and page.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from lecture12 import _quizbank, untrusted
 from lecture12.quizrecords import QuizRecord, QuizRecordError, RevealRecord, parse_line, split_lines
 
 __all__ = [
+    "BAD_LINES_READ",
     "PROBLEMS_PER_FILE",
     "STUDENT_FILE_LIMIT",
     "QuizLog",
@@ -30,6 +31,8 @@ __all__ = [
 STUDENT_FILE_LIMIT = 1 << 20
 #: bad lines of one file named one by one on the page; the rest are counted in one line
 PROBLEMS_PER_FILE = 10
+#: bad lines after which the rest of a student's file is counted, not read (an honest file has none)
+BAD_LINES_READ = 100
 #: characters of one problem's message kept
 _MESSAGE = 300
 
@@ -51,6 +54,8 @@ class QuizLog:
         Every bad line, named or not.
     unread : int
         Bytes past the cap, not read.
+    unread_lines : int
+        Lines after the last bad line a student's file may have, not read.
     """
 
     checks: list[QuizRecord] = field(default_factory=list)
@@ -58,6 +63,7 @@ class QuizLog:
     problems: list[str] = field(default_factory=list)
     skipped: int = 0
     unread: int = 0
+    unread_lines: int = 0
 
 
 _QUESTIONS: dict[int, list[dict]] = {}
@@ -104,9 +110,10 @@ def _check_record(record):
     return record
 
 
-def _parse(data: bytes, source: str, student: str | None) -> QuizLog:
+def _parse(data: bytes, source: str, student: str | None, give_up: int | None = None) -> QuizLog:
     log = QuizLog()
-    for number, line in split_lines(data):
+    lines = list(split_lines(data))
+    for index, (number, line) in enumerate(lines):
         try:
             record = _check_record(parse_line(line))
             if student is not None and isinstance(record, RevealRecord):
@@ -119,10 +126,18 @@ def _parse(data: bytes, source: str, student: str | None) -> QuizLog:
             log.skipped += 1
             if log.skipped <= PROBLEMS_PER_FILE:
                 log.problems.append(f"{source}: line {number}: {untrusted.cap(error, _MESSAGE)}")
+            if log.skipped == give_up and index + 1 < len(lines):
+                log.unread_lines = len(lines) - index - 1
+                break
             continue
         (log.reveals if isinstance(record, RevealRecord) else log.checks).append(record)
     if log.skipped > PROBLEMS_PER_FILE:
         log.problems.append(f"{source}: {log.skipped - PROBLEMS_PER_FILE} more bad lines skipped, not listed")
+    if log.unread_lines:
+        log.problems.append(
+            f"{source}: the {log.unread_lines} lines after bad line {give_up} not read (a student's file is "
+            f"read until {give_up} bad lines)"
+        )
     return log
 
 
@@ -163,6 +178,8 @@ def read_quiz_file(path, *, student: str | None = None, limit: int | None = None
     limit : int, optional
         Bytes read at most (None: all); what is past the last whole line within it is counted.
 
+    A student's file is read until :data:`BAD_LINES_READ` bad lines; the lines after are counted.
+
     Raises
     ------
     OSError
@@ -179,7 +196,7 @@ def read_quiz_file(path, *, student: str | None = None, limit: int | None = None
     if limit is not None and len(data) > limit:
         data = data[: data.rfind(b"\n", 0, limit) + 1]
         unread = max(info.st_size, limit + 1) - len(data)
-    log = _parse(data, source, student)
+    log = _parse(data, source, student, BAD_LINES_READ if student is not None else None)
     if unread:
         log.unread = unread
         log.problems.append(
