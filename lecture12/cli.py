@@ -239,6 +239,7 @@ def _report(args: argparse.Namespace) -> int:
             collection=args.collection,
             quiz_records=args.quiz_records,
             allow_shared_out=args.allow_shared_out,
+            log=print,
         )
     except report.ReportError as error:
         raise SystemExit(f"lecture12 report: {untrusted.printable(error, 2000)}") from None

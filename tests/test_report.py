@@ -385,6 +385,6 @@ def test_the_page_works_offline_is_axe_clean_and_every_picture_is_drawn_and_desc
         finally:
             chromium.close()
     assert fetched == []
-    assert len(images) == 3
+    assert len(images) == 4  # scores, statuses, and the quiz rates of the hub's and the self-checked records
     assert all(drawn and len(alt) > 40 for drawn, alt in images), images
     assert violations == [], violations

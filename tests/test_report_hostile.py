@@ -157,6 +157,8 @@ def test_a_students_junk_quiz_file_is_capped_counted_and_costs_a_small_page(made
     listed = text.count("quiz-records.jsonl: line ")
     assert 1 <= listed <= 10
     assert "Self-checked answers" in text  # the one good line of that file still counts
+    said = [line for line in made["stdout"].splitlines() if line.startswith("skipped: ")]
+    assert 10 <= len(said) <= 13 and all(line.isprintable() for line in said)  # the terminal: named, bounded
 
 
 class _Text(HTMLParser):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from lecture12 import untrusted
 from lecture12.report._data import QUIZ_FILE, ClassData, ReportError, load_class
 from lecture12.report._out import SharedFolder, href, open_private, private_folder
 from lecture12.report._page import quiz_stats, render
@@ -40,6 +41,7 @@ def build_report(
     quiz_records=(),
     title="lecture12: the class",
     allow_shared_out=False,
+    log=None,
 ):
     """Write ``report.html``, ``canvas.csv`` and ``moodle.csv`` for a graded class; return the page's path.
 
@@ -60,6 +62,9 @@ def build_report(
         The page's heading.
     allow_shared_out : bool
         Write into an existing folder that others may read.
+    log : callable, optional
+        Called with each skipped input's line (escaped with :func:`lecture12.untrusted.printable`, a few
+        per file, the rest counted), after the page is written.
 
     Raises
     ------
@@ -89,4 +94,7 @@ def build_report(
     page = out / "report.html"
     with open_private(page, encoding="utf-8") as handle:
         handle.write(render(data, title=title, exports=exports))
+    if log is not None:
+        for problem in data.problems:
+            log(f"skipped: {untrusted.printable(problem)}")
     return page
