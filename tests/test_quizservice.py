@@ -39,6 +39,7 @@ USERS = {
     "tok-sep": "eve\u2028\u0085x",  # U+2028 LINE SEPARATOR and NEL: str.splitlines() splits on both
     "tok-flood": "flood",
     "tok-widget": "widget",
+    "tok-spam": "spam",
 }
 
 
@@ -215,6 +216,21 @@ def test_asking_for_every_answer_first_gets_no_first_try_right(service):
     checks = [r for r in mine if "choice" in r]
     assert len(checks) == 88 and not [r for r in checks if r["first"] and r["correct"]]
     assert len({(r["chapter"], r["question"]) for r in mine if r.get("revealed")}) == 44
+
+
+def test_a_student_checking_one_question_over_and_over_is_answered_but_recorded_a_bounded_number_of_times(
+    service,
+):
+    body = {"chapter": 5, "question": 0, "choice": 1}
+    told = [service.post("tok-spam", "check", body)[1] for _ in range(53)]
+    assert all(isinstance(t["correct"], bool) for t in told) and [t["recorded"] for t in told[48:]] == [
+        True,
+        True,
+        False,
+        False,
+        False,
+    ]
+    assert sum(r["student"] == "spam" for r in _lines(service.records)) == 50
 
 
 def test_the_widget_checks_and_shows_the_answer_through_the_service(service, tmp_path, monkeypatch):

@@ -9,7 +9,8 @@ chapter, the question and the choice (author order, :mod:`lecture12.quizrecords`
 wrong with that choice's feedback, and appends a record with the hub's authenticated user name (not one
 from the request) to ``records.jsonl``: trusted records, which may count for a grade.
 
-``POST {prefix}check`` ``{"chapter", "question", "choice"}`` -> ``{"correct", "feedback", "first"}``;
+``POST {prefix}check`` ``{"chapter", "question", "choice"}`` -> ``{"correct", "feedback", "first",
+"recorded"}``;
 ``POST {prefix}reveal`` ``{"chapter", "question"}`` -> ``{"answer", "feedback"}``.
 
 What a student's own code can do with its token is what the page does, and no more:
@@ -19,6 +20,8 @@ What a student's own code can do with its token is what the page does, and no mo
   later ``check`` of it is ``first``, across restarts too. So reading the key costs a wrong first try.
 - Each user has a token bucket (:class:`RateLimit`, ``--rate`` requests a second, ``--burst`` at once):
   past it, 429 with a ``Retry-After`` and a message saying so. A body is at most :data:`MAX_BODY` bytes.
+  At most :data:`RECORDS_PER_QUESTION` checks of one question are recorded per user (later ones are
+  answered with ``"recorded": false``), so no student can fill the hub's disk.
 - The records are ASCII lines whatever the user's name. At start, a bad line (a torn write, an older
   version's line) is skipped and named in the log, escaped (:func:`lecture12.untrusted.printable`).
 """
@@ -30,6 +33,7 @@ import json
 import math
 import os
 import time
+from collections import Counter
 from pathlib import Path
 from urllib.parse import urlparse
 
@@ -47,6 +51,8 @@ NAME = "quiz"
 MAX_BODY = 4096
 #: bad lines of the records file named one by one in the log at start; the rest are counted
 LOGGED_PROBLEMS = 20
+#: checks of one question recorded per user (more are answered, not recorded): the file stays bounded
+RECORDS_PER_QUESTION = 50
 
 
 class RateLimit:
@@ -104,6 +110,8 @@ class QuizBank:
         self.wrong: set[tuple[str, int, int]] = set()
         #: (user, chapter, question) whose answer was shown
         self.revealed: set[tuple[str, int, int]] = set()
+        #: (user, chapter, question) -> checks recorded
+        self.counts: Counter = Counter()
         #: how many lines of the records file were skipped at start
         self.skipped = 0
         if self.records.exists():
@@ -114,6 +122,7 @@ class QuizBank:
         for record in checks:
             key = (record.student, record.chapter, record.question)
             self.answered.add(key)
+            self.counts[key] += 1
             if not record.correct:
                 self.wrong.add(key)
         for record in reveals:
@@ -155,14 +164,18 @@ class QuizBank:
         correct = choice == data["answer"]
         key = (student, chapter, question)
         first = key not in self.answered
-        record = quizrecords.QuizRecord(
-            student, chapter, question, choice, correct, first, quizrecords.utc_now()
-        )
-        quizrecords.append_record(self.records, record)
+        recorded = self.counts[key] < RECORDS_PER_QUESTION
+        if recorded:
+            record = quizrecords.QuizRecord(
+                student, chapter, question, choice, correct, first, quizrecords.utc_now()
+            )
+            quizrecords.append_record(self.records, record)
+            self.counts[key] += 1
         self.answered.add(key)
         if not correct:
             self.wrong.add(key)
-        return {"correct": correct, "feedback": data["choices"][choice]["feedback"], "first": first}
+        feedback = data["choices"][choice]["feedback"]
+        return {"correct": correct, "feedback": feedback, "first": first, "recorded": recorded}
 
     def reveal(self, student: str, body: dict) -> dict:
         """Give the right choice and its feedback (``student`` pressed "Show answer"), and record it.
