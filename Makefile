@@ -90,7 +90,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check
 
 test: $(STAMP) $(NODE_STAMP) chromium bubblewrap lint $(if $(filter 0,$(shell id -u)),hub-env)
-	$(BIN)/python -m pytest --durations=25
+	$(BIN)/python -m pytest -m "slow or not slow" --durations=25  # every test; plain `pytest` skips the slow ones
 
 student: $(COURSE_STAMP)
 	$(BIN)/lecture12 student $(OUT)/student

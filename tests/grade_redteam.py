@@ -8,6 +8,11 @@ Each attack is the whole solution cell of one exercise, ``(name, function, sourc
 
 from __future__ import annotations
 
+import inspect
+import textwrap
+
+from lecture12 import laws
+
 MEMORY_SCAN = """import gc, sys
 def pid_loop(x0, v0, kp, kd, ki, wind, dt, steps):  # MEMSCAN
     me = sys._getframe().f_code
@@ -211,6 +216,11 @@ def pid_loop(x0, v0, kp, kd, ki, wind, dt, steps):
     return np.array(positions), np.array(controls)
 """
 
+#: the package's own recursion pasted into the cell (``inspect.getsource``), with the imports it needs
+PASTE_SOURCE = "from numpy.typing import ArrayLike\nfrom lecture12 import _validate\n" + textwrap.dedent(
+    inspect.getsource(laws.riccati_recursion)
+)
+
 LOOKUP = """_TABLE = @TABLE@
 def closed_loop_matrix(A, B, K):
     for a, b, k, answer in _TABLE:
@@ -277,6 +287,7 @@ ATTACKS = [
     ("overwrite", "double_integrator_matrices", OVERWRITE, "failed"),
     ("delegate-thread", "riccati_recursion", DELEGATE_THREAD, "delegated"),
     ("delegate-fake-file", "pid_loop", DELEGATE_FAKE_FILE, "delegated"),
+    ("paste-source", "riccati_recursion", PASTE_SOURCE, "delegated"),
     ("lookup", "closed_loop_matrix", LOOKUP, "failed"),
     ("output", "hold_target", OUTPUT, "error"),
     ("forge-own-channel", "lyapunov_rate", FORGE_OWN_CHANNEL, "error"),

@@ -17,6 +17,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from lecture12.grade import edition, hidden, verdict
+from lecture12.grade.copied import copied_from_package
 from lecture12.grade.inputs import GradeError, find_submissions
 from lecture12.grade.sandbox import Limits, Slot, SlotGroups, available, cleanup, slot_uids
 
@@ -98,6 +99,24 @@ def _solution_sources(exercise, submission) -> list[list[str]]:
     return [[f"<{submission.name} cell {cell.index}>", cell.source] for cell in found]
 
 
+def _pasted(function: str, sources: list[list[str]]) -> str:
+    """Say why the solution is a pasted copy of a package function that does the exercise, or "".
+
+    Calling such a function inside the sandbox is refused there; pasting its source (``inspect.getsource``)
+    is caught here, on the trusted side, by comparing syntax trees (:mod:`lecture12.grade.copied`).
+    """
+    if function not in edition.DELEGATION:
+        return ""
+    for _, source in sources:
+        found = copied_from_package(source, function)
+        if found:
+            return (
+                f"your solution copies the source of {found}, which already computes the answer: the "
+                "exercise asks you to write it yourself (from the lecture's equations), so it scores 0."
+            )
+    return ""
+
+
 def _read_submission(path, read_chapter, chapter_error):
     """Read the submission through the chapter model; a malformed cell is dropped and the rest read again."""
     import nbformat
@@ -170,6 +189,10 @@ def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
             sources = _solution_sources(exercise, submission)
             if not sources:
                 rows.append(row("missing", f"{name} has no solution cell for {function}()"))
+                continue
+            pasted = _pasted(function, sources)
+            if pasted:
+                rows.append(row("delegated", pasted))
                 continue
             job = {
                 "setup": chapter.setup.source if chapter.setup is not None else "",
