@@ -128,7 +128,22 @@ def _clean(child: int, sandboxed: bool, scratch: list[str]) -> None:
         _wipe(folder)
 
 
+def _font_cache() -> None:
+    """Start matplotlib's cache from the grader's font list (``L12_FONT_CACHE``), if there is one."""
+    source, target = os.environ.get("L12_FONT_CACHE"), os.environ.get("MPLCONFIGDIR")
+    if not source or not target or not os.path.isdir(source):
+        return
+    os.makedirs(target, mode=0o700, exist_ok=True)
+    for name in os.listdir(source):
+        if name.endswith(".json"):
+            with open(os.path.join(source, name), "rb") as given:
+                data = given.read()
+            with open(os.path.join(target, name), "wb") as copy:
+                copy.write(data)
+
+
 def _preload() -> None:
+    _font_cache()
     import control as _control  # noqa: F401 - preloaded for every child
     import numpy  # noqa: F401
     import scipy.integrate  # noqa: F401

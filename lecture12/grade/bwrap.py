@@ -105,6 +105,8 @@ def _mounts(edition: Path, tmpfs: int) -> list[str]:
             bind(str(edition / "lecture12"), str(other.resolve()))
     bind(str(edition / "l12sandbox"), f"{INSIDE}/l12sandbox")
     bind(str(edition / "lecture12"), f"{INSIDE}/lecture12")
+    if (edition / "matplotlib").is_dir():
+        bind(str(edition / "matplotlib"), f"{INSIDE}/matplotlib")
     args += ["--proc", "/proc", "--dev", "/dev"]
     args += ["--perms", "01777", "--size", str(tmpfs), "--tmpfs", "/dev/shm", "--remount-ro", "/dev"]
     return args
@@ -119,6 +121,7 @@ def environment(control_fd: int, uid: int = NOBODY, isolated: bool = True) -> di
         "PYTHONHASHSEED": "0",
         "MPLBACKEND": "Agg",
         "MPLCONFIGDIR": "/tmp/.matplotlib",
+        "L12_FONT_CACHE": f"{INSIDE}/matplotlib",
         "OPENBLAS_NUM_THREADS": "1",
         "OMP_NUM_THREADS": "1",
         "MKL_NUM_THREADS": "1",

@@ -18,6 +18,8 @@ import ast
 import compileall
 import importlib
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 __all__ = ["DELEGATION", "build"]
@@ -114,6 +116,22 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
+def _font_cache(folder: Path) -> None:
+    """Write matplotlib's font list into ``folder``, once per run, for every sandbox to start from.
+
+    A sandbox's matplotlib cache lives on its fresh ``/tmp``; without a list to copy, every sandbox's
+    preload (python-control imports pyplot) would search the system's fonts again, about 0.3 CPU s each.
+    """
+    folder.mkdir()
+    subprocess.run(
+        [sys.executable, "-I", "-c", "import matplotlib.font_manager"],
+        env={"MPLCONFIGDIR": str(folder), "MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"},
+        check=False,
+        capture_output=True,
+        timeout=120,
+    )
+
+
 def build(folder) -> Path:
     """Write the sandbox edition into ``folder`` (``lecture12/`` and ``l12sandbox/``); return ``folder``."""
     import l12sandbox
@@ -152,6 +170,7 @@ def build(folder) -> Path:
     for path in sorted(inside.glob("*.py")):
         shutil.copy(path, runner / path.name)
     compileall.compile_dir(folder, quiet=1)
+    _font_cache(folder / "matplotlib")
     for path in folder.rglob("*"):
         path.chmod(0o755 if path.is_dir() else 0o644)
     folder.chmod(0o755)
