@@ -499,3 +499,46 @@ def test_ch5_the_edge_runs_last_20_s(pid):
 def test_ch1_the_planar_drone_state_has_six_entries():
     x_e, u_e = l12.PlanarQuadrotor().hover
     assert x_e.shape == (6,) and u_e.shape == (2,) and "has six entries" in cell(1, "34b2b9f2")
+
+
+def test_ch7_prints_the_closed_form_gain_that_quiz_q2_asks_for():
+    """Q = diag(q, 0), R = 1 on the double integrator: K = [sqrt q, sqrt(2 sqrt q)], derived in the text."""
+    from lecture12 import quiz
+
+    text = " ".join(cell(7, "c7detect").split())
+    assert "$q - p_2^2 = 0$, $p_1 - p_2p_3 = 0$ and $2p_2 - p_3^2 = 0$" in text
+    assert "$$K = B^\\top P = \\big[\\sqrt q,\\ \\sqrt{2\\sqrt q}\\,\\big],$$" in text
+    plant = l12.double_integrator()
+    for q in (0.5, 2.0, 4.0, 9.0):
+        K, P, _ = l12.lqr(plant.A, plant.B, np.diag([q, 0.0]), 1.0)
+        np.testing.assert_allclose(K[0], [np.sqrt(q), np.sqrt(2 * np.sqrt(q))], rtol=1e-9)
+        np.testing.assert_allclose(P[0, 0], np.sqrt(q) * np.sqrt(2 * np.sqrt(q)), rtol=1e-9)  # p1 = p2 p3
+    K, _, _ = l12.lqr(plant.A, plant.B, np.diag([2.0, 0.0]), 1.0)
+    assert f"$[{K[0, 0]:.2f},\\ {K[0, 1]:.2f}]$ at $q = 2$" in text
+    question = quiz.load(7).questions[1]
+    right = question.choices[question.answer]
+    assert "the chapter's closed form" in right and "diag(4, 0)" in question.question
+
+
+def test_ch7_shows_why_a_quadratic_value_gives_a_linear_law():
+    """Ch0's objective and Q5 lean on this: the HJB bracket's minimizer is -R^-1 B'P x, linear in x."""
+    import scipy.optimize
+
+    from lecture12 import quiz
+
+    text = " ".join(cell(7, "e850998c").split())
+    assert "$2Ru + B^\\top \\nabla V(x) = 0$" in text and "$\\nabla V = 2Px$ is *linear* in $x$" in text
+    assert "$u = -R^{-1}B^\\top Px = -K^*x$ is linear too" in text
+    plant = l12.double_integrator()
+    K, P, _ = l12.lqr(plant.A, plant.B, np.eye(2), 1.0)
+    for x in np.random.default_rng(3).normal(size=(5, 2)):
+
+        def bracket(u, x=x):
+            return x @ x + u**2 + 2 * (P @ x) @ (plant.A @ x + plant.B[:, 0] * u)
+
+        best = scipy.optimize.minimize_scalar(bracket).x
+        assert best == pytest.approx(float(-(K @ x)[0]), abs=1e-6)
+        assert bracket(best) == pytest.approx(0.0, abs=1e-9)  # the HJB: the minimum is zero on V = x'Px
+    question = quiz.load(0).questions[4]
+    right = question.choices[question.answer]
+    assert "linear gradient" in right and "(Chapter 7)" in right
