@@ -1,4 +1,4 @@
-"""Stability tests: the closed loop A - BK, eigenvalue classification, Lyapunov rates, ISS offsets.
+"""Stability tests: the closed loop A - BK, eigenvalue classification, Lyapunov rates, steady offsets.
 
 Chapters 4, 5 and 6.
 """
@@ -192,7 +192,11 @@ def lyapunov_certificate(A_cl: ArrayLike, *, Q: ArrayLike | None = None) -> np.n
 
 
 def iss_offset(d: float, k: float) -> float:
-    """Return the steady error ``d / k`` of ``xdot = -k x + d`` under a constant disturbance d.
+    """Return the steady offset ``d / k`` of ``xdot = -k x + d`` under a constant disturbance d.
+
+    The same ``d / k`` is where any loop whose restoring stiffness is k rests under a constant push (the PD
+    cart's ``d / Kp`` of Chapters 0 and 3). The name is the lecture's: only for the first-order loop is this
+    also the ISS bound; an underdamped loop's peak error under a varying bounded d can exceed it.
 
     Notes
     -----

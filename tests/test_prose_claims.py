@@ -542,3 +542,24 @@ def test_ch7_shows_why_a_quadratic_value_gives_a_linear_law():
     question = quiz.load(0).questions[4]
     right = question.choices[question.answer]
     assert "linear gradient" in right and "(Chapter 7)" in right
+
+
+def test_the_steady_offset_is_not_called_the_iss_offset():
+    """wind / Kp is where a constant push leaves a loop; only for xdot = -kx + d is it also the ISS bound."""
+    from lecture12 import quiz
+
+    tracking = widgets.tracking_wind()
+    status = tracking.update(wind=1.5, feedforward=True)
+    assert f"(steady offset wind / Kp = {l12.iss_offset(1.5, 4.0):.3f})" in status
+    labels = [
+        text.get_text()
+        for ax in tracking.scene.figure.axes
+        if ax.get_legend()
+        for text in ax.get_legend().get_texts()
+    ]
+    assert "steady offset wind / Kp" in labels
+    written = [entry.source for path in NOTEBOOKS.glob("*.ipynb") for entry in nbformat.read(path, 4).cells]
+    written += [str(question) for chapter in range(10) for question in quiz.load(chapter).questions]
+    for text in [status, *labels, *written]:
+        flat = " ".join(text.split())
+        assert "ISS offset" not in flat and "(ISS) offset" not in flat, flat[:200]

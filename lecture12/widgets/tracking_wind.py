@@ -1,7 +1,7 @@
 """Chapter 6: a cart chasing a moving sine under wind, with PD on the error plus feedforward.
 
 ``u = -Kp (x - x_d) - Kd (xdot - xdot_d) + xddot_d`` on the double integrator, with a constant wind force.
-With the feedforward the error obeys ``e'' + Kd e' + Kp e = wind``: it settles to the ISS offset
+With the feedforward the error obeys ``e'' + Kd e' + Kp e = wind``: it settles to the steady offset
 ``wind / Kp``. Without it the reference's own acceleration drives the error too, and the cart lags.
 """
 
@@ -64,7 +64,7 @@ class TrackingWind(Scene):
         track.set_ylabel("position")
         error.axhline(0.0, color=plots.COLORS["target"], lw=0.8)
         (self.offset_line,) = error.plot(
-            [0, T_FINAL], [0, 0], ls=":", color=plots.COLORS["marginal"], label="ISS offset wind / Kp"
+            [0, T_FINAL], [0, 0], ls=":", color=plots.COLORS["marginal"], label="steady offset wind / Kp"
         )
         (self.error_line,) = error.plot([], [], color=plots.COLORS["unstable"], lw=1.5, label="error x − x_d")
         window = error.axvspan(T_FINAL - SUMMARY_WINDOW, T_FINAL, color="0.93", zorder=0, label="last period")
@@ -113,7 +113,7 @@ class TrackingWind(Scene):
         mean = float(np.mean(error[window]))
         text = (
             f"Tracking a moving target. Over the last period: RMS error {rms:.3f}, peak {peak:.3f}, "
-            f"mean {_signed(mean)} (ISS offset wind / Kp = {offset:.3f})."
+            f"mean {_signed(mean)} (steady offset wind / Kp = {offset:.3f})."
         )
         if not feedforward:
             text += " Feedforward off: the cart lags behind the target."
