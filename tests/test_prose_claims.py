@@ -342,6 +342,8 @@ def test_ch7_the_glosses_count_the_modes_on_the_axis():
     gloss = "every mode with $\\operatorname{Re}\\lambda \\ge 0$"
     assert f"**stabilizable** ({gloss} can be reached" in text and f"**detectable** ({gloss} shows up" in text
     assert "every unstable mode" not in text
+    demo = " ".join(cell(7, "c7detect").split())  # the demo's Q = diag(q, 0): the same gloss, not "unstable"
+    assert "unstable mode" not in demo and "no mode with $\\operatorname{Re}\\lambda \\ge 0$" in demo
     assert "$\\dot x = u$ with $Q = 0$, $R = 1$" in text and "`l12.lqr` refuses it" in text
     for P in np.linspace(0.0, 3.0, 31):  # the ARE is -P^2 = 0: its only root P = 0 leaves A - BK = 0
         assert (-(P**2) == pytest.approx(0.0)) == (P == 0.0)
