@@ -303,3 +303,33 @@ def test_the_90_degree_feedback_tells_the_flight_fly_90_gives():
         assert figure in right and figure in climbs, name
     for wrong in ("never points beyond", "less lift than weight all along", "until the drone levels"):
         assert wrong not in right + climbs
+
+
+def _companion(kp: float, kd: float, ki: float) -> np.ndarray:
+    """The PID cart's loop s^3 + Kd s^2 + Kp s + Ki as a state matrix (integral, position, velocity)."""
+    return np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki, -kp, -kd]])
+
+
+def test_the_integral_erases_the_offset_only_under_rouths_three_conditions():
+    """Ch3 Q1 and Q3 state all of Routh's conditions; KpKd > Ki alone admits an unstable loop."""
+    routh = "$K_d > 0$, $K_i > 0$ and $K_p K_d > K_i$"
+    one = _question(3, 1)
+    assert "asymptotically stable ($K_d > 0$, $K_i > 0$, $K_pK_d > K_i$" in one.feedback[one.answer]
+    assert "on the edge $K_i = K_pK_d$ it rings forever" in one.feedback[one.answer]
+    three = _question(3, 3)
+    growing = [f for c, f in zip(three.choices, three.feedback, strict=True) if "growing amplitude" in c]
+    assert routh in growing[0] and "exponentially stable iff " + routh in three.feedback[three.answer]
+    assert l12.classify(_companion(2.0, 0.5, 1.0)) == "marginally stable"  # the edge Ki = Kp Kd
+    assert l12.classify(_companion(1.0, -1.0, -2.0)) == "unstable"  # Kp Kd = -1 > Ki = -2, yet Kd < 0
+    assert l12.classify(_companion(4.0, 0.5, 1.5)) == "exponentially stable"
+
+
+def test_lqr_conditions_are_called_sufficient_not_needed():
+    question = _question(7, 3)
+    right = question.feedback[question.answer]
+    assert "sufficient conditions" in right and "they are not necessary" in right and "needs" not in right
+    plant = (
+        l12.double_integrator()
+    )  # Q = 0 on the velocity, yet Hurwitz: the conditions hold, as the choice says
+    K, _, _ = l12.lqr(plant.A, plant.B, np.diag([2.0, 0.0]), 1.0)
+    assert l12.classify(l12.closed_loop(plant.A, plant.B, K)) == "exponentially stable"
