@@ -541,6 +541,10 @@ def test_ch7_shows_why_a_quadratic_value_gives_a_linear_law():
         best = scipy.optimize.minimize_scalar(bracket).x
         assert best == pytest.approx(float(-(K @ x)[0]), abs=1e-6)
         assert bracket(best) == pytest.approx(0.0, abs=1e-9)  # the HJB: the minimum is zero on V = x'Px
+    punchline = " ".join(cell(0, "81e4adea").split())
+    assert (
+        "its gradient $2Px$ is linear in $x$" in punchline and "(the two lines are in Chapter 7)" in punchline
+    )
     question = quiz.load(0).questions[4]
     right = question.choices[question.answer]
     assert "linear gradient" in right and "(Chapter 7)" in right
