@@ -11,7 +11,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import control
 import numpy as np
@@ -219,6 +219,18 @@ def _evaluate_policy(policy, t, x, m) -> np.ndarray:
     return u
 
 
+@runtime_checkable
+class RunsAhead(Protocol):
+    """A policy evaluated in another process, which is handed the whole :class:`HeldLoop` first.
+
+    The grader's stand-in for a student's function (:mod:`lecture12.checks`' ``ahead``) is one: it runs
+    the same loop where the function lives and answers every sample from that run.
+    """
+
+    def run_ahead(self, loop: HeldLoop) -> None:
+        """Run ``loop`` where the policy's function lives, before the first sample."""
+
+
 @dataclass(frozen=True)
 class HeldLoop:
     """A general policy on a linear plant, sampled every step and held, as plain arrays.
@@ -284,9 +296,8 @@ def _sampled(plant: Plant, x0, t, d, policy, bound) -> Samples:
     # contiguous float arrays: the same layout (and so the same bits) as a copy in another process
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (t, x0, Phi, gamma_u, drive)]
     loop = HeldLoop(*arrays, float(bound))
-    run_ahead = getattr(policy, "run_ahead", None)
-    if callable(run_ahead):
-        run_ahead(loop)
+    if isinstance(policy, RunsAhead):
+        policy.run_ahead(loop)
     return loop.run(policy)
 
 

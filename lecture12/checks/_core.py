@@ -18,6 +18,7 @@ import traceback
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -193,7 +194,7 @@ def call(fn: Callable, name: str, *args, shown: str | Callable[[], str] | None =
     its sandbox) gets the arguments themselves: they travel as copies, and nothing runs here to silence.
     """
     try:
-        if getattr(fn, "remote", False) is True:
+        if isinstance(fn, Remote) and fn.remote is True:
             return fn(*args, **kwargs)
         args_copy = [a.copy() if isinstance(a, np.ndarray) else copy.deepcopy(a) for a in args]
         kwargs_copy = copy.deepcopy(kwargs)
@@ -340,6 +341,16 @@ def of_time(function: Callable) -> Sampled:
     return Sampled("signal", of_time=function)
 
 
+@runtime_checkable
+class Remote(Protocol):
+    """The grader's stand-in for a student's function that runs in another process (see :func:`ahead`)."""
+
+    remote: bool
+
+    def run_loop_ahead(self, loop, arguments: tuple) -> None:
+        """Run the closed ``loop`` there, calling the function with ``arguments`` at every sample."""
+
+
 class _Ahead:
     """A closed-loop policy that lets a remote student function run its whole loop in one go."""
 
@@ -366,8 +377,7 @@ def ahead(fn: Callable, *arguments) -> Callable[[Callable], Callable]:
     """
 
     def decorate(policy: Callable) -> Callable:
-        remote = getattr(fn, "run_loop_ahead", None)
-        return _Ahead(policy, remote, arguments) if callable(remote) else policy
+        return _Ahead(policy, fn.run_loop_ahead, arguments) if isinstance(fn, Remote) else policy
 
     return decorate
 
