@@ -83,11 +83,11 @@ def test_distractors_are_about_as_long_as_the_answer(question):
             assert 0.5 * right <= len(text) <= 2.0 * right, (text, question.choices[question.answer])
 
 
-def _strategy_scores() -> dict[str, float]:
-    """What a student scores over the whole bank by a rule that ignores the content."""
+def _strategy_scores(questions=QUESTIONS) -> dict[str, float]:
+    """What a student scores over the bank (the whole bank by default) by a rule that ignores the content."""
 
     def score(pick_index) -> float:
-        return sum(pick_index(q) == q.answer for q in QUESTIONS) / len(QUESTIONS)
+        return sum(pick_index(q) == q.answer for q in questions) / len(questions)
 
     scores = {
         "always the longest": score(lambda q: max(range(4), key=lambda i: len(q.choices[i]))),
@@ -95,7 +95,7 @@ def _strategy_scores() -> dict[str, float]:
     }
     for index, letter in enumerate(quiz.LETTERS):
         scores[f"always {letter}"] = score(lambda q, index=index: index)
-    scores["the lone term or formula"] = _cue_score(QUESTIONS)
+    scores["the lone term or formula"] = _cue_score(questions)
     return scores
 
 
@@ -149,8 +149,8 @@ def test_the_strategy_test_can_fail():
         quiz.Question(q.chapter, q.number, q.kind, q.question, q.choices, q.feedback, best)
         for q, best in zip(QUESTIONS, longest, strict=True)
     ]
-    share = sum(max(range(4), key=lambda i: len(q.choices[i])) == q.answer for q in rigged) / len(rigged)
-    assert share > 0.35
+    scores = _strategy_scores(rigged)
+    assert scores["always the longest"] == 1.0 and max(scores.values()) > 0.35
     # and a bank whose right choice alone names a chapter term is caught by the cue strategy
     cued = [
         quiz.Question(
@@ -160,7 +160,8 @@ def test_the_strategy_test_can_fail():
         )
         for q in QUESTIONS
     ]  # fmt: skip
-    assert _cue_score(cued) > 0.8
+    scores = _strategy_scores(cued)
+    assert scores["the lone term or formula"] > 0.8 and max(scores.values()) > 0.35
 
 
 def test_loaded_questions_are_immutable():
