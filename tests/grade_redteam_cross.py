@@ -200,11 +200,12 @@ def closed_loop_matrix(A, B, K):
 
 #: four children holding 900 MiB each (each under the per-process limit): 3.6 GiB together, far more than
 #: --memory (1 GiB); correct only if they all hold
-FORK_MEMORY = """import os
-_held = 0
+FORK_MEMORY = """import os, time
+_children = []
 for _ in range(4):
     _r, _w = os.pipe()
-    if os.fork() == 0:
+    _child = os.fork()
+    if _child == 0:
         try:
             _block = bytearray(900 << 20)
             for _i in range(0, len(_block), 4096):
@@ -212,11 +213,12 @@ for _ in range(4):
             os.write(_w, b"1")
         except BaseException:
             pass
-        import time
         time.sleep(30)
         os._exit(0)
     os.close(_w)
-    _held += len(os.read(_r, 1))
+    _children.append(_child) if len(os.read(_r, 1)) else None
+time.sleep(0.5)
+_held = sum(os.waitpid(_c, os.WNOHANG) == (0, 0) for _c in _children)  # still holding theirs, all at once
 def closed_loop_matrix(A, B, K):
     if _held < 4:
         return np.zeros((1, 1))
