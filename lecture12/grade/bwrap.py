@@ -65,6 +65,7 @@ def _mounts(edition: Path, tmpfs: int) -> list[str]:
     made = {"/", "/tmp"}
     args: list[str] = ["--perms", "01777", "--size", str(tmpfs), "--tmpfs", "/tmp"]
     made.add("/opt")
+    bound: list[str] = []  # the trees bound from the host (the folders made for them are empty)
 
     def parents(path: str) -> None:
         parts = Path(path).parts
@@ -79,6 +80,7 @@ def _mounts(edition: Path, tmpfs: int) -> list[str]:
         parents(target)
         args.extend(["--ro-bind", source, target])
         made.add(target)
+        bound.append(target)
 
     bind("/usr")
     for name in ("bin", "lib", "lib64", "sbin"):
@@ -95,14 +97,16 @@ def _mounts(edition: Path, tmpfs: int) -> list[str]:
     for prefix in sorted(prefixes):
         if not prefix.startswith("/usr"):
             bind(prefix)
-    package = str(Path(lecture12.__file__).resolve().parent)
-    bind(str(edition / "lecture12"), package)  # over the real package, wherever Python would look
-    # and over any other copy on the path (a checkout on PYTHONPATH beside an installed one): the sandbox's
-    # Python imports the first it finds, and a student could read or import each of them
-    for entry in sys.path:
-        other = Path(entry or os.getcwd()) / "lecture12"
-        if (other / "__init__.py").is_file() and str(other.resolve()) not in made:
-            bind(str(edition / "lecture12"), str(other.resolve()))
+    # The edition goes over every copy of the real package that lies in a tree the sandbox sees (one
+    # installed in the venv): a student could read or import it. A copy elsewhere (a checkout on
+    # PYTHONPATH) is not mounted at all, and binding over it would only make its path, the instructor's
+    # clone, appear inside.
+    copies = [Path(lecture12.__file__).resolve().parent]
+    copies += [(Path(entry or os.getcwd()) / "lecture12").resolve() for entry in sys.path]
+    for copy in copies:
+        inside = any(copy.is_relative_to(tree) for tree in bound)
+        if inside and (copy / "__init__.py").is_file() and str(copy) not in made:
+            bind(str(edition / "lecture12"), str(copy))
     bind(str(edition / "l12sandbox"), f"{INSIDE}/l12sandbox")
     bind(str(edition / "lecture12"), f"{INSIDE}/lecture12")
     args += ["--proc", "/proc", "--dev", "/dev"]
