@@ -173,7 +173,10 @@ def _graded(submissions: Path, out: Path, jobs: int) -> dict:
         "sysv ipc": sorted(o for o in _sysvipc() - before_ipc if o[2] in uids or o[3] in uids),
         "files": _owned("/tmp", uids) + _owned("/dev/shm", uids) + _owned("/var/tmp", uids),
     }
-    report = _lecture12("report", str(out), timeout=300) if process.returncode == 0 else None
+    pages = out.parent / f"report-{out.name}"  # a new folder: the report refuses one others can read
+    report = (
+        _lecture12("report", str(out), "--out", str(pages), timeout=300) if process.returncode == 0 else None
+    )
     return {
         "returncode": process.returncode,
         "stdout": stdout,
