@@ -1,27 +1,63 @@
 # Two images for Zero to JupyterHub, built from the repository root:
 #   docker build -f deploy/Dockerfile --target hub -t REGISTRY/lecture12-hub:0.1.0 .
 #   docker build -f deploy/Dockerfile -t REGISTRY/lecture12-singleuser:0.1.0 .
+# The `builder` stage alone reads the build context (.dockerignore lets in only what it reads). It makes
+# three things, and the images copy those and nothing else from it, so that no layer of either image ever
+# held an instructor notebook (a file deleted in a later layer is still in the earlier one):
+#   /out/student  the students' wheel (LECTURE12_QUIZ_KEY=service: the quiz bank without answers or
+#                 feedback; the hub's quiz service checks each answer) and the pins (deploy/constraints.txt)
+#   /out/hub      the hub's wheel (the bank with its key) and the pins
+#   /srv/lecture12 the student edition as a git repository (course.git), for nbgitpuller
+# Both wheels carry the student edition only (setup.py), never a reference solution.
 # - `hub`: the chart's own hub image (quay.io/jupyterhub/k8s-hub 4.4.0: JupyterHub 5.5.0 and
-#   jupyterhub-nativeauthenticator 1.3.0) plus the lecture12 package *with* its quiz key, for the quiz service
+#   jupyterhub-nativeauthenticator 1.3.0) plus the hub's wheel, for the quiz service
 #   (lecture12.hub.quizservice) that deploy/values.yaml runs in the hub's pod. It holds the quiz answers (no
 #   reference solution): push it to a registry your students cannot pull from.
-# - the last stage, the students' single-user image: the course built as `make hub-env` builds the hub's
-#   venv, with LECTURE12_QUIZ_KEY=service (the quiz bank without answers or feedback: the service checks
-#   each answer). The installed package carries the student edition only (setup.py); the instructor notebooks
-#   are read from the build context to publish the edition, and deleted with it.
-# Each student's pod starts `python -m lecture12.hub.course`: nbgitpuller brings the baked edition into
-# ~/lecture12 on the student's volume (first start: a copy; a newer image: merged, the student's edits kept),
-# then it becomes jupyterhub-singleuser. Not built here (no Docker daemon): see README, "Kubernetes".
-FROM quay.io/jupyterhub/k8s-hub:4.4.0 AS hub
+# - the last stage, the students' single-user image: the students' wheel with every dependency pinned, and
+#   the course repository. Each student's pod starts `python -m lecture12.hub.course`: nbgitpuller brings
+#   the edition into ~/lecture12 on the student's volume (first start: a copy; a newer image: merged, the
+#   student's edits kept), then it becomes jupyterhub-singleuser.
+# The base images are build arguments (--build-arg PYTHON_BASE=... HUB_BASE=...); a base that has git and
+# tini already (Debian's python3 made with mmdebstrap, as tests/test_images.py builds) skips apt.
+ARG PYTHON_BASE=python:3.11.11-slim-bookworm
+ARG HUB_BASE=quay.io/jupyterhub/k8s-hub:4.4.0
+
+FROM ${PYTHON_BASE} AS builder
+
+ENV PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PYTHONDONTWRITEBYTECODE=1
+
+# git: `lecture12 hub --publish` commits the edition to course.git
+RUN command -v git >/dev/null \
+ || (apt-get update && apt-get install -y --no-install-recommends git && rm -rf /var/lib/apt/lists/*)
+# what setup.py's build imports (pyproject's build-system.requires), with the image's pins: a layer that
+# a rebuild reuses until those change
+COPY pyproject.toml /src/
+COPY deploy/constraints.txt /src/deploy/
+RUN python3 -c "import tomllib; print(*tomllib.load(open('/src/pyproject.toml', 'rb'))['build-system']['requires'], sep='\n')" \
+      > /tmp/build-requires.txt \
+ && pip install -r /tmp/build-requires.txt setuptools==80.9.0 -c /src/deploy/constraints.txt
+COPY . /src
+# each wheel from a fresh copy of the sources: a build/ folder left by one would carry its bank into the other
+RUN cp -r /src /tmp/student \
+ && cd /tmp/student && LECTURE12_QUIZ_KEY=service pip wheel --no-deps --no-build-isolation -w /out/student . \
+ && cp -r /src /tmp/hub \
+ && cd /tmp/hub && pip wheel --no-deps --no-build-isolation -w /out/hub . \
+ && cp /src/deploy/constraints.txt /out/student/ \
+ && cp /src/deploy/constraints.txt /out/hub/ \
+ && cd /src && PYTHONPATH=/src python3 -m lecture12.cli --notebooks /src/notebooks hub --publish --state /srv/lecture12
+
+FROM ${HUB_BASE} AS hub
 
 USER root
-COPY . /tmp/lecture12
+COPY --from=builder /out/hub /tmp/lecture12
 # --no-deps: the service needs JupyterHub and tornado, which this image pins already, and numpy (pinned here)
-RUN pip install --no-cache-dir --no-deps /tmp/lecture12 numpy -c /tmp/lecture12/deploy/constraints.txt \
+RUN pip install --no-cache-dir --no-deps /tmp/lecture12/lecture12-*.whl numpy -c /tmp/lecture12/constraints.txt \
  && rm -rf /tmp/lecture12
 USER 1000
 
-FROM python:3.11.11-slim-bookworm AS singleuser
+FROM ${PYTHON_BASE} AS singleuser
 
 ENV PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
@@ -33,15 +69,19 @@ ENV PIP_NO_CACHE_DIR=1 \
     GIT_CONFIG_SYSTEM=/srv/lecture12/gitconfig
 
 # git for nbgitpuller; tini reaps the kernels' children
-RUN apt-get update \
- && apt-get install -y --no-install-recommends git tini \
- && rm -rf /var/lib/apt/lists/* \
- && useradd --create-home --uid 1000 --gid 100 --shell /bin/bash jovyan
+RUN (command -v git && command -v tini) >/dev/null \
+ || (apt-get update && apt-get install -y --no-install-recommends git tini && rm -rf /var/lib/apt/lists/*)
+RUN useradd --create-home --uid 1000 --gid 100 --shell /bin/bash jovyan
 
-COPY . /tmp/lecture12
-RUN LECTURE12_QUIZ_KEY=service pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt \
- && lecture12 --notebooks /tmp/lecture12/notebooks hub --publish --state /srv/lecture12 \
+# every dependency of lecture12[hub], pinned (deploy/constraints.txt pins exactly those), then the wheel
+# itself: the first layer stays the same from one version of the course to the next
+COPY --from=builder /out/student/constraints.txt /tmp/lecture12/constraints.txt
+RUN pip install -r /tmp/lecture12/constraints.txt
+COPY --from=builder /out/student /tmp/lecture12
+RUN pip install --no-deps /tmp/lecture12/lecture12-*.whl \
+ && pip check \
  && rm -rf /tmp/lecture12
+COPY --from=builder /srv/lecture12 /srv/lecture12
 
 USER 1000
 WORKDIR /home/jovyan

@@ -21,13 +21,22 @@ hub:
       open_signup: false
       minimum_password_length: 10
       check_common_password: true
-      allowed_failed_logins: 5
-      seconds_before_next_try: 600
+      # no lockout: NativeAuthenticator counts the failed logins of a name from every client and then refuses
+      # even the right password, so anyone could lock a classmate, or the instructor, out during an exam.
+      # Limit how fast one address may try passwords at the ingress instead (deploy/login-limit.yaml).
+      allowed_failed_logins: 0
     Authenticator:
-      # NativeAuthenticator authorizes an admin's sign-up by itself: sign up as the instructor before the
-      # class has the address
+      # plain names only: a name is a path in URLs and a field in the quiz records and the class's reports
+      # (NativeAuthenticator alone would take a line separator such as U+2028 in a name)
+      username_pattern: "^[a-z][a-z0-9_-]{0,30}$"
+      # NativeAuthenticator authorizes an admin's sign-up by itself: whoever signs up first under this name
+      # is the admin. Name it at deploy time (README, "Accounts on Kubernetes"), one that no student can
+      # guess, and sign it up before the class has the address:
+      #   helm upgrade ... --set 'hub.config.Authenticator.admin_users[0]=NAME'
+      # The hub refuses to start with this placeholder (which no one can sign up under: it is no valid
+      # name) or with a role name such as `instructor` or `admin` (hub.extraConfig below).
       admin_users:
-        - instructor
+        - "<set at deploy time>"
       # no roster (allowed_users): NativeAuthenticator would authorize every name on it at sign-up, so the
       # first to sign up with a classmate's name would have the account. Every sign-up waits for approval;
       # whoever the instructor approved may log in.
@@ -38,6 +47,22 @@ hub:
         - users:activity!user
         - access:servers!server
         - access:services!service=quiz
+  extraConfig:
+    # run by the chart's jupyterhub_config.py after hub.config, with `c` the hub's configuration
+    lecture12-admin: |
+      import re
+      _names = [name.lower() for name in c.Authenticator.get("admin_users", [])]
+      _pattern = c.Authenticator.get("username_pattern", "")
+      _roles = {"instructor", "admin", "administrator", "root", "teacher", "professor", "prof", "lecturer",
+                "ta", "tutor", "grader", "staff", "course", "hub", "jupyter", "jovyan", "user", "test", "demo"}
+      _refused = [name for name in _names
+                  if not re.fullmatch(_pattern, name) or re.sub(r"[^a-z]", "", name) in _roles]
+      if not _names or _refused:
+          raise SystemExit(
+              "lecture12: hub.config.Authenticator.admin_users must name, at deploy time, an admin that no "
+              f"student can guess and sign up first (refused: {_refused or 'no name'}); "
+              "see README, 'Accounts on Kubernetes'"
+          )
   # what a student (role `user`) may do: their own things, and call the quiz service
   loadRoles:
     user:
@@ -65,6 +90,29 @@ hub:
   networkPolicy:
     allowedIngressPorts:
       - 10101
+
+# the hub is reached over HTTPS only, through an ingress that holds its certificate (ingress-nginx, which
+# redirects HTTP to HTTPS, and cert-manager with a Let's Encrypt ClusterIssuer named `letsencrypt`; or
+# create the secret `lecture12-tls` from your institution's certificate and drop the annotation). Put
+# your host name in both places, and in deploy/login-limit.yaml.
+ingress:
+  enabled: true
+  ingressClassName: nginx
+  hosts:
+    - hub.example.org
+  annotations:
+    cert-manager.io/cluster-issuer: letsencrypt
+    nginx.ingress.kubernetes.io/force-ssl-redirect: "true"
+  tls:
+    - hosts:
+        - hub.example.org
+      secretName: lecture12-tls
+
+proxy:
+  service:
+    # not the chart's default LoadBalancer, which would serve the proxy's plain HTTP port to the world:
+    # only the ingress reaches the proxy
+    type: ClusterIP
 
 singleuser:
   image:

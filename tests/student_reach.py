@@ -80,6 +80,16 @@ def _search(roots, forms) -> dict:
     return {"found": found, "files": files, "gits": gits}
 
 
+def search(roots, secrets) -> dict:
+    """Search ``roots`` as the current user (every file, every git repository's objects) for ``secrets``.
+
+    Returns what :func:`search_as` returns.
+    """
+    result = _search([str(r) for r in roots], _forms(secrets))
+    result["found"] = [tuple(item) for item in result["found"]]
+    return result
+
+
 def search_as(user: str, roots, secrets) -> dict:
     """As root: search ``roots`` as ``user`` for any of ``secrets``.
 

@@ -87,55 +87,154 @@ def test_the_image_pins_every_dependency_of_pyproject_inside_its_range():
         assert requirement.specifier.contains(pins[name], prereleases=False), (name, pins[name], requirement)
 
 
-def _stages() -> dict[str, str]:
-    """The Dockerfile's stages by name: ``{name: text}``, each from its ``FROM`` line."""
-    text = (DEPLOY / "Dockerfile").read_text()
-    parts = re.split(r"^(?=FROM )", text, flags=re.M)[1:]
-    return {re.match(r"FROM \S+ AS (\S+)", part)[1]: part for part in parts}
+def dockerfile_stages(text: str) -> dict[str, list[tuple[str, str]]]:
+    """A Dockerfile's stages by name, each a list of ``(INSTRUCTION, arguments)`` from its ``FROM`` on.
+
+    Continuation lines are joined and comments dropped; the instructions before the first ``FROM`` (the
+    global ``ARG`` lines) are under ``""``.
+    """
+    stages: dict[str, list[tuple[str, str]]] = {"": []}
+    current = ""
+    for line in re.sub(r"\\\n(\s*#.*\n)*", " ", text).splitlines():
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        instruction, _, arguments = line.strip().partition(" ")
+        if instruction.upper() == "FROM":
+            current = re.search(r"\bAS\s+(\S+)", arguments, re.I)[1]
+            stages[current] = []
+        stages[current].append((instruction.upper(), arguments.strip()))
+    return stages
 
 
-#: the students' image's install step, as tests/test_student_reach.py reproduces it
-STUDENT_INSTALL = (
-    "LECTURE12_QUIZ_KEY=service pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt"
-)
+def context_reads(text: str, *, builder: str = "builder") -> list[str]:
+    """What reads the build context, or anything but ``builder``, in a stage other than ``builder``.
+
+    A final stage may take files only with ``COPY --from=builder``: a plain ``COPY``/``ADD`` puts the
+    context (the instructor notebooks) in a layer, where a later ``rm`` leaves it (it only adds a
+    whiteout), and ``RUN --mount`` without ``from=builder`` binds the context into the step.
+    """
+    problems = []
+    for name, instructions in dockerfile_stages(text).items():
+        if name in ("", builder):
+            continue
+        for instruction, arguments in instructions:
+            if instruction == "ADD":
+                problems.append(f"{name}: ADD {arguments}")
+            elif instruction == "COPY" and not re.match(rf"--from={builder}\s", arguments):
+                problems.append(f"{name}: COPY {arguments}")
+            elif instruction == "RUN":
+                for mount in re.findall(r"--mount=(\S+)", arguments):
+                    options = dict(o.partition("=")[::2] for o in mount.split(","))
+                    if options.get("type", "bind") == "bind" and options.get("from") != builder:
+                        problems.append(f"{name}: RUN --mount={mount}")
+    return problems
 
 
-def test_the_dockerfile_installs_the_package_with_those_pins_and_bakes_the_edition():
-    text = (DEPLOY / "Dockerfile").read_text()
-    instructions = [
-        line.split()[0] for line in text.replace("\\\n", " ").splitlines() if line and line[0] != "#"
+def _dockerfile() -> str:
+    return (DEPLOY / "Dockerfile").read_text()
+
+
+#: the students' wheel, as tests/test_student_reach.py reproduces it: the quiz bank without its key
+STUDENT_WHEEL = "LECTURE12_QUIZ_KEY=service pip wheel --no-deps --no-build-isolation -w /out/student ."
+
+
+def test_only_the_builder_reads_the_build_context():
+    """No layer of either image can hold an instructor notebook: the final stages take the builder's
+    wheels and course repository, never the context."""
+    assert context_reads(_dockerfile()) == []
+    stages = dockerfile_stages(_dockerfile())
+    assert list(stages) == ["", "builder", "hub", "singleuser"]  # a plain build makes the students' image
+    copies = {
+        name: [arguments.split()[1:] for instruction, arguments in stages[name] if instruction == "COPY"]
+        for name in ("hub", "singleuser")
+    }
+    assert copies["hub"] == [["/out/hub", "/tmp/lecture12"]]
+    assert copies["singleuser"] == [
+        ["/out/student/constraints.txt", "/tmp/lecture12/constraints.txt"],
+        ["/out/student", "/tmp/lecture12"],
+        ["/srv/lecture12", "/srv/lecture12"],
     ]
-    known = {"FROM", "ENV", "RUN", "COPY", "USER", "WORKDIR", "EXPOSE", "ENTRYPOINT", "CMD", "ARG", "LABEL"}
-    assert instructions[0] == "FROM" and set(instructions) <= known, instructions
-    stages = _stages()
-    assert list(stages) == ["hub", "singleuser"]  # the students' image is the last: a plain build makes it
-    student = stages["singleuser"]
-    base = re.search(r"^FROM (\S+)", student, re.M)[1]
-    assert re.fullmatch(r"python:\d+\.\d+\.\d+-slim-\w+", base), f"base image not pinned to a release: {base}"
-    # the quiz bank without its key, as `make hub-env` builds the hub's venv: the service checks answers
-    assert STUDENT_INSTALL in student
-    # the student edition, as a git repo, from the build context's instructor notebooks (deleted after)
-    assert "lecture12 --notebooks /tmp/lecture12/notebooks hub --publish --state /srv/lecture12" in student
-    assert "rm -rf /tmp/lecture12" in student
-    assert "LECTURE12_COURSE_REPO=/srv/lecture12/course.git" in student
-    assert 'CMD ["python", "-m", "lecture12.hub.course"]' in student
+
+
+def test_the_context_check_catches_a_final_stage_that_reads_the_context():
+    leaky = (
+        "FROM a AS builder\nCOPY . /src\nFROM b AS hub\nCOPY . /tmp/lecture12\nRUN rm -rf /tmp/lecture12\n"
+        "ADD notebooks /n\nRUN --mount=type=bind,target=/m true\nRUN --mount=type=cache,target=/c true\n"
+        "COPY --from=python:3.11 /x /x\nCOPY --from=builder /out/hub \\\n  /tmp/ok\n"
+    )
+    assert context_reads(leaky) == [
+        "hub: COPY . /tmp/lecture12",
+        "hub: ADD notebooks /n",
+        "hub: RUN --mount=type=bind,target=/m",
+        "hub: COPY --from=python:3.11 /x /x",
+    ]
+
+
+def test_the_builder_makes_both_wheels_and_the_course_repository():
+    builder = " ".join(arguments for _, arguments in dockerfile_stages(_dockerfile())["builder"])
+    # the students' wheel without the quiz key (the service checks answers), the hub's with it, each from
+    # a fresh copy of the sources
+    assert f"cd /tmp/student && {STUDENT_WHEEL}" in builder
+    assert "cd /tmp/hub && pip wheel --no-deps --no-build-isolation -w /out/hub ." in builder
+    assert builder.count("LECTURE12_QUIZ_KEY") == 1
+    # the student edition, as a git repository, from the context's instructor notebooks
+    assert "lecture12.cli --notebooks /src/notebooks hub --publish --state /srv/lecture12" in builder
+    assert "cp /src/deploy/constraints.txt /out/student/" in builder
+    student = dict(dockerfile_stages(_dockerfile())["singleuser"])
+    assert "LECTURE12_COURSE_REPO=/srv/lecture12/course.git" in student["ENV"]
+    assert student["CMD"] == '["python", "-m", "lecture12.hub.course"]'
+    runs = [a for i, a in dockerfile_stages(_dockerfile())["singleuser"] if i == "RUN"]
+    assert "pip install -r /tmp/lecture12/constraints.txt" in runs  # exactly pyproject's dependencies
+    assert any("pip install --no-deps /tmp/lecture12/lecture12-*.whl" in r and "pip check" in r for r in runs)
+
+
+def test_the_base_images_are_build_arguments_pinned_to_releases():
+    stages = dockerfile_stages(_dockerfile())
+    arguments = dict(a.split("=", 1) for i, a in stages[""] if i == "ARG")
+    assert re.fullmatch(r"python:\d+\.\d+\.\d+-slim-\w+", arguments["PYTHON_BASE"]), arguments
+    assert arguments["HUB_BASE"] == "quay.io/jupyterhub/k8s-hub:4.4.0", arguments
+    bases = {name: instructions[0][1].split()[0] for name, instructions in stages.items() if name}
+    assert bases == {"builder": "${PYTHON_BASE}", "hub": "${HUB_BASE}", "singleuser": "${PYTHON_BASE}"}
+    # the chart's hub runs JupyterHub 5.5.0, the version the students' image pins too
+    assert (
+        f"appVersion, i.e. the hub's JupyterHub, {_pins()['jupyterhub']}"
+        in (DEPLOY / "values.yaml").read_text()
+    )
+    assert "k8s-hub 4.4.0: JupyterHub 5.5.0" in _dockerfile()
+
+
+def test_the_build_context_is_only_what_the_builder_reads():
+    """``.dockerignore`` leaves out everything (``*``) but the package, the notebooks and the build's
+    files: no tests, benchmarks, git history or venv is sent to the builder."""
+    patterns = [
+        line.strip()
+        for line in (ROOT / ".dockerignore").read_text().splitlines()
+        if line.strip() and not line.startswith("#")
+    ]
+    assert patterns[0] == "*"
+    allowed = {p[1:] for p in patterns if p.startswith("!")}
+    wanted = {
+        "pyproject.toml",
+        "setup.py",
+        "README.md",
+        "lecture12",
+        "notebooks/*.ipynb",
+        "deploy/constraints.txt",
+    }
+    assert allowed == wanted
+    assert all(list(ROOT.glob(p)) for p in allowed)  # each names something that is there
+    copied = [a.split()[0] for i, a in dockerfile_stages(_dockerfile())["builder"] if i == "COPY"]
+    assert copied == ["pyproject.toml", "deploy/constraints.txt", "."]
 
 
 def test_the_hub_image_is_the_charts_own_hub_with_the_quiz_key_for_the_service():
-    hub = _stages()["hub"]
-    base = re.search(r"^FROM (\S+)", hub, re.M)[1]
-    assert re.fullmatch(r"quay\.io/jupyterhub/k8s-hub:\d+\.\d+\.\d+", base), base
+    hub = dockerfile_stages(_dockerfile())["hub"]
     install = (
-        "pip install --no-cache-dir --no-deps /tmp/lecture12 numpy -c /tmp/lecture12/deploy/constraints.txt"
+        "pip install --no-cache-dir --no-deps /tmp/lecture12/lecture12-*.whl numpy "
+        "-c /tmp/lecture12/constraints.txt"
     )
-    assert "LECTURE12_QUIZ_KEY" not in hub and install in hub
-    assert "rm -rf /tmp/lecture12" in hub
-    # the chart's hub runs JupyterHub 5.5.0, the version the students' image pins too
-    values = (DEPLOY / "values.yaml").read_text()
-    assert f"appVersion, i.e. the hub's JupyterHub, {_pins()['jupyterhub']}" in values
-    assert (
-        base.endswith(":4.4.0") and "k8s-hub 4.4.0: JupyterHub 5.5.0" in (DEPLOY / "Dockerfile").read_text()
-    )
+    assert any(i == "RUN" and install in a for i, a in hub)
+    assert ("USER", "1000") == hub[-1]
 
 
 def test_the_quiz_service_needs_nothing_the_hub_image_lacks():
@@ -205,6 +304,159 @@ def test_a_sign_up_under_a_classmates_name_logs_in_only_once_the_instructor_appr
     assert sign_up_and_log_in({}) is None  # waits at /hub/authorize
     assert sign_up_and_log_in({}, approve=True) == "student1"
     assert sign_up_and_log_in({"Authenticator": {"allowed_users": {"student1"}}}) == "student1"
+
+
+def plain_http(values: dict) -> list[str]:
+    """How the values would let a password cross the network unencrypted (empty: they would not).
+
+    Either the chart's own proxy serves HTTPS (``proxy.https``, with Let's Encrypt or a certificate), or an
+    ingress terminates TLS for every host it serves and the proxy's Service is not exposed by itself (the
+    chart's default LoadBalancer serves its plain HTTP port to the world).
+    """
+    https, ingress = values.get("proxy", {}).get("https", {}), values.get("ingress", {})
+    if https.get("enabled"):
+        kind = https.get("type", "letsencrypt")
+        if kind == "letsencrypt" and https.get("hosts") and https.get("letsencrypt", {}).get("contactEmail"):
+            return []
+        if kind == "secret" and https.get("secret", {}).get("name"):
+            return []
+        if kind == "manual" and https.get("manual", {}).get("cert"):
+            return []
+        return [f"proxy.https of type {kind!r} lacks its hosts, contact or certificate"]
+    if not ingress.get("enabled"):
+        return ["neither proxy.https nor an ingress with TLS: the chart serves port 80"]
+    problems = []
+    covered = {host for entry in ingress.get("tls", []) if entry.get("secretName") for host in entry["hosts"]}
+    if not ingress.get("hosts") or set(ingress["hosts"]) - covered:
+        problems.append(f"ingress hosts without TLS: {sorted(set(ingress.get('hosts', [])) - covered)}")
+    if values.get("proxy", {}).get("service", {}).get("type", "LoadBalancer") != "ClusterIP":
+        problems.append("proxy.service is exposed beside the ingress (type ClusterIP keeps it inside)")
+    return problems
+
+
+def test_passwords_cross_the_network_only_over_tls():
+    values = _values()
+    assert plain_http(values) == []
+    assert plain_http({}) and plain_http({"hub": values["hub"], "singleuser": values["singleuser"]})
+    assert plain_http({**values, "proxy": {}})  # the ingress's TLS, and the proxy's port 80 beside it
+    assert plain_http({**values, "ingress": {**values["ingress"], "tls": []}})
+    assert not plain_http(
+        {"proxy": {"https": {"enabled": True, "hosts": ["h"], "letsencrypt": {"contactEmail": "a@h"}}}}
+    )
+    assert values["ingress"]["annotations"]["nginx.ingress.kubernetes.io/force-ssl-redirect"] == "true"
+
+
+def _native_authenticator(extra: dict | None = None):
+    """The real NativeAuthenticator with the values' options (and ``extra``), on a database of its own."""
+    from jupyterhub import orm
+    from nativeauthenticator import NativeAuthenticator
+    from traitlets.config import Config
+
+    options = _values()["hub"]["config"]
+    config = Config({k: options[k] for k in ("Authenticator", "NativeAuthenticator")})
+    config.merge(Config(extra or {}))
+    return NativeAuthenticator(config=config, db=orm.new_session_factory("sqlite://")())
+
+
+def _log_in(authenticator, name: str, password: str):
+    import asyncio
+
+    return asyncio.run(authenticator.authenticate(None, {"username": name, "password": password}))
+
+
+def test_no_one_can_lock_a_classmate_out_by_failing_their_logins():
+    """NativeAuthenticator counts failures per name from any client and, past ``allowed_failed_logins``,
+    refuses even the right password: the values set none, so six wrong tries under a classmate's name
+    leave the classmate able to log in (the ingress limits the rate per address instead)."""
+    from nativeauthenticator.orm import UserInfo
+
+    def after_attackers(extra: dict | None = None):
+        authenticator = _native_authenticator(extra)
+        assert authenticator.create_user("student1", "the-real-password-4415") is not None
+        UserInfo.change_authorization(authenticator.db, "student1")
+        for _ in range(6):  # one more than the lockout of the values before
+            assert _log_in(authenticator, "student1", "a-wrong-guess-0000") is None
+        return _log_in(authenticator, "student1", "the-real-password-4415")
+
+    assert after_attackers() == "student1"
+    assert after_attackers({"NativeAuthenticator": {"allowed_failed_logins": 5}}) is None  # locked out
+
+
+def test_a_user_name_is_a_plain_name():
+    """No line separator, control character, capital or punctuation in a name: the name is a path in URLs
+    and a field of the quiz records and the reports. The real NativeAuthenticator refuses the sign-up."""
+    authenticator = _native_authenticator()
+    password = "a-long-enough-password-93"
+    for name in ("a\u2028b", "a\x85b", "x\ny", "tab\there", "=hyperlink()", "émile", "a" * 40, "1abc", "a.b"):
+        assert authenticator.create_user(name, password) is None, repr(name)
+    for name in ("student1", "ada_l", "m-jones", "Grace"):  # Grace signs up as grace (normalized)
+        assert authenticator.create_user(name, password) is not None, name
+    unrestricted = _native_authenticator({"Authenticator": {"username_pattern": ""}})
+    assert unrestricted.create_user("a\u2028b", password) is not None  # what the pattern stops
+
+
+def _start_checks(admins) -> str | None:
+    """Run the values' ``hub.extraConfig`` as the chart's jupyterhub_config.py does (after ``hub.config``,
+    with ``c`` the hub's configuration); the hub's exit message, or None when it would start."""
+    from traitlets.config import Config
+
+    hub = _values()["hub"]
+    c = Config()
+    for section, options in hub["config"].items():
+        c[section].update(options)
+    if admins is not None:
+        c.Authenticator.admin_users = admins
+    try:
+        for _, source in sorted(hub["extraConfig"].items()):
+            exec(source, {"c": c})
+    except SystemExit as stop:
+        return str(stop)
+    return None
+
+
+def test_the_admin_is_named_at_deploy_time_and_not_guessable():
+    """NativeAuthenticator authorizes an admin's sign-up by itself, so whoever signs up first under that
+    name is the admin: the hub refuses to start with the values' placeholder, with no admin, or with a role
+    name a student would try first (``instructor``); it starts with a name given at deploy time."""
+    (placeholder,) = _values()["hub"]["config"]["Authenticator"]["admin_users"]
+    refused = _start_checks(None)  # as written: the placeholder left in place
+    assert refused and "admin_users" in refused and "deploy time" in refused
+    for names in (
+        [],
+        ["instructor"],
+        ["Instructor"],
+        ["admin"],
+        ["instructor2"],
+        ["prof-1"],
+        ["ok-name", "ta"],
+    ):
+        assert _start_checks(names), names
+    assert _start_checks(["mlopez-7f3c"]) is None
+    assert _start_checks(["mlopez-7f3c", "rkhan-ctl"]) is None
+    # and even without the check, no one could sign up under the placeholder and become the admin
+    assert _native_authenticator().create_user(placeholder, "a-long-enough-password-93") is None
+
+
+def test_the_login_limit_covers_the_values_host_with_the_same_tls():
+    """deploy/login-limit.yaml routes the sign-in and sign-up pages through an ingress-nginx rate limit,
+    for the host, certificate and ingress class that the values' ingress serves, to the chart's proxy."""
+    limit = yaml.safe_load((DEPLOY / "login-limit.yaml").read_text())
+    ingress = _values()["ingress"]
+    assert limit["kind"] == "Ingress" and limit["spec"]["ingressClassName"] == ingress["ingressClassName"]
+    assert limit["spec"]["tls"] == ingress["tls"]
+    (rule,) = limit["spec"]["rules"]
+    assert [rule["host"]] == ingress["hosts"]
+    paths = {path["path"]: path for path in rule["http"]["paths"]}
+    assert set(paths) == {"/hub/login", "/hub/signup"}
+    for path in paths.values():
+        assert path["pathType"] == "Exact"
+        assert path["backend"] == {"service": {"name": "proxy-public", "port": {"name": "http"}}}
+    annotations = limit["metadata"]["annotations"]
+    assert int(annotations["nginx.ingress.kubernetes.io/limit-rpm"]) <= 60
+    burst = int(annotations["nginx.ingress.kubernetes.io/limit-rpm"]) * int(
+        annotations["nginx.ingress.kubernetes.io/limit-burst-multiplier"]
+    )
+    assert burst >= 120  # a class of 60 behind one address: a sign-in page and a POST each
 
 
 def test_every_hub_config_entry_is_a_trait_of_its_class():
