@@ -1,43 +1,51 @@
 # Two images for Zero to JupyterHub, built from the repository root:
 #   docker build -f deploy/Dockerfile --target hub -t REGISTRY/lecture12-hub:0.1.0 .
 #   docker build -f deploy/Dockerfile -t REGISTRY/lecture12-singleuser:0.1.0 .
-# The `builder` stage alone reads the build context (.dockerignore lets in only what it reads). It makes
-# three things, and the images copy those and nothing else from it, so that no layer of either image ever
-# held an instructor notebook (a file deleted in a later layer is still in the earlier one):
-#   /out/student  the students' wheel (LECTURE12_QUIZ_KEY=service: the quiz bank without answers or
-#                 feedback; the hub's quiz service checks each answer) and the pins (deploy/constraints.txt)
-#   /out/hub      the hub's wheel (the bank with its key) and the pins
+# No layer of either image ever holds an instructor notebook (a file deleted in a later layer is still in the
+# layer that added it): the build context reaches only two places (.dockerignore lets in only what they read)
+# - `runtime` reads deploy/constraints.txt alone (pins, no course material) and installs every dependency of
+#   lecture12[hub] with those pins: the students' image and the builder start from it, so the one slow step
+#   runs once, and a new version of the course reuses its layer.
+# - `builder` reads the package and the instructor notebooks and makes three things; the final stages copy
+#   those and nothing else from it:
+#   /out/student   the students' wheel (LECTURE12_QUIZ_KEY=service: the quiz bank without answers or
+#                  feedback; the hub's quiz service checks each answer) and the pins
+#   /out/hub       the hub's wheel (the bank with its key) and the pins
 #   /srv/lecture12 the student edition as a git repository (course.git), for nbgitpuller
-# Both wheels carry the student edition only (setup.py), never a reference solution.
+#   Both wheels carry the student edition only (setup.py), never a reference solution.
 # - `hub`: the chart's own hub image (quay.io/jupyterhub/k8s-hub 4.4.0: JupyterHub 5.5.0 and
 #   jupyterhub-nativeauthenticator 1.3.0) plus the hub's wheel, for the quiz service
 #   (lecture12.hub.quizservice) that deploy/values.yaml runs in the hub's pod. It holds the quiz answers (no
 #   reference solution): push it to a registry your students cannot pull from.
-# - the last stage, the students' single-user image: the students' wheel with every dependency pinned, and
-#   the course repository. Each student's pod starts `python -m lecture12.hub.course`: nbgitpuller brings
-#   the edition into ~/lecture12 on the student's volume (first start: a copy; a newer image: merged, the
-#   student's edits kept), then it becomes jupyterhub-singleuser.
+# - the last stage, the students' single-user image: `runtime`, the students' wheel and the course
+#   repository. Each student's pod starts `python -m lecture12.hub.course`: nbgitpuller brings the edition
+#   into ~/lecture12 on the student's volume (first start: a copy; a newer image: merged, the student's
+#   edits kept), then it becomes jupyterhub-singleuser.
 # The base images are build arguments (--build-arg PYTHON_BASE=... HUB_BASE=...); a base that has git and
 # tini already (Debian's python3 made with mmdebstrap, as tests/test_images.py builds) skips apt.
 ARG PYTHON_BASE=python:3.11.11-slim-bookworm
 ARG HUB_BASE=quay.io/jupyterhub/k8s-hub:4.4.0
 
-FROM ${PYTHON_BASE} AS builder
+FROM ${PYTHON_BASE} AS runtime
 
 ENV PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
-    PYTHONDONTWRITEBYTECODE=1
+    PYTHONDONTWRITEBYTECODE=1 \
+    OPENBLAS_NUM_THREADS=1 \
+    OMP_NUM_THREADS=1 \
+    MKL_NUM_THREADS=1
 
-# git: `lecture12 hub --publish` commits the edition to course.git
-RUN command -v git >/dev/null \
- || (apt-get update && apt-get install -y --no-install-recommends git && rm -rf /var/lib/apt/lists/*)
-# what setup.py's build imports (pyproject's build-system.requires), with the image's pins: a layer that
-# a rebuild reuses until those change
-COPY pyproject.toml /src/
-COPY deploy/constraints.txt /src/deploy/
-RUN python3 -c "import tomllib; print(*tomllib.load(open('/src/pyproject.toml', 'rb'))['build-system']['requires'], sep='\n')" \
-      > /tmp/build-requires.txt \
- && pip install -r /tmp/build-requires.txt setuptools==80.9.0 -c /src/deploy/constraints.txt
+# git for nbgitpuller (and the builder's `hub --publish`); tini reaps the kernels' children
+RUN (command -v git && command -v tini) >/dev/null \
+ || (apt-get update && apt-get install -y --no-install-recommends git tini && rm -rf /var/lib/apt/lists/*)
+# every dependency of lecture12[hub], pinned (deploy/constraints.txt pins exactly those)
+COPY deploy/constraints.txt /tmp/constraints.txt
+RUN pip install -r /tmp/constraints.txt && rm /tmp/constraints.txt
+
+FROM runtime AS builder
+
+# setup.py's build imports the rest of pyproject's build-system.requires, which `runtime` pins already
+RUN pip install setuptools==80.9.0
 COPY . /src
 # each wheel from a fresh copy of the sources: a build/ folder left by one would carry its bank into the other
 RUN cp -r /src /tmp/student \
@@ -57,26 +65,12 @@ RUN pip install --no-cache-dir --no-deps /tmp/lecture12/lecture12-*.whl numpy -c
  && rm -rf /tmp/lecture12
 USER 1000
 
-FROM ${PYTHON_BASE} AS singleuser
+FROM runtime AS singleuser
 
-ENV PIP_NO_CACHE_DIR=1 \
-    PIP_DISABLE_PIP_VERSION_CHECK=1 \
-    PYTHONDONTWRITEBYTECODE=1 \
-    OPENBLAS_NUM_THREADS=1 \
-    OMP_NUM_THREADS=1 \
-    MKL_NUM_THREADS=1 \
-    LECTURE12_COURSE_REPO=/srv/lecture12/course.git \
+ENV LECTURE12_COURSE_REPO=/srv/lecture12/course.git \
     GIT_CONFIG_SYSTEM=/srv/lecture12/gitconfig
 
-# git for nbgitpuller; tini reaps the kernels' children
-RUN (command -v git && command -v tini) >/dev/null \
- || (apt-get update && apt-get install -y --no-install-recommends git tini && rm -rf /var/lib/apt/lists/*)
 RUN useradd --create-home --uid 1000 --gid 100 --shell /bin/bash jovyan
-
-# every dependency of lecture12[hub], pinned (deploy/constraints.txt pins exactly those), then the wheel
-# itself: the first layer stays the same from one version of the course to the next
-COPY --from=builder /out/student/constraints.txt /tmp/lecture12/constraints.txt
-RUN pip install -r /tmp/lecture12/constraints.txt
 COPY --from=builder /out/student /tmp/lecture12
 RUN pip install --no-deps /tmp/lecture12/lecture12-*.whl \
  && pip check \

@@ -106,21 +106,30 @@ def dockerfile_stages(text: str) -> dict[str, list[tuple[str, str]]]:
     return stages
 
 
-def context_reads(text: str, *, builder: str = "builder") -> list[str]:
-    """What reads the build context, or anything but ``builder``, in a stage other than ``builder``.
+#: the one file of the build context a stage other than the builder may read: the pins, no course material
+PINS = "deploy/constraints.txt"
 
-    A final stage may take files only with ``COPY --from=builder``: a plain ``COPY``/``ADD`` puts the
-    context (the instructor notebooks) in a layer, where a later ``rm`` leaves it (it only adds a
-    whiteout), and ``RUN --mount`` without ``from=builder`` binds the context into the step.
+
+def context_reads(text: str, *, builder: str = "builder") -> list[str]:
+    """What reads the build context (but :data:`PINS`), or any image but ``builder``, outside ``builder``.
+
+    Any other stage may take files only with ``COPY --from=builder`` (or ``COPY`` of the pins alone): a
+    plain ``COPY``/``ADD`` puts the context (the instructor notebooks) in a layer, where a later ``rm``
+    leaves it (it only adds a whiteout), and ``RUN --mount`` without ``from=builder`` binds the context
+    into the step. A stage ``FROM builder`` would inherit the context's layer.
     """
     problems = []
     for name, instructions in dockerfile_stages(text).items():
         if name in ("", builder):
             continue
         for instruction, arguments in instructions:
-            if instruction == "ADD":
+            if instruction == "FROM" and arguments.split()[0] == builder:
+                problems.append(f"{name}: FROM {arguments}")
+            elif instruction == "ADD":
                 problems.append(f"{name}: ADD {arguments}")
-            elif instruction == "COPY" and not re.match(rf"--from={builder}\s", arguments):
+            elif instruction == "COPY" and not (
+                re.match(rf"--from={builder}\s", arguments) or arguments.split()[:-1] == [PINS]
+            ):
                 problems.append(f"{name}: COPY {arguments}")
             elif instruction == "RUN":
                 for mount in re.findall(r"--mount=(\S+)", arguments):
@@ -143,16 +152,17 @@ def test_only_the_builder_reads_the_build_context():
     wheels and course repository, never the context."""
     assert context_reads(_dockerfile()) == []
     stages = dockerfile_stages(_dockerfile())
-    assert list(stages) == ["", "builder", "hub", "singleuser"]  # a plain build makes the students' image
+    # a plain build makes the students' image
+    assert list(stages) == ["", "runtime", "builder", "hub", "singleuser"]
     copies = {
-        name: [arguments.split()[1:] for instruction, arguments in stages[name] if instruction == "COPY"]
-        for name in ("hub", "singleuser")
+        name: [arguments.split() for instruction, arguments in stages[name] if instruction == "COPY"]
+        for name in ("runtime", "hub", "singleuser")
     }
-    assert copies["hub"] == [["/out/hub", "/tmp/lecture12"]]
+    assert copies["runtime"] == [[PINS, "/tmp/constraints.txt"]]
+    assert copies["hub"] == [["--from=builder", "/out/hub", "/tmp/lecture12"]]
     assert copies["singleuser"] == [
-        ["/out/student/constraints.txt", "/tmp/lecture12/constraints.txt"],
-        ["/out/student", "/tmp/lecture12"],
-        ["/srv/lecture12", "/srv/lecture12"],
+        ["--from=builder", "/out/student", "/tmp/lecture12"],
+        ["--from=builder", "/srv/lecture12", "/srv/lecture12"],
     ]
 
 
@@ -161,12 +171,16 @@ def test_the_context_check_catches_a_final_stage_that_reads_the_context():
         "FROM a AS builder\nCOPY . /src\nFROM b AS hub\nCOPY . /tmp/lecture12\nRUN rm -rf /tmp/lecture12\n"
         "ADD notebooks /n\nRUN --mount=type=bind,target=/m true\nRUN --mount=type=cache,target=/c true\n"
         "COPY --from=python:3.11 /x /x\nCOPY --from=builder /out/hub \\\n  /tmp/ok\n"
+        "COPY deploy/constraints.txt /tmp/ok\nCOPY deploy/constraints.txt notebooks /tmp/n\n"
+        "FROM builder AS singleuser\n"
     )
     assert context_reads(leaky) == [
         "hub: COPY . /tmp/lecture12",
         "hub: ADD notebooks /n",
         "hub: RUN --mount=type=bind,target=/m",
         "hub: COPY --from=python:3.11 /x /x",
+        "hub: COPY deploy/constraints.txt notebooks /tmp/n",
+        "singleuser: FROM builder AS singleuser",
     ]
 
 
@@ -183,8 +197,10 @@ def test_the_builder_makes_both_wheels_and_the_course_repository():
     student = dict(dockerfile_stages(_dockerfile())["singleuser"])
     assert "LECTURE12_COURSE_REPO=/srv/lecture12/course.git" in student["ENV"]
     assert student["CMD"] == '["python", "-m", "lecture12.hub.course"]'
+    # the students' image and the builder start from `runtime`: exactly pyproject's dependencies, pinned
+    runtime = [a for i, a in dockerfile_stages(_dockerfile())["runtime"] if i == "RUN"]
+    assert "pip install -r /tmp/constraints.txt && rm /tmp/constraints.txt" in runtime
     runs = [a for i, a in dockerfile_stages(_dockerfile())["singleuser"] if i == "RUN"]
-    assert "pip install -r /tmp/lecture12/constraints.txt" in runs  # exactly pyproject's dependencies
     assert any("pip install --no-deps /tmp/lecture12/lecture12-*.whl" in r and "pip check" in r for r in runs)
 
 
@@ -194,7 +210,12 @@ def test_the_base_images_are_build_arguments_pinned_to_releases():
     assert re.fullmatch(r"python:\d+\.\d+\.\d+-slim-\w+", arguments["PYTHON_BASE"]), arguments
     assert arguments["HUB_BASE"] == "quay.io/jupyterhub/k8s-hub:4.4.0", arguments
     bases = {name: instructions[0][1].split()[0] for name, instructions in stages.items() if name}
-    assert bases == {"builder": "${PYTHON_BASE}", "hub": "${HUB_BASE}", "singleuser": "${PYTHON_BASE}"}
+    assert bases == {
+        "runtime": "${PYTHON_BASE}",
+        "builder": "runtime",
+        "hub": "${HUB_BASE}",
+        "singleuser": "runtime",
+    }
     # the chart's hub runs JupyterHub 5.5.0, the version the students' image pins too
     assert (
         f"appVersion, i.e. the hub's JupyterHub, {_pins()['jupyterhub']}"
@@ -223,8 +244,9 @@ def test_the_build_context_is_only_what_the_builder_reads():
     }
     assert allowed == wanted
     assert all(list(ROOT.glob(p)) for p in allowed)  # each names something that is there
-    copied = [a.split()[0] for i, a in dockerfile_stages(_dockerfile())["builder"] if i == "COPY"]
-    assert copied == ["pyproject.toml", "deploy/constraints.txt", "."]
+    stages = dockerfile_stages(_dockerfile())
+    assert [a.split()[0] for i, a in stages["builder"] if i == "COPY"] == ["."]
+    assert [a.split()[0] for i, a in stages["runtime"] if i == "COPY"] == [PINS]
 
 
 def test_the_hub_image_is_the_charts_own_hub_with_the_quiz_key_for_the_service():
