@@ -5,8 +5,9 @@ There is no Docker daemon and no registry of images here, so the images are buil
 Debian bookworm's own Python with git and tini, its ``EXTERNALLY-MANAGED`` marker removed so that pip
 installs into it as into ``python:3.11-slim``. That base stands for both build arguments (``PYTHON_BASE``
 and ``HUB_BASE``; the chart's hub image cannot be pulled here, and the hub stage only adds a wheel and
-numpy to it). The base is kept in podman's store under a tag named by its recipe, so a second run skips
-mmdebstrap, and podman reuses the layers whose inputs did not change.
+numpy to it). The base is kept as a tar file under ``$TMPDIR/lecture12-image-base/``, named by
+its recipe, so a second run skips mmdebstrap; each run imports it into a podman store of its own, removed
+afterwards, so its images never meet another run's.
 
 Each image is exported (``podman save``) and every layer is unpacked on its own and searched, as
 ``docker save IMAGE | tar x`` would let anyone who can pull it: each file, each wheel's contents, and each
@@ -18,7 +19,8 @@ the answers) and no solution line. What counts as either is in ``tests/solution_
 The build reaches the package index with this machine's pip settings (``pip config list``: files and
 ``PIP_*``): the settings go into the build as an ``/etc/pip.conf``, and every local path they name (the CA
 bundle, a find-links folder, a constraints file, a ``file://`` index) is mounted read-only at its own path.
-Without podman, mmdebstrap or runc, or not as root, the test skips; under ``CI=true`` it fails instead.
+Where podman, mmdebstrap or runc is missing, the test installs it with apt-get; not as root, or if that
+fails, it skips, and under ``CI=true`` it fails instead.
 """
 
 from __future__ import annotations
