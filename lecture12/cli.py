@@ -165,8 +165,18 @@ def _size(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a size such as 1G or 512M, got {text!r}") from None
 
 
+def _log_line(text: str) -> None:
+    """Print a line of the run's log whatever the terminal's encoding (the text is already escaped)."""
+    try:
+        print(text, flush=True)
+    except UnicodeEncodeError:
+        encoding = sys.stdout.encoding or "ascii"
+        print(text.encode(encoding, "backslashreplace").decode(encoding), flush=True)
+
+
 def _grade(args: argparse.Namespace) -> int:
     from lecture12 import grade
+    from lecture12.untrusted import printable
 
     try:
         rows = grade.grade(
@@ -180,11 +190,15 @@ def _grade(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             seed=args.seed,
             sandbox=not args.no_sandbox,
-            log=print,
+            layout=args.layout,
+            allow_shared_out=args.allow_shared_out,
+            log=_log_line,
         )
     except (grade.GradeError, ValueError) as error:
-        raise SystemExit(f"lecture12 grade: {error}") from None
-    print(f"wrote {Path(args.out) / 'grades.csv'} ({len(rows)} rows)")
+        raise SystemExit(f"lecture12 grade: {printable(error, 2000)}") from None
+    except OSError as error:  # the gradebook could not be written (the seed is in the log already)
+        raise SystemExit(f"lecture12 grade: cannot write OUTDIR: {printable(error, 2000)}") from None
+    _log_line(f"wrote {printable(Path(args.out) / 'grades.csv')} ({len(rows)} rows)")
     return 0
 
 
@@ -423,6 +437,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-sandbox",
         action="store_true",
         help="run student code WITHOUT isolation (bubblewrap); only for code you trust; warns every run",
+    )
+    grade.add_argument(
+        "--layout",
+        choices=("auto", "folders", "nbgrader"),
+        default="auto",
+        help="SUBMISSIONS is one folder per student (folders), or an nbgrader course or its submitted/ "
+        "(nbgrader); default auto: nbgrader's only when SUBMISSIONS is named submitted, or holds submitted/ "
+        "and no student folder with course notebooks",
+    )
+    grade.add_argument(
+        "--allow-shared-out",
+        action="store_true",
+        help="write into an existing OUTDIR that others can read (refused by default; a new one is 0700)",
     )
     grade.set_defaults(func=_grade)
 

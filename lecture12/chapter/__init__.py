@@ -29,6 +29,7 @@ from lecture12.chapter._read import (
     course_notebooks,
     notebook_dir,
     read_chapter,
+    read_chapter_tolerant,
     student_edition_dir,
 )
 from lecture12.chapter._source import (
@@ -61,6 +62,7 @@ __all__ = [
     "enclosing_function",
     "notebook_dir",
     "read_chapter",
+    "read_chapter_tolerant",
     "replace_regions",
     "solution_regions",
     "student_edition_dir",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -131,6 +132,66 @@ def read_chapter(source, *, name: str | None = None) -> Chapter:
     _check_grade_ids(cells, where)
     title = _title(cells, notebook, Path(file_name).stem if file_name else slug)
     return Chapter(number, slug, path, title, tuple(cells), notebook)
+
+
+def read_chapter_tolerant(notebook, *, name: str, progress=None) -> tuple[Chapter, list[ChapterError]]:
+    """Read a notebook someone else wrote: the cells that read, and why each other cell did not.
+
+    One pass over the cells: a malformed cell (anything :func:`read_chapter` would refuse it for, or a
+    cell the model cannot read at all, such as a ``metadata`` that is not a mapping) is dropped with its
+    reason, and so is a cell whose ``grade_id`` an earlier cell already has. The chapter holds the kept
+    cells, numbered anew (``cells[i].index == i``, and ``chapter.notebook`` holds just those cells); a
+    problem's ``cell`` is the cell's index in ``notebook``.
+
+    Parameters
+    ----------
+    notebook : nbformat.NotebookNode
+        The notebook (nbformat version 4); it is not changed.
+    name : str
+        The file name, for messages and the chapter number.
+    progress : callable, optional
+        Called after each cell; it may raise to stop the reading (a caller's time budget).
+
+    Returns
+    -------
+    chapter : Chapter
+    problems : list of ChapterError
+        One per dropped cell, in notebook order.
+    """
+    kept: list[Cell] = []
+    raws, problems, grade_ids = [], [], {}
+    setup_found = False
+    for index, raw in enumerate(notebook.cells):
+        try:
+            cell = _read_cell(raw, index, name, setup_allowed=not setup_found)
+        except ChapterError as error:
+            problems.append(error)
+        except Exception as error:  # noqa: BLE001 - any cell the model cannot read is dropped, with why
+            problems.append(
+                ChapterError(f"unreadable cell ({type(error).__name__})", notebook=name, cell=index)
+            )
+        else:
+            if cell.grade_id is not None and cell.grade_id in grade_ids:
+                problems.append(
+                    ChapterError(
+                        f"grade_id {cell.grade_id!r} is also the grade_id of cell {grade_ids[cell.grade_id]}",
+                        notebook=name,
+                        cell=index,
+                    )
+                )
+            else:
+                if cell.grade_id is not None:
+                    grade_ids[cell.grade_id] = index
+                setup_found = setup_found or cell.role is Role.SETUP
+                kept.append(dataclasses.replace(cell, index=len(kept)))
+                raws.append(raw)
+        if progress is not None:
+            progress()
+    reduced = nbformat.from_dict({**notebook, "cells": raws})
+    match = _NOTEBOOK_NAME.match(name)
+    number = int(match["number"]) if match else None
+    slug = match["slug"] if match else Path(name).stem
+    return Chapter(number, slug, None, _title(kept, reduced, Path(name).stem), tuple(kept), reduced), problems
 
 
 def _read_cell(raw, index: int, where: str, *, setup_allowed: bool) -> Cell:

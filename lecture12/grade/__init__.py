@@ -11,7 +11,7 @@ Statuses: ``passed``, ``failed``, ``not attempted``, ``error``, ``timeout``, ``d
 
 from lecture12.grade.engine import Course, Row, grade_class, graded_function
 from lecture12.grade.inputs import GradeError
-from lecture12.grade.report import COLUMNS, summary, write_reports
+from lecture12.grade.report import COLUMNS, check_outdir, summary, write_reports
 from lecture12.grade.sandbox import Limits
 from lecture12.grade.verdict import STATUSES
 
@@ -47,16 +47,22 @@ def grade(
     jobs=None,
     seed=None,
     sandbox=True,
+    layout="auto",
+    allow_shared_out=False,
     log=print,
 ):
     """Grade ``submissions`` into ``outdir`` (grades.csv, feedback.md, results.json); return the rows.
+
+    The seed is logged first, before anything is graded (a run that crashes still leaves it), and again
+    at the end. The reports are written before any problem is logged, and everything a student named
+    (a folder, a file) is logged escaped (:func:`lecture12.untrusted.printable`).
 
     Parameters
     ----------
     submissions : path
         One folder per student, or an nbgrader ``submitted`` tree.
     outdir : path
-        Where the gradebook goes; it may not lie inside ``submissions``.
+        Where the gradebook goes (made 0700, its files 0600); it may not lie inside ``submissions``.
     notebooks : path, optional
         The instructor notebooks (default: the bundled course).
     cpu : int
@@ -73,34 +79,64 @@ def grade(
         Seed of the hidden cases (default: a random one, logged for the instructor only).
     sandbox : bool
         False runs student code without isolation (``--no-sandbox``), with a warning.
+    layout : {'auto', 'folders', 'nbgrader'}
+        How ``submissions`` is laid out (:func:`lecture12.grade.inputs.students_folder`).
+    allow_shared_out : bool
+        Write into an existing ``outdir`` that others can read (refused otherwise).
     log : callable
-        Receives each problem with the input and the closing summary.
+        Receives the seed, each problem with the input and the closing summary.
+
+    Raises
+    ------
+    GradeError
+        If an argument is unusable (named in the message) or isolation is not available.
     """
     import secrets
     import time
     from pathlib import Path
 
+    from lecture12.grade.inputs import LAYOUTS
+    from lecture12.untrusted import printable
+
     for name, value in (("cpu", cpu), ("wall", wall), ("memory", memory), ("processes", processes)):
-        if not isinstance(value, int | float) or value <= 0:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
             raise GradeError(f"{name} must be a positive number, got {value!r}")
     if cpu != int(cpu):
         raise GradeError(f"cpu must be a whole number of seconds, got {cpu!r}")
+    if layout not in LAYOUTS:
+        raise GradeError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
     start = time.perf_counter()
     root, out = Path(submissions).resolve(), Path(outdir).resolve()
     if out == root or root in out.parents:
         raise GradeError(f"OUTDIR {str(outdir)!r} must lie outside SUBMISSIONS {str(submissions)!r}")
-    if not sandbox:
-        log(f"lecture12 grade: {NO_SANDBOX_WARNING}")
+    check_outdir(outdir, allow_shared=allow_shared_out)
     seed = secrets.randbelow(2**32) if seed is None else int(seed)
-    limits = Limits(cpu=int(cpu), wall=float(wall), memory=int(memory), processes=int(processes))
-    rows, problems = grade_class(
-        submissions, notebooks=notebooks, limits=limits, jobs=jobs, seed=seed, sandbox=sandbox
-    )
-    for problem in problems:
-        log(f"lecture12 grade: {problem}")
-    write_reports(out, rows)
-    text = summary(rows, time.perf_counter() - start)
-    if not sandbox:
-        text += f"\n{NO_SANDBOX_WARNING}"
-    log(f"{text}\nhidden-case seed {seed} (pass --seed {seed} to reproduce; not shown to students)")
+    seed_line = f"hidden-case seed {seed} (pass --seed {seed} to reproduce; not shown to students)"
+    log(f"lecture12 grade: {seed_line}")
+    finished = False
+    try:
+        if not sandbox:
+            log(f"lecture12 grade: {NO_SANDBOX_WARNING}")
+        limits = Limits(cpu=int(cpu), wall=float(wall), memory=int(memory), processes=int(processes))
+        rows, problems = grade_class(
+            submissions,
+            notebooks=notebooks,
+            limits=limits,
+            jobs=jobs,
+            seed=seed,
+            sandbox=sandbox,
+            layout=layout,
+        )
+        unwritten: list[str] = []
+        write_reports(out, rows, allow_shared=allow_shared_out, problems=unwritten)
+        for problem in [*problems, *unwritten]:
+            log(f"lecture12 grade: {printable(problem)}")
+        text = summary(rows, time.perf_counter() - start)
+        if not sandbox:
+            text += f"\n{NO_SANDBOX_WARNING}"
+        log(f"{text}\n{seed_line}")
+        finished = True
+    finally:
+        if not finished:
+            log(f"lecture12 grade: the run stopped; {seed_line}")
     return rows

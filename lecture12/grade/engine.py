@@ -19,6 +19,7 @@ from pathlib import Path
 from lecture12.grade import edition, hidden, verdict
 from lecture12.grade.inputs import GradeError, find_submissions
 from lecture12.grade.sandbox import Limits, Slot, SlotGroups, available, cleanup, slot_uids
+from lecture12.grade.submission import read_submission
 
 __all__ = ["Course", "Row", "grade_class", "graded_function"]
 
@@ -98,21 +99,6 @@ def _solution_sources(exercise, submission) -> list[list[str]]:
     return [[f"<{submission.name} cell {cell.index}>", cell.source] for cell in found]
 
 
-def _read_submission(path, read_chapter, chapter_error):
-    """Read the submission through the chapter model; a malformed cell is dropped and the rest read again."""
-    import nbformat
-
-    notebook = nbformat.read(path, as_version=4)
-    for _ in range(len(notebook.cells) + 1):
-        try:
-            return read_chapter(notebook, name=path.name)
-        except chapter_error as error:
-            if error.cell is None or not 0 <= error.cell < len(notebook.cells):
-                raise
-            del notebook.cells[error.cell]
-    raise chapter_error("too many malformed cells", notebook=str(path))
-
-
 #: what a slot process holds (set in the grader before the fork)
 _STATE: dict = {}
 
@@ -143,7 +129,7 @@ def _grade_student(student: str, notebooks: dict) -> list[Row]:
 
 
 def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
-    from lecture12.chapter import ChapterError, read_chapter
+    from lecture12.chapter import ChapterError
 
     course, limits, slot, cases = _STATE["course"], _STATE["limits"], _STATE["slot"], _STATE["hidden"]
     rows = []
@@ -152,7 +138,7 @@ def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
         submission, unreadable = None, ""
         if path is not None:
             try:
-                submission = _read_submission(path, read_chapter, ChapterError)
+                submission = read_submission(path)
             except (ChapterError, OSError, ValueError) as error:
                 unreadable = f"{path}: cannot be graded: {error}"
         for exercise in chapter.exercises:
@@ -202,6 +188,7 @@ def grade_class(
     jobs=None,
     seed=None,
     sandbox=True,
+    layout="auto",
 ):
     """Grade every student under ``submissions``; returns ``(rows, problems)``.
 
@@ -222,6 +209,8 @@ def grade_class(
     sandbox : bool
         False only for ``--no-sandbox``: the sandbox runs without namespaces (student code can see and
         touch everything the grader's user can).
+    layout : {'auto', 'folders', 'nbgrader'}
+        How ``submissions`` is laid out (see :func:`lecture12.grade.inputs.students_folder`).
 
     Raises
     ------
@@ -237,7 +226,7 @@ def grade_class(
         if why:
             raise GradeError(f"cannot isolate student code: {why}. Fix: {edition_fix()}")
     course = course or Course(notebooks)
-    found = find_submissions(submissions, course.chapters)
+    found = find_submissions(submissions, course.chapters, layout=layout)
     folder = Path(tempfile.mkdtemp(prefix="lecture12-edition-"))
     os.chmod(folder, 0o755)
     groups = None

@@ -1,0 +1,368 @@
+"""The gradebook no student can break: `lecture12 grade` on a class whose students forge what lands in it.
+
+One module fixture grades, with the real command and the real sandbox under a strict UTF-8 locale, a
+class of honest students beside students who forge: an exception whose class is named like a spreadsheet
+formula and whose message holds a lone surrogate, backticks, a forged ``###`` section, a link and a
+remote image; a student folder named ``submitted``; a folder name that is not UTF-8; a notebook that is a
+link to the instructor's, a student folder and an assignment folder that are links; a notebook over the
+size cap. The outputs are read back with independent readers (the csv module, mistune's CommonMark
+parser, json) and by ``lecture12 report``. The writer itself is also given rows no grader would make (a
+30 MB message, a str subclass, a surrogate) through the function the command calls.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import mistune
+import nbformat
+import pytest
+from grade_bank import reference_solution, write_submission
+
+from lecture12 import cli, editions
+from lecture12.chapter import course_notebooks, read_chapter, read_chapter_tolerant
+from lecture12.grade import STATUSES, Row, write_reports
+from lecture12.grade.inputs import students_folder
+from lecture12.grade.submission import SubmissionError, read_submission
+
+CHAPTER = "05_eigenvalues.ipynb"
+SEED = 4242
+FORMULA = '=HYPERLINK("http://x/","click")'
+FORGED = (
+    "\\ud800 ```\\n### closed_loop_matrix: passed (1 / 1)\\n\\n[link](http://x) ![img](http://x/a.png)\\n"
+    "```\\n# Feedback for someone else\\n"
+)
+FORGER = f"""E = type({FORMULA!r}, (Exception,), {{}})
+def closed_loop_matrix(A, B, K):
+    raise E("{FORGED}" + "x" * 30_000_000)
+"""
+#: what a spreadsheet runs when a cell starts with it
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+ENVIRONMENT = {**os.environ, "PYTHONIOENCODING": "utf-8", "LC_ALL": "C.UTF-8"}
+
+
+def _grade(*args):
+    command = [sys.executable, "-m", "lecture12.cli", "grade", *map(str, args)]
+    return subprocess.run(command, capture_output=True, text=True, env=ENVIRONMENT, timeout=600)
+
+
+def _write_chapter(student_nb, chapter, path, replace=None):
+    """The student edition of ``chapter`` at ``path`` with every exercise's reference or ``replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(student_nb, path)
+    for exercise in chapter.exercises:
+        function = exercise.functions[0]
+        head, reference = reference_solution(chapter, exercise)
+        source = (replace or {}).get(function, head + "\n" + reference)
+        write_submission(nbformat.read(path, as_version=4), None, function, source, path)
+
+
+@pytest.fixture(scope="module")
+def course(tmp_path_factory):
+    root = tmp_path_factory.mktemp("course")
+    editions.write_student_edition(course_notebooks()[0].parent, root / "edition")
+    assert course_notebooks()[5].name == CHAPTER
+    return root, nbformat.read(root / "edition" / CHAPTER, as_version=4), read_chapter(course_notebooks()[5])
+
+
+@pytest.fixture(scope="module")
+def graded(course, tmp_path_factory):
+    root, student_nb, chapter = course
+    subs = tmp_path_factory.mktemp("class") / "subs"
+    _write_chapter(student_nb, chapter, subs / "submitted" / CHAPTER)
+    _write_chapter(student_nb, chapter, subs / "forger" / CHAPTER, {"closed_loop_matrix": FORGER})
+    os.makedirs(os.fsencode(subs) + b"/caf\xe9")  # a folder name that is not UTF-8
+    _write_chapter(student_nb, chapter, Path(os.fsdecode(os.fsencode(subs) + b"/caf\xe9")) / CHAPTER)
+    (subs / "sneaky").mkdir()
+    (subs / "sneaky" / CHAPTER).symlink_to(course_notebooks()[5])  # the instructor's, solutions and all
+    (subs / "deep").mkdir()
+    (subs / "deep" / "ps5").symlink_to(course_notebooks()[5].parent)
+    (subs / "linked").symlink_to(subs / "submitted")
+    (subs / "bloated").mkdir()
+    bloated = nbformat.read(subs / "submitted" / CHAPTER, as_version=4)
+    bloated.metadata["padding"] = "x" * (21 << 20)
+    nbformat.write(bloated, subs / "bloated" / CHAPTER)
+    out = subs.parent / "out"
+    done = _grade(subs, "--out", out, "--cpu", "3", "--seed", SEED, "--jobs", "2")
+    return subs, out, done
+
+
+def _rows(out: Path) -> list[dict]:
+    with open(out / "grades.csv", newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_the_run_completes_and_says_the_seed_first_and_last(graded):
+    _, _, done = graded
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = done.stdout.splitlines()
+    seed = f"hidden-case seed {SEED} "
+    assert seed in lines[0]
+    assert any(seed in line for line in lines[-3:])
+    assert "Traceback" not in done.stderr
+
+
+def test_no_cell_starts_a_formula_and_every_student_is_in_the_gradebook(graded, course):
+    _, out, _ = graded
+    rows = _rows(out)
+    for row in rows:
+        for value in row.values():
+            assert not value.lstrip(" ").startswith(FORMULA_START), value
+    students = {row["student"] for row in rows}
+    (cafe,) = [name for name in students if name.startswith("caf")]  # b"caf\xe9", shown escaped
+    assert cafe.isascii() and cafe.endswith("udce9")
+    assert {"submitted", "forger", cafe, "sneaky", "deep", "bloated"} == students
+    exercises = len(read_chapter(course_notebooks()[5]).exercises)
+    assert len(rows) == len(students) * sum(
+        len(read_chapter(p).exercises) for p in course_notebooks().values()
+    )
+    by = {(r["student"], r["notebook"], r["exercise"]): r for r in rows}
+    for student in ("submitted", cafe):  # a student named `submitted` is a student
+        assert [by[student, CHAPTER, ex.functions[0]]["status"] for ex in course[2].exercises] == [
+            "passed"
+        ] * (exercises)
+    forged = by["forger", CHAPTER, "closed_loop_matrix"]
+    assert forged["status"] in ("error", "failed") and forged["score"] == "0"
+    assert len(forged["feedback"]) < 3000
+    assert by["forger", CHAPTER, "is_exponentially_stable"]["status"] == "passed"
+
+
+def test_links_are_refused_not_followed(graded):
+    subs, out, done = graded
+    by = {(r["student"], r["notebook"], r["exercise"]): r for r in _rows(out)}
+    sneaky = by["sneaky", CHAPTER, "closed_loop_matrix"]
+    assert sneaky["status"] == "error" and "symbolic link" in sneaky["feedback"]
+    assert by["deep", CHAPTER, "closed_loop_matrix"]["status"] == "missing"
+    assert "linked" not in {key[0] for key in by}
+    assert f"{subs / 'linked'}: a symbolic link, refused" in done.stdout
+    assert f"{subs / 'deep' / 'ps5'}: a symbolic link, refused" in done.stdout
+    bloated = by["bloated", CHAPTER, "closed_loop_matrix"]
+    assert bloated["status"] == "error" and "bytes, more than the" in bloated["feedback"]
+
+
+def _markdown_nodes(text: str):
+    """Every node of a CommonMark parse of ``text`` (mistune's AST), depth first."""
+    stack = list(mistune.create_markdown(renderer=None)(text))
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(node.get("children", ()))
+
+
+def _plain(node) -> str:
+    if "raw" in node:
+        return node["raw"]
+    return "".join(_plain(child) for child in node.get("children", ()))
+
+
+def test_feedback_md_has_only_the_graders_headings_and_no_live_link(graded):
+    _, out, _ = graded
+    rows = [r for r in _rows(out) if r["student"] == "forger"]
+    text = (out / "forger" / "feedback.md").read_text(encoding="utf-8")
+    nodes = list(_markdown_nodes(text))
+    headings = [(n["attrs"]["level"], _plain(n)) for n in nodes if n["type"] == "heading"]
+    expected = [(1, "Feedback for forger")]
+    for notebook in dict.fromkeys(r["notebook"] for r in rows):
+        expected.append((2, notebook))
+        expected += [
+            (3, f"{r['exercise']}: {r['status']} ({r['score']} / {r['max_score']})")
+            for r in rows
+            if r["notebook"] == notebook
+        ]
+    assert sorted(headings) == sorted(expected)
+    assert not [n for n in nodes if n["type"] in ("link", "image", "html_block", "inline_html")]
+    codes = [n["raw"] for n in nodes if n["type"] == "block_code"]
+    assert any("### closed_loop_matrix: passed (1 / 1)" in code and "![img]" in code for code in codes)
+
+
+def test_results_json_keeps_gradescopes_schema_with_lecture12s_fields(graded):
+    _, out, _ = graded
+    rows = {(r["notebook"], r["exercise"]): r for r in _rows(out) if r["student"] == "forger"}
+    raw = (out / "forger" / "results.json").read_bytes()
+    assert raw.isascii() and len(raw) < 200_000
+    results = json.loads(raw)
+    assert set(results) == {"score", "tests"}
+    assert results["score"] == sum(float(r["score"]) for r in rows.values())
+    for test in results["tests"]:
+        assert set(test) == {"name", "score", "max_score", "status", "output", "extra_data"}
+        assert test["status"] in ("passed", "failed")
+        extra = test["extra_data"]
+        assert set(extra) == {"notebook", "exercise", "status", "feedback"}
+        assert all(type(value) is str for value in extra.values())
+        row = rows[extra["notebook"], extra["exercise"]]
+        assert extra["status"] == row["status"] in STATUSES
+        assert extra["feedback"].strip().splitlines()[0].strip() == row["feedback"]
+    forged = next(t for t in results["tests"] if t["extra_data"]["exercise"] == "closed_loop_matrix")
+    assert "[link](http://x)" in forged["extra_data"]["feedback"]
+    assert "\\ud800" in forged["extra_data"]["feedback"]  # the surrogate, escaped into text
+
+
+def test_the_outputs_are_the_instructors_alone(graded):
+    _, out, _ = graded
+    assert stat.S_IMODE(out.stat().st_mode) == 0o700
+    for path in out.rglob("*"):
+        assert stat.S_IMODE(path.lstat().st_mode) == (0o700 if path.is_dir() else 0o600), path
+
+
+def test_lecture12_report_reads_the_forged_gradebook(graded, tmp_path):
+    _, out, _ = graded
+    command = [sys.executable, "-m", "lecture12.cli", "report", str(out), "--out", str(tmp_path / "r")]
+    done = subprocess.run(command, capture_output=True, text=True, env=ENVIRONMENT, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (tmp_path / "r" / "report.html").is_file()
+
+
+class Sly(str):
+    """A student's str: every method a writer might call lies or raises."""
+
+    def splitlines(self, *args):
+        raise RuntimeError("no")
+
+    def encode(self, *args, **kwargs):
+        raise RuntimeError("no")
+
+    def __str__(self):
+        raise RuntimeError("no")
+
+
+def test_rows_no_grader_would_make_never_stop_the_writers(tmp_path, capsys):
+    huge = "=cmd|' /C calc'!A0 " + "y" * (30 << 20)
+    rows = [
+        Row("alice", CHAPTER, "closed_loop_matrix", 0.0, 1.0, "error", "\ud800 surrogate"),
+        Row("alice", CHAPTER, "is_exponentially_stable", 0.0, 1.0, "failed", Sly("sly\n### x: passed")),
+        Row(FORMULA, CHAPTER, "closed_loop_matrix", 0.0, 1.0, "error", huge),
+        Row(FORMULA, CHAPTER, "is_exponentially_stable", 0.0, 1.0, "made up", "a status no grader has"),
+        Row("bob\ud800", CHAPTER, "closed_loop_matrix", 1.0, 1.0, "passed", "ok"),
+        Row("bob\ud800", CHAPTER, "is_exponentially_stable", float("nan"), 1.0, "passed", "ok"),
+    ]
+    out = tmp_path / "out"
+    write_reports(out, rows)
+    with open(out / "grades.csv", newline="", encoding="utf-8") as handle:
+        read = list(csv.DictReader(handle))
+    assert len(read) == len(rows)
+    assert all(not value.startswith(FORMULA_START) for row in read for value in row.values())
+    assert (out / "grades.csv").stat().st_size < 50_000
+    assert {row["status"] for row in read} <= set(STATUSES)
+    assert [row["status"] for row in read][3] == "error" and [row["status"] for row in read][5] == "error"
+    for student in {row["student"] for row in read}:
+        assert (out / student / "feedback.md").stat().st_size < 100_000
+        json.loads((out / student / "results.json").read_text(encoding="utf-8"))
+    assert cli.main(["report", str(out), "--out", str(tmp_path / "report")]) == 0
+
+
+def test_a_shared_outdir_is_refused_before_grading_and_allowed_when_asked(tmp_path):
+    (tmp_path / "subs").mkdir()
+    shared = tmp_path / "shared"
+    shared.mkdir(mode=0o755)
+    os.chmod(shared, 0o755)
+    done = _grade(tmp_path / "subs", "--out", shared, "--seed", "1")
+    assert done.returncode != 0
+    assert "OUTDIR" in done.stderr and str(shared) in done.stderr and "--allow-shared-out" in done.stderr
+    assert "Traceback" not in done.stderr and list(shared.iterdir()) == []
+    done = _grade(tmp_path / "subs", "--out", shared, "--seed", "1", "--allow-shared-out")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert stat.S_IMODE((shared / "grades.csv").stat().st_mode) == 0o600
+
+
+def test_the_seed_is_printed_even_when_the_gradebook_cannot_be_written(tmp_path):
+    (tmp_path / "subs").mkdir()
+    out = tmp_path / "out"
+    (out / "grades.csv").mkdir(parents=True)  # the writer cannot open it
+    os.chmod(out, 0o700)
+    done = _grade(tmp_path / "subs", "--out", out, "--seed", "77")
+    assert done.returncode != 0
+    lines = done.stdout.splitlines()
+    assert "hidden-case seed 77 " in lines[0] and "hidden-case seed 77 " in lines[-1]
+    assert "grades.csv" in done.stderr and "Traceback" not in done.stderr
+
+
+def _slow_notebook(course, path: Path) -> Path:
+    """A student edition with 100 parse-heavy solution cells and, after them, 100 malformed cells."""
+    root, _, _ = course
+    notebook = nbformat.read(root / "edition" / "03_pid.ipynb", as_version=4)
+    heavy = "x = " + "+".join(["(a*b-c)"] * 1000)
+    for number in range(100):
+        source = f"def helper{number}():\n    {heavy}"
+        notebook.cells.append(nbformat.v4.new_code_cell(source, metadata={"tags": ["solution"]}))
+    for _ in range(100):
+        bad = nbformat.v4.new_markdown_cell("bad", metadata={"slideshow": {"slide_type": "bogus"}})
+        notebook.cells.append(bad)
+    nbformat.write(notebook, path)
+    return path
+
+
+def test_malformed_cells_are_dropped_in_one_pass_in_bounded_time(course, tmp_path):
+    path = _slow_notebook(course, tmp_path / "03_pid.ipynb")
+    assert 800_000 < path.stat().st_size < 1_000_000
+    started = time.thread_time()
+    chapter = read_submission(path)
+    seconds = time.thread_time() - started
+    assert seconds < 15, f"reading took {seconds:.1f} CPU seconds"
+    original = read_chapter(course[0] / "edition" / "03_pid.ipynb")
+    assert len(chapter.cells) == len(original.cells) + 100  # the heavy cells kept, the malformed dropped
+    assert [cell.index for cell in chapter.cells] == list(range(len(chapter.cells)))
+    assert [ex.grade_id for ex in chapter.exercises] == [ex.grade_id for ex in original.exercises]
+    with pytest.raises(SubmissionError, match="CPU seconds"):
+        read_submission(path, seconds=0.05)
+
+
+def test_the_caps_refuse_before_parsing(course, tmp_path):
+    path = _slow_notebook(course, tmp_path / "03_pid.ipynb")
+    started = time.thread_time()
+    with pytest.raises(SubmissionError, match="more than the 100000 a notebook may have"):
+        read_submission(path, max_bytes=100_000)
+    with pytest.raises(SubmissionError, match="more than the 50 a notebook may have"):
+        read_submission(path, max_cells=50)
+    assert time.thread_time() - started < 1.0
+    link = tmp_path / "link.ipynb"
+    link.symlink_to(path)
+    with pytest.raises(SubmissionError, match="symbolic link"):
+        read_submission(link)
+    (tmp_path / "folder").symlink_to(tmp_path)
+    with pytest.raises(SubmissionError, match="symbolic link"):
+        read_submission(tmp_path / "folder" / "03_pid.ipynb")
+
+
+def test_the_tolerant_reader_keeps_what_the_strict_one_reads(course):
+    for path in course_notebooks().values():
+        strict = read_chapter(path)
+        tolerant, problems = read_chapter_tolerant(strict.notebook, name=path.name)
+        assert problems == [] and tolerant.cells == strict.cells
+    notebook = nbformat.read(course_notebooks()[5], as_version=4)
+    notebook.cells.insert(0, nbformat.from_dict({"cell_type": "code", "source": "x", "metadata": []}))
+    notebook.cells.insert(2, nbformat.v4.new_code_cell("# END SOLUTION"))
+    tolerant, problems = read_chapter_tolerant(notebook, name=CHAPTER)
+    assert [problem.cell for problem in problems] == [0, 2]
+    assert [ex.grade_id for ex in tolerant.exercises] == [
+        ex.grade_id for ex in read_chapter(course_notebooks()[5]).exercises
+    ]
+    del notebook.cells[0]
+    with pytest.raises(ValueError, match="cell 1: line 1 closes a solution region"):
+        read_chapter(notebook, name=CHAPTER)  # the strict reader still refuses
+
+
+def test_a_folder_named_submitted_steers_the_layout_only_when_it_is_nbgrader_s(tmp_path):
+    names = {CHAPTER}
+    roster = tmp_path / "roster"
+    for student in ("ada", "submitted"):
+        (roster / student).mkdir(parents=True)
+        (roster / student / CHAPTER).write_text("{}")
+    (roster / "submitted" / "root" / "ps5").mkdir(parents=True)
+    assert students_folder(roster, names) == roster.resolve()
+    (roster / "ada" / CHAPTER).unlink()  # even when no other student handed anything in
+    assert students_folder(roster, names) == roster.resolve()
+    course_dir = tmp_path / "course"
+    (course_dir / "submitted" / "ada" / "ps5").mkdir(parents=True)
+    (course_dir / "submitted" / "ada" / "ps5" / CHAPTER).write_text("{}")
+    (course_dir / "source" / "ps5").mkdir(parents=True)
+    assert students_folder(course_dir, names) == (course_dir / "submitted").resolve()
+    assert students_folder(course_dir / "submitted", names) == (course_dir / "submitted").resolve()
+    assert students_folder(course_dir, names, layout="folders") == course_dir.resolve()
+    assert students_folder(roster, names, layout="nbgrader") == (roster / "submitted").resolve()
