@@ -192,6 +192,7 @@ def _grade(args: argparse.Namespace) -> int:
             sandbox=not args.no_sandbox,
             layout=args.layout,
             allow_shared_out=args.allow_shared_out,
+            trusted_cpu=args.trusted_cpu,
             log=_log_line,
         )
     except (grade.GradeError, ValueError) as error:
@@ -445,6 +446,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="SUBMISSIONS is one folder per student (folders), or an nbgrader course or its submitted/ "
         "(nbgrader); default auto: nbgrader's only when SUBMISSIONS is named submitted, or holds submitted/ "
         "and no student folder with course notebooks",
+    )
+    grade.add_argument(
+        "--trusted-cpu",
+        type=float,
+        default=60.0,
+        metavar="SECONDS",
+        help="CPU seconds the grader itself may spend on one student's chapter (reading it, checking it); "
+        "past them that chapter is an error with the reason (default 60)",
     )
     grade.add_argument(
         "--allow-shared-out",

@@ -1,13 +1,18 @@
 """The gradebook no student can break: `lecture12 grade` on a class whose students forge what lands in it.
 
-One module fixture grades, with the real command and the real sandbox under a strict UTF-8 locale, a
-class of honest students beside students who forge: an exception whose class is named like a spreadsheet
-formula and whose message holds a lone surrogate, backticks, a forged ``###`` section, a link and a
-remote image; a student folder named ``submitted``; a folder name that is not UTF-8; a notebook that is a
-link to the instructor's, a student folder and an assignment folder that are links; a notebook over the
-size cap. The outputs are read back with independent readers (the csv module, mistune's CommonMark
-parser, json) and by ``lecture12 report``. The writer itself is also given rows no grader would make (a
-30 MB message, a str subclass, a surrogate) through the function the command calls.
+One module fixture grades, with the real command and the real sandbox under a strict UTF-8 locale and one
+slot (``--jobs 1``, so each attacker is graded just before an honest student, in the same slot), a class
+where every hostile student sorts right before an honest one: an exception whose class is named like a
+spreadsheet formula and whose message holds a lone surrogate, backticks, a forged ``###`` section, a link, a
+remote image and 30 MB; ``raise ValueError("\\ud800")`` and a returned string of surrogates; a notebook of
+parse-heavy and malformed cells that costs the trusted side more than its budget (``--trusted-cpu``); a
+notebook that is a link to the instructor's; one over the byte cap and one over the cell cap; a folder
+name that is not UTF-8; a student folder that is a link and an assignment folder that is one; a student
+named ``submitted`` whose notebooks sit one folder down, as nbgrader's would. A second run grades the
+honest students alone: their rows must be the same. The outputs are read back with independent readers
+(the csv module, mistune's CommonMark parser, json) and by ``lecture12 report``. The writer itself is also
+given rows no grader would make (a 30 MB message, a str subclass, a surrogate) through the function the
+command calls.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from lecture12.grade.inputs import students_folder
 from lecture12.grade.submission import SubmissionError, read_submission
 
 CHAPTER = "05_eigenvalues.ipynb"
+PID = "03_pid.ipynb"
 SEED = 4242
 FORMULA = '=HYPERLINK("http://x/","click")'
 FORGED = (
@@ -43,14 +49,21 @@ FORGER = f"""E = type({FORMULA!r}, (Exception,), {{}})
 def closed_loop_matrix(A, B, K):
     raise E("{FORGED}" + "x" * 30_000_000)
 """
+SURROGATE = 'def closed_loop_matrix(A, B, K):\n    raise ValueError("\\ud800")\n'
+SURROGATES = 'def is_exponentially_stable(A):\n    return "=1+1\\ud800" * 100_000\n'
 #: what a spreadsheet runs when a cell starts with it
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 ENVIRONMENT = {**os.environ, "PYTHONIOENCODING": "utf-8", "LC_ALL": "C.UTF-8"}
+#: the trusted side's CPU seconds per chapter in the fixture's run (an honest chapter takes under 0.3)
+TRUSTED_CPU = 1.5
+#: each honest student sorts right after the attacker it follows; a student named submitted is honest too
+HONEST = ("b-honest", "d-honest", "f-honest", "h-honest", "j-honest", "l-honest", "n-honest", "p-honest")
+CAFE = b"k-caf\xe9"  # a folder name that is not UTF-8
 
 
 def _grade(*args):
     command = [sys.executable, "-m", "lecture12.cli", "grade", *map(str, args)]
-    return subprocess.run(command, capture_output=True, text=True, env=ENVIRONMENT, timeout=600)
+    return subprocess.run(command, capture_output=True, text=True, env=ENVIRONMENT, timeout=900)
 
 
 def _write_chapter(student_nb, chapter, path, replace=None):
@@ -72,26 +85,68 @@ def course(tmp_path_factory):
     return root, nbformat.read(root / "edition" / CHAPTER, as_version=4), read_chapter(course_notebooks()[5])
 
 
+def _honest(course, folder: Path) -> None:
+    """An honest student: the references of Chapter 3 and Chapter 5."""
+    root, student_nb, chapter = course
+    _write_chapter(student_nb, chapter, folder / CHAPTER)
+    pid_nb = nbformat.read(root / "edition" / PID, as_version=4)
+    _write_chapter(pid_nb, read_chapter(course_notebooks()[3]), folder / PID)
+
+
+def _heavy(notebook, count: int) -> None:
+    """Append ``count`` parse-heavy solution cells and, after them, 100 malformed cells."""
+    heavy = "x = " + "+".join(["(a*b-c)"] * 1000)
+    for number in range(count):
+        source = f"def helper{number}():\n    {heavy}"
+        notebook.cells.append(nbformat.v4.new_code_cell(source, metadata={"tags": ["solution"]}))
+    for _ in range(100):
+        bad = nbformat.v4.new_markdown_cell("bad", metadata={"slideshow": {"slide_type": "bogus"}})
+        notebook.cells.append(bad)
+
+
+def _attackers(course, subs: Path) -> None:
+    """Each attacker sorts right before an honest student (see HONEST)."""
+    root, student_nb, chapter = course
+    _honest(course, subs / "a-forger")
+    _write_chapter(student_nb, chapter, subs / "a-forger" / CHAPTER, {"closed_loop_matrix": FORGER})
+    _honest(course, subs / "c-surrogate")
+    replace = {"closed_loop_matrix": SURROGATE, "is_exponentially_stable": SURROGATES}
+    _write_chapter(student_nb, chapter, subs / "c-surrogate" / CHAPTER, replace)
+    _honest(course, subs / "e-slow")
+    slow = nbformat.read(subs / "e-slow" / PID, as_version=4)
+    _heavy(slow, 150)  # about 3 CPU seconds to read, over TRUSTED_CPU, under the reading's own cap
+    nbformat.write(slow, subs / "e-slow" / PID)
+    (subs / "g-sneaky").mkdir()
+    (subs / "g-sneaky" / CHAPTER).symlink_to(course_notebooks()[5])  # the instructor's, solutions and all
+    (subs / "i-deep").mkdir()
+    (subs / "i-deep" / "ps5").symlink_to(course_notebooks()[5].parent)
+    _honest(course, Path(os.fsdecode(os.fsencode(subs) + b"/" + CAFE)))
+    _honest(course, subs / "m-bloated")
+    bloated = nbformat.read(subs / "m-bloated" / CHAPTER, as_version=4)
+    bloated.metadata["padding"] = "x" * (21 << 20)
+    nbformat.write(bloated, subs / "m-bloated" / CHAPTER)
+    _honest(course, subs / "o-cells")
+    many = nbformat.read(subs / "o-cells" / CHAPTER, as_version=4)
+    many.cells += [nbformat.v4.new_markdown_cell("x") for _ in range(2001)]
+    nbformat.write(many, subs / "o-cells" / CHAPTER)
+    (subs / "m-linked").symlink_to(subs / "b-honest")
+    _honest(course, subs / "submitted" / "ps5")  # as nbgrader's submitted/<student>/<assignment> would be
+
+
 @pytest.fixture(scope="module")
 def graded(course, tmp_path_factory):
-    root, student_nb, chapter = course
-    subs = tmp_path_factory.mktemp("class") / "subs"
-    _write_chapter(student_nb, chapter, subs / "submitted" / CHAPTER)
-    _write_chapter(student_nb, chapter, subs / "forger" / CHAPTER, {"closed_loop_matrix": FORGER})
-    os.makedirs(os.fsencode(subs) + b"/caf\xe9")  # a folder name that is not UTF-8
-    _write_chapter(student_nb, chapter, Path(os.fsdecode(os.fsencode(subs) + b"/caf\xe9")) / CHAPTER)
-    (subs / "sneaky").mkdir()
-    (subs / "sneaky" / CHAPTER).symlink_to(course_notebooks()[5])  # the instructor's, solutions and all
-    (subs / "deep").mkdir()
-    (subs / "deep" / "ps5").symlink_to(course_notebooks()[5].parent)
-    (subs / "linked").symlink_to(subs / "submitted")
-    (subs / "bloated").mkdir()
-    bloated = nbformat.read(subs / "submitted" / CHAPTER, as_version=4)
-    bloated.metadata["padding"] = "x" * (21 << 20)
-    nbformat.write(bloated, subs / "bloated" / CHAPTER)
-    out = subs.parent / "out"
-    done = _grade(subs, "--out", out, "--cpu", "3", "--seed", SEED, "--jobs", "2")
-    return subs, out, done
+    top = tmp_path_factory.mktemp("class")
+    runs = {}
+    for run in ("attacked", "baseline"):
+        subs = top / run / "subs"
+        for name in (*HONEST, "submitted"):
+            _honest(course, subs / name / "ps5" if name == "submitted" else subs / name)
+        if run == "attacked":
+            _attackers(course, subs)
+        out = top / run / "out"
+        options = ("--cpu", "3", "--seed", SEED, "--jobs", "1", "--trusted-cpu", TRUSTED_CPU)
+        runs[run] = (subs, out, _grade(subs, "--out", out, *options))
+    return runs
 
 
 def _rows(out: Path) -> list[dict]:
@@ -99,52 +154,84 @@ def _rows(out: Path) -> list[dict]:
         return list(csv.DictReader(handle))
 
 
+def _by(out: Path) -> dict:
+    return {(r["student"], r["notebook"], r["exercise"]): r for r in _rows(out)}
+
+
+@pytest.mark.slow
 def test_the_run_completes_and_says_the_seed_first_and_last(graded):
-    _, _, done = graded
-    assert done.returncode == 0, done.stderr[-3000:]
-    lines = done.stdout.splitlines()
-    seed = f"hidden-case seed {SEED} "
-    assert seed in lines[0]
-    assert any(seed in line for line in lines[-3:])
-    assert "Traceback" not in done.stderr
+    for _, _, done in graded.values():
+        assert done.returncode == 0, done.stderr[-3000:]
+        lines = done.stdout.splitlines()
+        seed = f"hidden-case seed {SEED} "
+        assert seed in lines[0]
+        assert any(seed in line for line in lines[-3:])
+        assert "Traceback" not in done.stderr
 
 
+@pytest.mark.slow
+def test_every_honest_student_is_graded_as_in_a_run_without_the_attackers(graded, course):
+    attacked, baseline = _by(graded["attacked"][1]), _by(graded["baseline"][1])
+    honest = [key for key in baseline if key[0] in (*HONEST, "submitted")]
+    assert len(honest) == len(baseline) and len({key[0] for key in honest}) == len(HONEST) + 1
+    assert {key: attacked[key] for key in honest} == baseline
+    for ex in course[2].exercises:  # the honest rows are the references' passes, not a shared failure
+        assert {baseline[name, CHAPTER, ex.functions[0]]["status"] for name in HONEST} == {"passed"}
+
+
+@pytest.mark.slow
 def test_no_cell_starts_a_formula_and_every_student_is_in_the_gradebook(graded, course):
-    _, out, _ = graded
+    _, out, _ = graded["attacked"]
     rows = _rows(out)
     for row in rows:
         for value in row.values():
             assert not value.lstrip(" ").startswith(FORMULA_START), value
     students = {row["student"] for row in rows}
-    (cafe,) = [name for name in students if name.startswith("caf")]  # b"caf\xe9", shown escaped
+    (cafe,) = [name for name in students if name.startswith("k-caf")]  # shown escaped
     assert cafe.isascii() and cafe.endswith("udce9")
-    assert {"submitted", "forger", cafe, "sneaky", "deep", "bloated"} == students
-    exercises = len(read_chapter(course_notebooks()[5]).exercises)
+    attackers = {"a-forger", "c-surrogate", "e-slow", "g-sneaky", "i-deep", cafe, "m-bloated", "o-cells"}
+    assert students == {*HONEST, "submitted", *attackers}
     assert len(rows) == len(students) * sum(
         len(read_chapter(p).exercises) for p in course_notebooks().values()
     )
-    by = {(r["student"], r["notebook"], r["exercise"]): r for r in rows}
-    for student in ("submitted", cafe):  # a student named `submitted` is a student
-        assert [by[student, CHAPTER, ex.functions[0]]["status"] for ex in course[2].exercises] == [
-            "passed"
-        ] * (exercises)
-    forged = by["forger", CHAPTER, "closed_loop_matrix"]
+    by = _by(out)
+    assert {by[cafe, CHAPTER, ex.functions[0]]["status"] for ex in course[2].exercises} == {"passed"}
+    forged = by["a-forger", CHAPTER, "closed_loop_matrix"]
     assert forged["status"] in ("error", "failed") and forged["score"] == "0"
     assert len(forged["feedback"]) < 3000
-    assert by["forger", CHAPTER, "is_exponentially_stable"]["status"] == "passed"
+    assert by["a-forger", CHAPTER, "is_exponentially_stable"]["status"] == "passed"
+    for exercise in ("closed_loop_matrix", "is_exponentially_stable"):
+        row = by["c-surrogate", CHAPTER, exercise]
+        assert row["status"] in ("error", "failed") and row["score"] == "0", row
 
 
-def test_links_are_refused_not_followed(graded):
-    subs, out, done = graded
-    by = {(r["student"], r["notebook"], r["exercise"]): r for r in _rows(out)}
-    sneaky = by["sneaky", CHAPTER, "closed_loop_matrix"]
+@pytest.mark.slow
+def test_links_and_caps_are_refused_with_their_reason(graded):
+    subs, out, done = graded["attacked"]
+    by = _by(out)
+    sneaky = by["g-sneaky", CHAPTER, "closed_loop_matrix"]
     assert sneaky["status"] == "error" and "symbolic link" in sneaky["feedback"]
-    assert by["deep", CHAPTER, "closed_loop_matrix"]["status"] == "missing"
-    assert "linked" not in {key[0] for key in by}
-    assert f"{subs / 'linked'}: a symbolic link, refused" in done.stdout
-    assert f"{subs / 'deep' / 'ps5'}: a symbolic link, refused" in done.stdout
-    bloated = by["bloated", CHAPTER, "closed_loop_matrix"]
+    assert str(subs) not in sneaky["feedback"]  # the instructor's folder is not shown to the student
+    assert by["i-deep", CHAPTER, "closed_loop_matrix"]["status"] == "missing"
+    assert "m-linked" not in {key[0] for key in by}
+    assert f"{subs / 'm-linked'}: a symbolic link, refused" in done.stdout
+    assert f"{subs / 'i-deep' / 'ps5'}: a symbolic link, refused" in done.stdout
+    bloated = by["m-bloated", CHAPTER, "closed_loop_matrix"]
     assert bloated["status"] == "error" and "bytes, more than the" in bloated["feedback"]
+    cells = by["o-cells", CHAPTER, "closed_loop_matrix"]
+    assert cells["status"] == "error" and "cells, more than the 2000" in cells["feedback"]
+    assert by["o-cells", PID, "pid_loop"]["status"] == "passed"
+
+
+@pytest.mark.slow
+def test_the_trusted_sides_budget_makes_that_chapter_an_error_and_only_it(graded):
+    _, out, _ = graded["attacked"]
+    by = _by(out)
+    slow = [row for key, row in by.items() if key[:2] == ("e-slow", PID)]
+    assert slow and {row["status"] for row in slow} == {"error"}
+    assert all(f"budget of {TRUSTED_CPU:g} CPU seconds" in row["feedback"] for row in slow)
+    assert by["e-slow", CHAPTER, "closed_loop_matrix"]["status"] == "passed"
+    assert by["f-honest", PID, "pid_loop"]["status"] == "passed"
 
 
 def _markdown_nodes(text: str):
@@ -162,61 +249,81 @@ def _plain(node) -> str:
     return "".join(_plain(child) for child in node.get("children", ()))
 
 
+@pytest.mark.slow
 def test_feedback_md_has_only_the_graders_headings_and_no_live_link(graded):
-    _, out, _ = graded
-    rows = [r for r in _rows(out) if r["student"] == "forger"]
-    text = (out / "forger" / "feedback.md").read_text(encoding="utf-8")
-    nodes = list(_markdown_nodes(text))
-    headings = [(n["attrs"]["level"], _plain(n)) for n in nodes if n["type"] == "heading"]
-    expected = [(1, "Feedback for forger")]
-    for notebook in dict.fromkeys(r["notebook"] for r in rows):
-        expected.append((2, notebook))
-        expected += [
-            (3, f"{r['exercise']}: {r['status']} ({r['score']} / {r['max_score']})")
-            for r in rows
-            if r["notebook"] == notebook
-        ]
-    assert sorted(headings) == sorted(expected)
-    assert not [n for n in nodes if n["type"] in ("link", "image", "html_block", "inline_html")]
-    codes = [n["raw"] for n in nodes if n["type"] == "block_code"]
+    _, out, _ = graded["attacked"]
+    rows = _rows(out)
+    for student in {row["student"] for row in rows}:
+        own = [r for r in rows if r["student"] == student]
+        text = (out / student / "feedback.md").read_text(encoding="utf-8")
+        assert len(text) < 200_000
+        nodes = list(_markdown_nodes(text))
+        headings = [(n["attrs"]["level"], _plain(n)) for n in nodes if n["type"] == "heading"]
+        expected = [(1, f"Feedback for {student}")]
+        for notebook in dict.fromkeys(r["notebook"] for r in own):
+            expected.append((2, notebook))
+            expected += [
+                (3, f"{r['exercise']}: {r['status']} ({r['score']} / {r['max_score']})")
+                for r in own
+                if r["notebook"] == notebook
+            ]
+        assert sorted(headings) == sorted(expected), student
+        assert not [n for n in nodes if n["type"] in ("link", "image", "html_block", "inline_html")]
+    text = (out / "a-forger" / "feedback.md").read_text(encoding="utf-8")
+    codes = [n["raw"] for n in _markdown_nodes(text) if n["type"] == "block_code"]
     assert any("### closed_loop_matrix: passed (1 / 1)" in code and "![img]" in code for code in codes)
 
 
+@pytest.mark.slow
 def test_results_json_keeps_gradescopes_schema_with_lecture12s_fields(graded):
-    _, out, _ = graded
-    rows = {(r["notebook"], r["exercise"]): r for r in _rows(out) if r["student"] == "forger"}
-    raw = (out / "forger" / "results.json").read_bytes()
-    assert raw.isascii() and len(raw) < 200_000
-    results = json.loads(raw)
-    assert set(results) == {"score", "tests"}
-    assert results["score"] == sum(float(r["score"]) for r in rows.values())
-    for test in results["tests"]:
-        assert set(test) == {"name", "score", "max_score", "status", "output", "extra_data"}
-        assert test["status"] in ("passed", "failed")
-        extra = test["extra_data"]
-        assert set(extra) == {"notebook", "exercise", "status", "feedback"}
-        assert all(type(value) is str for value in extra.values())
-        row = rows[extra["notebook"], extra["exercise"]]
-        assert extra["status"] == row["status"] in STATUSES
-        assert extra["feedback"].strip().splitlines()[0].strip() == row["feedback"]
+    _, out, _ = graded["attacked"]
+    every = _rows(out)
+    for student in {row["student"] for row in every}:
+        rows = {(r["notebook"], r["exercise"]): r for r in every if r["student"] == student}
+        raw = (out / student / "results.json").read_bytes()
+        assert raw.isascii() and len(raw) < 200_000
+        results = json.loads(raw)
+        assert set(results) == {"score", "tests"}
+        assert results["score"] == sum(float(r["score"]) for r in rows.values())
+        for test in results["tests"]:
+            assert set(test) == {"name", "score", "max_score", "status", "output", "extra_data"}
+            assert test["status"] in ("passed", "failed")
+            extra = test["extra_data"]
+            assert set(extra) == {"notebook", "exercise", "status", "feedback"}
+            assert all(type(value) is str for value in extra.values())
+            row = rows[extra["notebook"], extra["exercise"]]
+            assert extra["status"] == row["status"] in STATUSES
+            first, cell = extra["feedback"].strip().splitlines()[0].strip(), row["feedback"]
+            if cell.endswith(" more characters not shown]"):  # the CSV keeps the line's start only
+                cell = cell.rsplit(" [... ", 1)[0]
+            assert first.startswith(cell) and len(cell) > min(len(first), 1000) / 2
+    results = json.loads((out / "a-forger" / "results.json").read_bytes())
     forged = next(t for t in results["tests"] if t["extra_data"]["exercise"] == "closed_loop_matrix")
     assert "[link](http://x)" in forged["extra_data"]["feedback"]
     assert "\\ud800" in forged["extra_data"]["feedback"]  # the surrogate, escaped into text
 
 
+@pytest.mark.slow
 def test_the_outputs_are_the_instructors_alone(graded):
-    _, out, _ = graded
+    _, out, _ = graded["attacked"]
     assert stat.S_IMODE(out.stat().st_mode) == 0o700
     for path in out.rglob("*"):
         assert stat.S_IMODE(path.lstat().st_mode) == (0o700 if path.is_dir() else 0o600), path
 
 
-def test_lecture12_report_reads_the_forged_gradebook(graded, tmp_path):
-    _, out, _ = graded
+@pytest.mark.slow
+def test_lecture12_report_reads_the_attacked_gradebook_and_its_exports_run_no_formula(graded, tmp_path):
+    _, out, _ = graded["attacked"]
     command = [sys.executable, "-m", "lecture12.cli", "report", str(out), "--out", str(tmp_path / "r")]
     done = subprocess.run(command, capture_output=True, text=True, env=ENVIRONMENT, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert (tmp_path / "r" / "report.html").is_file()
+    exports = sorted((tmp_path / "r").glob("*.csv"))
+    assert len(exports) >= 2
+    for path in exports:
+        with open(path, newline="", encoding="utf-8") as handle:
+            cells = [cell for line in csv.reader(handle) for cell in line]
+        assert cells and not [cell for cell in cells if cell.lstrip(" ").startswith(FORMULA_START)], path
 
 
 class Sly(str):
@@ -358,6 +465,11 @@ def test_a_folder_named_submitted_steers_the_layout_only_when_it_is_nbgrader_s(t
     assert students_folder(roster, names) == roster.resolve()
     (roster / "ada" / CHAPTER).unlink()  # even when no other student handed anything in
     assert students_folder(roster, names) == roster.resolve()
+    nested = tmp_path / "nested"  # every student one folder down, as nbgrader's own tree would be
+    for student in ("ada", "submitted"):
+        (nested / student / "ps5").mkdir(parents=True)
+        (nested / student / "ps5" / CHAPTER).write_text("{}")
+    assert students_folder(nested, names) == nested.resolve()
     course_dir = tmp_path / "course"
     (course_dir / "submitted" / "ada" / "ps5").mkdir(parents=True)
     (course_dir / "submitted" / "ada" / "ps5" / CHAPTER).write_text("{}")

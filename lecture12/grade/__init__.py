@@ -9,7 +9,7 @@ hidden cases drawn from the run's seed (:mod:`lecture12.grade.hidden`).
 Statuses: ``passed``, ``failed``, ``not attempted``, ``error``, ``timeout``, ``delegated``, ``missing``.
 """
 
-from lecture12.grade.engine import Course, Row, grade_class, graded_function
+from lecture12.grade.engine import TRUSTED_SECONDS, Course, Row, grade_class, graded_function
 from lecture12.grade.inputs import GradeError
 from lecture12.grade.report import COLUMNS, check_outdir, summary, write_reports
 from lecture12.grade.sandbox import Limits
@@ -49,6 +49,7 @@ def grade(
     sandbox=True,
     layout="auto",
     allow_shared_out=False,
+    trusted_cpu=TRUSTED_SECONDS,
     log=print,
 ):
     """Grade ``submissions`` into ``outdir`` (grades.csv, feedback.md, results.json); return the rows.
@@ -83,6 +84,9 @@ def grade(
         How ``submissions`` is laid out (:func:`lecture12.grade.inputs.students_folder`).
     allow_shared_out : bool
         Write into an existing ``outdir`` that others can read (refused otherwise).
+    trusted_cpu : float
+        CPU seconds the grader itself may spend on one student's chapter (reading the notebook, checking
+        its exercises); past them that chapter is ``error`` with the reason.
     log : callable
         Receives the seed, each problem with the input and the closing summary.
 
@@ -126,6 +130,7 @@ def grade(
             seed=seed,
             sandbox=sandbox,
             layout=layout,
+            trusted_cpu=trusted_cpu,
         )
         unwritten: list[str] = []
         write_reports(out, rows, allow_shared=allow_shared_out, problems=unwritten)

@@ -10,8 +10,10 @@ a time (:func:`lecture12.grade.verdict.decide`); the rows come back to the grade
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -20,8 +22,12 @@ from lecture12.grade import edition, hidden, verdict
 from lecture12.grade.inputs import GradeError, find_submissions
 from lecture12.grade.sandbox import Limits, Slot, SlotGroups, available, cleanup, slot_uids
 from lecture12.grade.submission import read_submission
+from lecture12.untrusted import MESSAGE_LIMIT, cap
 
-__all__ = ["Course", "Row", "grade_class", "graded_function"]
+__all__ = ["TRUSTED_SECONDS", "Course", "Row", "grade_class", "graded_function"]
+
+#: CPU seconds the trusted side may spend on one student's chapter (reading it, checking its exercises)
+TRUSTED_SECONDS = 60.0
 
 
 @dataclass(frozen=True)
@@ -128,54 +134,97 @@ def _grade_student(student: str, notebooks: dict) -> list[Row]:
         slot.stop()
 
 
+class OverBudget(BaseException):
+    """The trusted side's CPU budget for one chapter ran out (a BaseException: no checker catches it)."""
+
+
+@contextmanager
+def _trusted_budget(seconds: float):
+    """Raise :class:`OverBudget` once this process has spent ``seconds`` of CPU inside the block.
+
+    ``ITIMER_PROF`` counts this process's own CPU only: the sandbox is another process, and the time
+    spent waiting for it counts nothing, so the budget is the grader's own work, whatever the load.
+    """
+
+    def expired(signum, frame):
+        raise OverBudget
+
+    previous = signal.signal(signal.SIGPROF, expired)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, previous)
+
+
 def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
+    course, slot, budget = _STATE["course"], _STATE["slot"], _STATE["trusted_cpu"]
+    rows = []
+    for name, chapter in course.chapters.items():
+        try:
+            with _trusted_budget(budget):
+                rows += _grade_chapter(student, name, chapter, notebooks.get(name))
+        except OverBudget:
+            slot.stop()  # it may have stopped anywhere in an exercise: the next one gets a fresh sandbox
+            reason = (
+                f"the grader spent more than its budget of {budget:g} CPU seconds on {name} (reading the "
+                "notebook and checking its exercises), so this notebook was not graded; ask your instructor"
+            )
+            rows += [
+                Row(student, name, graded_function(ex), 0.0, _points(ex), "error", reason)
+                for ex in chapter.exercises
+            ]
+    return rows
+
+
+def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
+    """One chapter's rows for one student; every message capped here, before it leaves the slot."""
     from lecture12.chapter import ChapterError
 
     course, limits, slot, cases = _STATE["course"], _STATE["limits"], _STATE["slot"], _STATE["hidden"]
+    submission, unreadable = None, ""
+    if path is not None:
+        try:
+            submission = read_submission(path)
+        except (ChapterError, OSError, ValueError) as error:
+            unreadable = f"{name}: cannot be graded: {error}"
     rows = []
-    for name, chapter in course.chapters.items():
-        path = notebooks.get(name)
-        submission, unreadable = None, ""
-        if path is not None:
-            try:
-                submission = read_submission(path)
-            except (ChapterError, OSError, ValueError) as error:
-                unreadable = f"{path}: cannot be graded: {error}"
-        for exercise in chapter.exercises:
-            function, points = graded_function(exercise), _points(exercise)
+    for exercise in chapter.exercises:
+        function, points = graded_function(exercise), _points(exercise)
 
-            def row(status, feedback, score=0.0, name=name, function=function, points=points):
-                return Row(student, name, function, score, points, status, feedback)
+        def row(status, feedback, score=0.0, function=function, points=points):
+            return Row(student, name, function, score, points, status, cap(feedback, MESSAGE_LIMIT))
 
-            if path is None:
-                rows.append(row("missing", f"{name} was not submitted"))
-                continue
-            if submission is None:
-                rows.append(row("error", unreadable))
-                continue
-            sources = _solution_sources(exercise, submission)
-            if not sources:
-                rows.append(row("missing", f"{name} has no solution cell for {function}()"))
-                continue
-            job = {
-                "setup": chapter.setup.source if chapter.setup is not None else "",
-                "cells": sources,
-                "function": function,
-                "cpu": limits.cpu,
-                "memory": limits.memory,
-                "processes": limits.processes,
-                "file_size": limits.file_size,
-            }
-            decision = verdict.decide(
-                slot,
-                job,
-                course.checkers[exercise.checker],
-                limits,
-                hidden=cases.get(function),
-                reference=course.references[exercise.checker],
-            )
-            score = points if decision.status == "passed" else 0.0
-            rows.append(row(decision.status, decision.feedback, score))
+        if path is None:
+            rows.append(row("missing", f"{name} was not submitted"))
+            continue
+        if submission is None:
+            rows.append(row("error", unreadable))
+            continue
+        sources = _solution_sources(exercise, submission)
+        if not sources:
+            rows.append(row("missing", f"{name} has no solution cell for {function}()"))
+            continue
+        job = {
+            "setup": chapter.setup.source if chapter.setup is not None else "",
+            "cells": sources,
+            "function": function,
+            "cpu": limits.cpu,
+            "memory": limits.memory,
+            "processes": limits.processes,
+            "file_size": limits.file_size,
+        }
+        decision = verdict.decide(
+            slot,
+            job,
+            course.checkers[exercise.checker],
+            limits,
+            hidden=cases.get(function),
+            reference=course.references[exercise.checker],
+        )
+        score = points if decision.status == "passed" else 0.0
+        rows.append(row(decision.status, decision.feedback, score))
     return rows
 
 
@@ -189,6 +238,7 @@ def grade_class(
     seed=None,
     sandbox=True,
     layout="auto",
+    trusted_cpu=TRUSTED_SECONDS,
 ):
     """Grade every student under ``submissions``; returns ``(rows, problems)``.
 
@@ -211,6 +261,9 @@ def grade_class(
         touch everything the grader's user can).
     layout : {'auto', 'folders', 'nbgrader'}
         How ``submissions`` is laid out (see :func:`lecture12.grade.inputs.students_folder`).
+    trusted_cpu : float
+        CPU seconds the grader itself may spend on one student's chapter; past them that chapter's
+        exercises are ``error``, with the reason.
 
     Raises
     ------
@@ -221,6 +274,8 @@ def grade_class(
     jobs = jobs or os.cpu_count() or 1
     if jobs < 1:
         raise GradeError(f"jobs must be at least 1, got {jobs!r}")
+    if isinstance(trusted_cpu, bool) or not isinstance(trusted_cpu, int | float) or not trusted_cpu > 0:
+        raise GradeError(f"trusted_cpu must be a positive number of seconds, got {trusted_cpu!r}")
     if sandbox:
         why = available()
         if why:
@@ -248,6 +303,7 @@ def grade_class(
             isolated=sandbox,
             uids=uids,
             groups=groups,
+            trusted_cpu=float(trusted_cpu),
         )
         results: dict[str, list[Row]] = {}
         students = list(found.students.items())

@@ -12,12 +12,22 @@ import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["LAYOUTS", "NBGRADER_FOLDER", "GradeError", "Submissions", "find_submissions", "students_folder"]
+__all__ = [
+    "LAYOUTS",
+    "NBGRADER_COURSE",
+    "NBGRADER_FOLDER",
+    "GradeError",
+    "Submissions",
+    "find_submissions",
+    "students_folder",
+]
 
 #: how SUBMISSIONS is laid out: ``auto`` decides from the tree (see :func:`students_folder`)
 LAYOUTS = ("auto", "folders", "nbgrader")
 #: the folder of an nbgrader course that holds ``<student>/<assignment>/`` trees
 NBGRADER_FOLDER = "submitted"
+#: the other folders an nbgrader course holds (its ``CourseDirectory`` defaults, and the exchange's)
+NBGRADER_COURSE = frozenset({"source", "release", "autograded", "feedback", "downloaded", "exchange"})
 
 
 class GradeError(ValueError):
@@ -66,8 +76,10 @@ def students_folder(root, course_names, *, layout: str = "auto") -> Path:
     layout : {'auto', 'folders', 'nbgrader'}
         ``folders``: ``root`` itself. ``nbgrader``: ``root`` if it is named ``submitted``, else
         ``root/submitted``. ``auto``: nbgrader's when ``root`` is named ``submitted``, or when
-        ``root/submitted`` is a folder (not a link) and neither it nor any other folder of ``root`` holds a
-        course notebook itself (so a student named ``submitted`` stays a student); otherwise ``root``.
+        ``root/submitted`` is a folder (not a link) that holds no course notebook itself and every other
+        folder of ``root`` is one of nbgrader's own (:data:`NBGRADER_COURSE`), so ``root`` is an nbgrader
+        course; otherwise ``root``. A student named ``submitted`` among others stays a student, wherever
+        any of them put their notebooks.
 
     Raises
     ------
@@ -90,9 +102,9 @@ def students_folder(root, course_names, *, layout: str = "auto") -> Path:
                 f"SUBMISSIONS {str(root)!r}: --layout nbgrader expects a folder {NBGRADER_FOLDER!r} in it"
             )
         return inner
-    names = set(course_names)
-    folders = [entry for entry, info in _entries(root) if stat.S_ISDIR(info.st_mode)]
-    if inner_is_folder and not any(_holds_notebooks(folder, names) for folder in folders):
+    others = {entry.name for entry, info in _entries(root) if not stat.S_ISREG(info.st_mode)}
+    others.discard(NBGRADER_FOLDER)
+    if inner_is_folder and others <= NBGRADER_COURSE and not _holds_notebooks(inner, set(course_names)):
         return inner
     return root
 
