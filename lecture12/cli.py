@@ -450,10 +450,10 @@ def build_parser() -> argparse.ArgumentParser:
     grade.add_argument(
         "--trusted-cpu",
         type=float,
-        default=60.0,
+        default=20.0,
         metavar="SECONDS",
         help="CPU seconds the grader itself may spend on one student's chapter (reading it, checking it); "
-        "past them that chapter is an error with the reason (default 60)",
+        "past them that chapter is an error with the reason (default 20)",
     )
     grade.add_argument(
         "--allow-shared-out",

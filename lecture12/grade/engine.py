@@ -27,7 +27,7 @@ from lecture12.untrusted import MESSAGE_LIMIT, cap
 __all__ = ["TRUSTED_SECONDS", "Course", "Row", "grade_class", "graded_function"]
 
 #: CPU seconds the trusted side may spend on one student's chapter (reading it, checking its exercises)
-TRUSTED_SECONDS = 60.0
+TRUSTED_SECONDS = 20.0
 
 
 @dataclass(frozen=True)
