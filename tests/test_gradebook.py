@@ -36,6 +36,7 @@ from lecture12.chapter import course_notebooks, read_chapter, read_chapter_toler
 from lecture12.grade import STATUSES, Row, write_reports
 from lecture12.grade.inputs import students_folder
 from lecture12.grade.submission import SubmissionError, read_submission
+from lecture12.hub.feedback import read_results
 
 CHAPTER = "05_eigenvalues.ipynb"
 PID = "03_pid.ipynb"
@@ -275,7 +276,7 @@ def test_feedback_md_has_only_the_graders_headings_and_no_live_link(graded):
 
 
 @pytest.mark.slow
-def test_results_json_keeps_gradescopes_schema_with_lecture12s_fields(graded):
+def test_results_json_keeps_gradescopes_schema_with_lecture12s_fields_that_return_reads(graded):
     _, out, _ = graded["attacked"]
     every = _rows(out)
     for student in {row["student"] for row in every}:
@@ -297,6 +298,8 @@ def test_results_json_keeps_gradescopes_schema_with_lecture12s_fields(graded):
             if cell.endswith(" more characters not shown]"):  # the CSV keeps the line's start only
                 cell = cell.rsplit(" [... ", 1)[0]
             assert first.startswith(cell) and len(cell) > min(len(first), 1000) / 2
+        found, problems = read_results(out / student)  # what `lecture12 return` reads
+        assert problems == [] and set(found) == set(rows)
     results = json.loads((out / "a-forger" / "results.json").read_bytes())
     forged = next(t for t in results["tests"] if t["extra_data"]["exercise"] == "closed_loop_matrix")
     assert "[link](http://x)" in forged["extra_data"]["feedback"]

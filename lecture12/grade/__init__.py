@@ -102,7 +102,8 @@ def grade(
     from lecture12.grade.inputs import LAYOUTS
     from lecture12.untrusted import printable
 
-    for name, value in (("cpu", cpu), ("wall", wall), ("memory", memory), ("processes", processes)):
+    positive = (("cpu", cpu), ("wall", wall), ("memory", memory), ("processes", processes))
+    for name, value in (*positive, ("trusted_cpu", trusted_cpu)):
         if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
             raise GradeError(f"{name} must be a positive number, got {value!r}")
     if cpu != int(cpu):

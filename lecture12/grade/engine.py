@@ -4,7 +4,10 @@
 :mod:`lecture12.chapter`), each exercise's checker and the instructor's reference solution. The grader
 builds the sandbox edition (:mod:`lecture12.grade.edition`) once, then forks ``jobs`` slot processes.
 Each starts a sandbox (:class:`lecture12.grade.sandbox.Slot`) and grades whole students, one exercise at
-a time (:func:`lecture12.grade.verdict.decide`); the rows come back to the grader.
+a time (:func:`lecture12.grade.verdict.decide`); the rows come back to the grader. A submission is read
+by :func:`lecture12.grade.submission.read_submission` (caps, no links, malformed cells dropped in one
+pass), the trusted side's own CPU per student chapter has a budget (:data:`TRUSTED_SECONDS`, past it that
+chapter is ``error`` with the reason), and every message is capped before its row leaves the slot.
 """
 
 from __future__ import annotations
