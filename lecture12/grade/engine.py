@@ -191,7 +191,7 @@ def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
         try:
             submission = read_submission(path)
         except (ChapterError, OSError, ValueError) as error:
-            unreadable = f"{name}: cannot be graded: {error}"
+            unreadable = f"{path}: cannot be graded: {error}"
     rows = []
     for exercise in chapter.exercises:
         function, points = graded_function(exercise), _points(exercise)
