@@ -4,14 +4,19 @@
 :mod:`lecture12.chapter`), each exercise's checker and the instructor's reference solution. The grader
 builds the sandbox edition (:mod:`lecture12.grade.edition`) once, then forks ``jobs`` slot processes.
 Each starts a sandbox (:class:`lecture12.grade.sandbox.Slot`) and grades whole students, one exercise at
-a time (:func:`lecture12.grade.verdict.decide`); the rows come back to the grader.
+a time (:func:`lecture12.grade.verdict.decide`); the rows come back to the grader. A submission is read
+by :func:`lecture12.grade.submission.read_submission` (caps, no links, malformed cells dropped in one
+pass), the trusted side's own CPU per student chapter has a budget (:data:`TRUSTED_SECONDS`, past it that
+chapter is ``error`` with the reason), and every message is capped before its row leaves the slot.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -20,8 +25,13 @@ from lecture12.grade import edition, hidden, verdict
 from lecture12.grade.copied import copied_from_package
 from lecture12.grade.inputs import GradeError, find_submissions
 from lecture12.grade.sandbox import Limits, Slot, SlotGroups, available, cleanup, slot_uids
+from lecture12.grade.submission import read_submission
+from lecture12.untrusted import MESSAGE_LIMIT, cap
 
-__all__ = ["Course", "Row", "grade_class", "graded_function"]
+__all__ = ["TRUSTED_SECONDS", "Course", "Row", "grade_class", "graded_function"]
+
+#: CPU seconds the trusted side may spend on one student's chapter (reading it, checking its exercises)
+TRUSTED_SECONDS = 20.0
 
 
 @dataclass(frozen=True)
@@ -117,21 +127,6 @@ def _pasted(function: str, sources: list[list[str]]) -> str:
     return ""
 
 
-def _read_submission(path, read_chapter, chapter_error):
-    """Read the submission through the chapter model; a malformed cell is dropped and the rest read again."""
-    import nbformat
-
-    notebook = nbformat.read(path, as_version=4)
-    for _ in range(len(notebook.cells) + 1):
-        try:
-            return read_chapter(notebook, name=path.name)
-        except chapter_error as error:
-            if error.cell is None or not 0 <= error.cell < len(notebook.cells):
-                raise
-            del notebook.cells[error.cell]
-    raise chapter_error("too many malformed cells", notebook=str(path))
-
-
 #: what a slot process holds (set in the grader before the fork)
 _STATE: dict = {}
 
@@ -161,58 +156,101 @@ def _grade_student(student: str, notebooks: dict) -> list[Row]:
         slot.stop()
 
 
-def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
-    from lecture12.chapter import ChapterError, read_chapter
+class OverBudget(BaseException):
+    """The trusted side's CPU budget for one chapter ran out (a BaseException: no checker catches it)."""
 
-    course, limits, slot, cases = _STATE["course"], _STATE["limits"], _STATE["slot"], _STATE["hidden"]
+
+@contextmanager
+def _trusted_budget(seconds: float):
+    """Raise :class:`OverBudget` once this process has spent ``seconds`` of CPU inside the block.
+
+    ``ITIMER_PROF`` counts this process's own CPU only: the sandbox is another process, and the time
+    spent waiting for it counts nothing, so the budget is the grader's own work, whatever the load.
+    """
+
+    def expired(signum, frame):
+        raise OverBudget
+
+    previous = signal.signal(signal.SIGPROF, expired)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, previous)
+
+
+def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
+    course, slot, budget = _STATE["course"], _STATE["slot"], _STATE["trusted_cpu"]
     rows = []
     for name, chapter in course.chapters.items():
-        path = notebooks.get(name)
-        submission, unreadable = None, ""
-        if path is not None:
-            try:
-                submission = _read_submission(path, read_chapter, ChapterError)
-            except (ChapterError, OSError, ValueError) as error:
-                unreadable = f"{path}: cannot be graded: {error}"
-        for exercise in chapter.exercises:
-            function, points = graded_function(exercise), _points(exercise)
-
-            def row(status, feedback, score=0.0, name=name, function=function, points=points):
-                return Row(student, name, function, score, points, status, feedback)
-
-            if path is None:
-                rows.append(row("missing", f"{name} was not submitted"))
-                continue
-            if submission is None:
-                rows.append(row("error", unreadable))
-                continue
-            sources = _solution_sources(exercise, submission)
-            if not sources:
-                rows.append(row("missing", f"{name} has no solution cell for {function}()"))
-                continue
-            pasted = _pasted(function, sources)
-            if pasted:
-                rows.append(row("delegated", pasted))
-                continue
-            job = {
-                "setup": chapter.setup.source if chapter.setup is not None else "",
-                "cells": sources,
-                "function": function,
-                "cpu": limits.cpu,
-                "memory": limits.memory,
-                "processes": limits.processes,
-                "file_size": limits.file_size,
-            }
-            decision = verdict.decide(
-                slot,
-                job,
-                course.checkers[exercise.checker],
-                limits,
-                hidden=cases.get(function),
-                reference=course.references[exercise.checker],
+        try:
+            with _trusted_budget(budget):
+                rows += _grade_chapter(student, name, chapter, notebooks.get(name))
+        except OverBudget:
+            slot.stop()  # it may have stopped anywhere in an exercise: the next one gets a fresh sandbox
+            reason = (
+                f"the grader spent more than its budget of {budget:g} CPU seconds on {name} (reading the "
+                "notebook and checking its exercises), so this notebook was not graded; ask your instructor"
             )
-            score = points if decision.status == "passed" else 0.0
-            rows.append(row(decision.status, decision.feedback, score))
+            rows += [
+                Row(student, name, graded_function(ex), 0.0, _points(ex), "error", reason)
+                for ex in chapter.exercises
+            ]
+    return rows
+
+
+def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
+    """One chapter's rows for one student; every message capped here, before it leaves the slot."""
+    from lecture12.chapter import ChapterError
+
+    course, limits, slot, cases = _STATE["course"], _STATE["limits"], _STATE["slot"], _STATE["hidden"]
+    submission, unreadable = None, ""
+    if path is not None:
+        try:
+            submission = read_submission(path)
+        except (ChapterError, OSError, ValueError) as error:
+            unreadable = f"{path}: cannot be graded: {error}"
+    rows = []
+    for exercise in chapter.exercises:
+        function, points = graded_function(exercise), _points(exercise)
+
+        def row(status, feedback, score=0.0, function=function, points=points):
+            return Row(student, name, function, score, points, status, cap(feedback, MESSAGE_LIMIT))
+
+        if path is None:
+            rows.append(row("missing", f"{name} was not submitted"))
+            continue
+        if submission is None:
+            rows.append(row("error", unreadable))
+            continue
+        sources = _solution_sources(exercise, submission)
+        if not sources:
+            rows.append(row("missing", f"{name} has no solution cell for {function}()"))
+            continue
+        pasted = _pasted(function, sources)
+        if pasted:
+            rows.append(row("delegated", pasted))
+            continue
+        job = {
+            "setup": chapter.setup.source if chapter.setup is not None else "",
+            "cells": sources,
+            "function": function,
+            "cpu": limits.cpu,
+            "memory": limits.memory,
+            "processes": limits.processes,
+            "file_size": limits.file_size,
+        }
+        decision = verdict.decide(
+            slot,
+            job,
+            course.checkers[exercise.checker],
+            limits,
+            hidden=cases.get(function),
+            reference=course.references[exercise.checker],
+        )
+        score = points if decision.status == "passed" else 0.0
+        rows.append(row(decision.status, decision.feedback, score))
     return rows
 
 
@@ -225,6 +263,8 @@ def grade_class(
     jobs=None,
     seed=None,
     sandbox=True,
+    layout="auto",
+    trusted_cpu=TRUSTED_SECONDS,
 ):
     """Grade every student under ``submissions``; returns ``(rows, problems)``.
 
@@ -245,6 +285,11 @@ def grade_class(
     sandbox : bool
         False only for ``--no-sandbox``: the sandbox runs without namespaces (student code can see and
         touch everything the grader's user can).
+    layout : {'auto', 'folders', 'nbgrader'}
+        How ``submissions`` is laid out (see :func:`lecture12.grade.inputs.students_folder`).
+    trusted_cpu : float
+        CPU seconds the grader itself may spend on one student's chapter; past them that chapter's
+        exercises are ``error``, with the reason.
 
     Raises
     ------
@@ -255,12 +300,14 @@ def grade_class(
     jobs = jobs or os.cpu_count() or 1
     if jobs < 1:
         raise GradeError(f"jobs must be at least 1, got {jobs!r}")
+    if isinstance(trusted_cpu, bool) or not isinstance(trusted_cpu, int | float) or not trusted_cpu > 0:
+        raise GradeError(f"trusted_cpu must be a positive number of seconds, got {trusted_cpu!r}")
     if sandbox:
         why = available()
         if why:
             raise GradeError(f"cannot isolate student code: {why}. Fix: {edition_fix()}")
     course = course or Course(notebooks)
-    found = find_submissions(submissions, course.chapters)
+    found = find_submissions(submissions, course.chapters, layout=layout)
     folder = Path(tempfile.mkdtemp(prefix="lecture12-edition-"))
     os.chmod(folder, 0o755)
     groups = None
@@ -282,6 +329,7 @@ def grade_class(
             isolated=sandbox,
             uids=uids,
             groups=groups,
+            trusted_cpu=float(trusted_cpu),
         )
         results: dict[str, list[Row]] = {}
         students = list(found.students.items())
