@@ -189,6 +189,10 @@ def test_collect_names_bad_options(tmp_path):
         cli.main(["collect", str(tmp_path / "b"), "--deadline", "tomorrow", "--student", "root"])
     with pytest.raises(SystemExit, match="no such Unix user"):
         cli.main(["collect", str(tmp_path / "b"), "--student", "no-such-user-l12"])
+    for reserved in ("submitted", "submissions", "on-time"):  # grade would read nbgrader's tree in it
+        with pytest.raises(CollectError, match=f"student '{reserved}': a reserved name .* nothing collected"):
+            collect(tmp_path / "c", [Student(reserved, 12345, tmp_path)])
+    assert not (tmp_path / "c").exists()
 
 
 def test_a_file_written_into_while_it_is_copied_is_refused_not_kept(tmp_path, monkeypatch):

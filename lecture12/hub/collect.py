@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
+from lecture12.hub.accounts import RESERVED
 from lecture12.hub.snapshot import Record, iso, take
 from lecture12.untrusted import printable, valid_utf8
 
@@ -268,8 +269,13 @@ def collect(out, students, *, deadline=None, late_until=None, cap: int = DEFAULT
     if cap <= 0:
         raise CollectError(f"--cap must be a positive number of bytes, got {cap}")
     for student in students:
-        if "/" in student.name or student.name in ("", ".", "..", GRADED):
+        if "/" in student.name or student.name in ("", ".", ".."):
             raise CollectError(f"student {printable(student.name)!r}: not a name a folder can have")
+        if student.name in RESERVED:  # OUT/submissions/submitted/ would make `grade` read nbgrader's tree
+            raise CollectError(
+                f"student {printable(student.name)!r}: a reserved name (a folder of the class loop's "
+                f"layouts: {', '.join(sorted(RESERVED))}); nothing collected"
+            )
     out_fd = _make_out(out)
     manifest: dict = {
         "deadline": iso(deadline),
