@@ -165,9 +165,26 @@ def _size(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a size such as 1G or 512M, got {text!r}") from None
 
 
-def _grade(args: argparse.Namespace) -> int:
-    from lecture12 import grade
+def _escaped_print(text) -> None:
+    """Print a log message line by line, each through :func:`lecture12.untrusted.printable`.
 
+    The grader's messages name the students' files: an escape sequence in a name reaches the terminal as
+    its Python escape, and a name that is not UTF-8 as its surrogate escapes, so no locale makes the print
+    fail and no name writes to the instructor's terminal.
+    """
+    from lecture12.untrusted import printable
+
+    print("\n".join(printable(line, 2000) for line in str(text).split("\n")))
+
+
+def _grade(args: argparse.Namespace) -> int:
+    from lecture12 import grade, report
+    from lecture12.untrusted import printable
+
+    try:  # grades.csv and each student's feedback: the instructor's alone, like collect's OUT
+        report.private_folder(args.out, option="--out", allow_shared=args.allow_shared_out)
+    except report.SharedFolder as error:
+        raise SystemExit(f"lecture12 grade: {printable(error, 2000)}") from None
     try:
         rows = grade.grade(
             args.submissions,
@@ -180,11 +197,13 @@ def _grade(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             seed=args.seed,
             sandbox=not args.no_sandbox,
-            log=print,
+            log=_escaped_print,
         )
     except (grade.GradeError, ValueError) as error:
-        raise SystemExit(f"lecture12 grade: {error}") from None
-    print(f"wrote {Path(args.out) / 'grades.csv'} ({len(rows)} rows)")
+        raise SystemExit(f"lecture12 grade: {printable(error, 2000)}") from None
+    finally:
+        report.make_private(args.out)
+    print(f"wrote {printable(Path(args.out) / 'grades.csv')} ({len(rows)} rows)")
     return 0
 
 
@@ -423,6 +442,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-sandbox",
         action="store_true",
         help="run student code WITHOUT isolation (bubblewrap); only for code you trust; warns every run",
+    )
+    grade.add_argument(
+        "--allow-shared-out",
+        action="store_true",
+        help="write into an existing OUTDIR that others can read (refused by default: it holds every "
+        "student's grades)",
     )
     grade.set_defaults(func=_grade)
 

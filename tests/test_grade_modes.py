@@ -107,7 +107,7 @@ def _write(course, folder: Path, name: str, replace: dict[str, str]) -> None:
 
 def _grade(course, submissions: Path, out: Path, *, as_nobody: bool, jobs: int = 2):
     subprocess.run(["chmod", "-R", "a+rX", str(course["base"])], check=True)
-    out.mkdir()
+    out.mkdir(mode=0o700)  # `lecture12 grade` refuses an OUTDIR others can enter
     env = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8", "MPLBACKEND": "Agg", "L12_CANARY": CANARY}
     args = ["grade", str(submissions), "--out", str(out), "--cpu", "3", "--seed", "7", "--jobs", str(jobs)]
     args = ["--notebooks", str(course["notebooks"]), *args]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from lecture12 import untrusted
 from lecture12.report._data import QUIZ_FILE, ClassData, ReportError, load_class
-from lecture12.report._out import SharedFolder, href, open_private, private_folder
+from lecture12.report._out import SharedFolder, href, make_private, open_private, private_folder
 from lecture12.report._page import quiz_stats, render
 from lecture12.report._quiz import STUDENT_FILE_LIMIT, parse_quiz_records
 from lecture12.report.exports import canvas_csv, moodle_csv
@@ -23,11 +23,14 @@ __all__ = [
     "STUDENT_FILE_LIMIT",
     "ClassData",
     "ReportError",
+    "SharedFolder",
     "build_report",
     "canvas_csv",
     "load_class",
+    "make_private",
     "moodle_csv",
     "parse_quiz_records",
+    "private_folder",
     "quiz_stats",
     "render",
 ]

@@ -12,7 +12,7 @@ import stat
 from pathlib import Path
 from urllib.parse import quote
 
-__all__ = ["href", "open_private", "private_folder"]
+__all__ = ["SharedFolder", "href", "make_private", "open_private", "private_folder"]
 
 
 class SharedFolder(ValueError):
@@ -56,6 +56,24 @@ def private_folder(path, *, option: str, allow_shared: bool = False) -> Path:
             f"Make it private (chmod 700 {path}), give a new folder, or pass --allow-shared-out"
         )
     return path
+
+
+def make_private(folder) -> int:
+    """Make every folder under ``folder`` that is ours mode 0700 and every regular file 0600; return how many.
+
+    For outputs written by code that keeps the umask's modes (``lecture12 grade``'s reports): the top
+    folder is already private (:func:`private_folder`), so nobody else can reach them meanwhile. Links are
+    not followed (``os.fwalk`` with descriptors); entries of another owner are left alone.
+    """
+    changed, me = 0, os.geteuid()
+    for _, folders, files, fd in os.fwalk(folder, follow_symlinks=False):
+        for name, mode in [(name, 0o700) for name in folders] + [(name, 0o600) for name in files]:
+            info = os.stat(name, dir_fd=fd, follow_symlinks=False)
+            kind_ok = stat.S_ISDIR(info.st_mode) if mode == 0o700 else stat.S_ISREG(info.st_mode)
+            if kind_ok and info.st_uid == me and stat.S_IMODE(info.st_mode) != mode:
+                os.chmod(name, mode, dir_fd=fd)
+                changed += 1
+    return changed
 
 
 def open_private(path, **text):
