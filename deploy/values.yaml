@@ -32,6 +32,10 @@ hub:
       # first to sign up with a classmate's name would have the account. Every sign-up waits for approval;
       # whoever the instructor approved may log in.
       allow_all: true
+      # a portable Unix user name that is no folder of the class loop (submitted, on-time, ...): a sign-up
+      # as `submitted`, or with a line break in the name, is refused before it waits for approval
+      # (lecture12.hub.accounts.HUB_USERNAME_PATTERN; tests/test_usernames.py checks the two are the same)
+      username_pattern: '\A(?!(?:autograded|feedback|late|on\-time|release|source|submissions|submitted)\Z)[a-z_][a-z0-9_-]{0,30}\Z'
     Spawner:
       # each server's JUPYTERHUB_API_TOKEN (its kernels inherit it) may call the quiz service, and no more
       server_token_scopes:

@@ -24,6 +24,7 @@ import subprocess
 from pathlib import Path
 
 __all__ = [
+    "HUB_USERNAME_PATTERN",
     "RESERVED",
     "SECRETS_FILE",
     "USERNAME",
@@ -47,6 +48,13 @@ USERNAME = re.compile(r"\A[a-z_][a-z0-9_-]{0,30}\Z")
 #: that student put inside as students)
 RESERVED = frozenset(
     {"on-time", "late", "submissions", "submitted", "source", "release", "autograded", "feedback"}
+)
+#: :data:`USERNAME` less the :data:`RESERVED` names, as one expression for JupyterHub's
+#: ``Authenticator.username_pattern``: where the authenticator takes any name at sign-up (Zero to
+#: JupyterHub's NativeAuthenticator, ``deploy/values.yaml``), a name such as ``submitted``, ``ada\n`` or one
+#: holding U+2028 cannot even be signed up
+HUB_USERNAME_PATTERN = (
+    r"\A(?!(?:" + "|".join(re.escape(name) for name in sorted(RESERVED)) + r")\Z)" + USERNAME.pattern[2:]
 )
 _RECORD = "created_users.txt"
 #: the file in the hub's private folder with each student's first secret (mode 0600, for the instructor)
