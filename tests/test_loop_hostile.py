@@ -10,6 +10,7 @@ keep its outputs instructor-only. Needs root; run under the hub lock (see class_
 from __future__ import annotations
 
 import contextlib
+import csv
 import hashlib
 import io
 import json
@@ -28,9 +29,10 @@ from loop_trees import TERMINAL_UNSAFE, entries, read
 
 from lecture12.cli import main
 from lecture12.grade import Row
-from lecture12.hub.collect import LATE_GRACE
+from lecture12.hub.collect import GRADED, LATE_GRACE
 from lecture12.hub.course import COURSE_FOLDER
 from lecture12.hub.snapshot import MAX_DEPTH, MAX_ENTRIES, MAX_REFUSED
+from lecture12.report import QUIZ_FILE
 
 ROOT = Path(__file__).resolve().parents[1]
 #: seconds each command may take, whatever the class planted
@@ -50,6 +52,8 @@ EVIL_NAMES = [
 ]
 BYTE_NAMES = [b"\xff\xfe-not-utf8.ipynb", b"\xed\xb3\xbf-surrogate.ipynb"]
 RACE_SIZE = 24 << 20
+#: the swap attacker's own quiz records: 2 MB of bad lines with an escape sequence in each
+JUNK_QUIZ_LINE, JUNK_QUIZ_LINES = b'\x1b[2J{"student": "\x1b]52;c;eA==\x07"}\n', 60_000
 RACE_WATCHER = """
 import ctypes, os
 libc = ctypes.CDLL(None, use_errno=True)
@@ -115,15 +119,16 @@ def plant(kind: str, entry, neighbour) -> None:
         "files": "for i in range(30000):\n    os.close(os.open(f'n{i:05d}', os.O_CREAT | os.O_WRONLY))\n",
         "race": f"open('03_pid.ipynb', 'wb').write(b'{{' + b' ' * ({RACE_SIZE} - 2) + b'}}')\n",
         "swap": "open('03_pid.ipynb', 'w').write('on time')\nos.makedirs('work/stash')\n"
-        "open('work/stash/05_eigenvalues.ipynb', 'w').write('chosen after the deadline')\n",
+        "open('work/stash/05_eigenvalues.ipynb', 'w').write('chosen after the deadline')\n"
+        f"open({QUIZ_FILE!r}, 'wb').write({JUNK_QUIZ_LINE!r} * {JUNK_QUIZ_LINES})\n",
     }[kind]
     run_as(entry, f"import os\nos.chdir({course!r})\n{code}")
 
 
-def cli(*args: str) -> tuple[subprocess.CompletedProcess, float]:
+def cli(*args: str, bound: float = BOUND) -> tuple[subprocess.CompletedProcess, float]:
     start = time.monotonic()
     done = subprocess.run(
-        [sys.executable, "-m", "lecture12.cli", *args], capture_output=True, env=ENV, timeout=BOUND + 30
+        [sys.executable, "-m", "lecture12.cli", *args], capture_output=True, env=ENV, timeout=bound + 30
     )
     return done, time.monotonic() - start
 
@@ -231,7 +236,7 @@ def test_collect_refuses_links_fifos_and_a_folder_rearranged_after_the_deadline(
     assert refused["04_stability.ipynb"].startswith("not a regular file")
     swap = reasons(out, attackers["swap"])  # its listing changed: what it held at the deadline is unknown
     assert set(swap) == {"work"} and swap["work"].startswith("changed at ") and ", after " in swap["work"]
-    assert set(on_time(out, attackers["swap"])["files"]) == {"03_pid.ipynb"}
+    assert set(on_time(out, attackers["swap"])["files"]) == {"03_pid.ipynb", QUIZ_FILE}
 
 
 def test_collect_walks_long_and_deep_chains_without_path_max_or_recursion(klass, collected):
@@ -438,3 +443,91 @@ def test_return_logs_no_control_character_and_keeps_its_record_private(klass, re
         for name in returned["record"][entry.pw_name]["written"]:
             info = (Path(entry.pw_dir) / COURSE_FOLDER / "feedback" / name).lstat()
             assert (info.st_uid, stat.S_IMODE(info.st_mode), info.st_nlink) == (entry.pw_uid, 0o600, 1)
+
+
+# --- grade and report -----------------------------------------------------------------------------------
+
+#: seconds ``lecture12 grade`` may take on this class (12 students, sandboxed, on a shared box)
+GRADE_BOUND = 600
+#: what each real run writes, the instructor's alone
+OUTPUTS = ("grades.csv", "report.html", "canvas.csv", "moodle.csv")
+
+
+@pytest.fixture(scope="module")
+def reported(klass, collected):
+    """The real ``grade`` and ``report`` on the hostile collection and on the baseline's, each into a new
+    folder of a folder every student can enter (so only the modes ``grade`` and ``report`` give keep them
+    out)."""
+    roster = klass[0]
+    shared = roster.base.parent / "instructor"
+    shared.mkdir(mode=0o755)
+    shared.chmod(0o755)
+    runs = {}
+    for label, out in (("hostile", collected["out"]), ("baseline", collected["base_out"])):
+        graded_out = shared / f"graded-{label}"
+        grade = cli("grade", str(out / GRADED), "--out", str(graded_out), "--seed=28", bound=GRADE_BOUND)
+        report = cli("report", str(graded_out), f"--collection={out}")
+        runs[label] = {"grade": grade, "report": report, "out": graded_out}
+    return runs
+
+
+def grade_rows(graded_out: Path) -> dict[str, list[list[str]]]:
+    with open(graded_out / "grades.csv", newline="", encoding="utf-8") as handle:
+        rows = list(csv.reader(handle))[1:]
+    return {name: [row for row in rows if row[0] == name] for name in {row[0] for row in rows}}
+
+
+def test_grade_and_report_end_in_bounded_time_and_log_nothing_a_terminal_runs(reported):
+    for label, run in reported.items():
+        for step, bound in (("grade", GRADE_BOUND), ("report", BOUND)):
+            done, took = run[step]
+            log = done.stdout.decode("utf-8") + done.stderr.decode("utf-8")  # strict: no surrogate
+            assert done.returncode == 0, (label, step, log[-3000:])
+            assert took < bound, (label, step, took)
+            assert not TERMINAL_UNSAFE.search(log), [
+                line for line in log.splitlines() if TERMINAL_UNSAFE.search(line)
+            ]
+    log = reported["hostile"]["grade"][0].stdout.decode("utf-8")
+    assert "\\x1b[2J\\x1b[1;1HOK: everything collected.ipynb: not a course notebook" in log
+    assert "\\udcff\\udcfe-not-utf8.ipynb: not a course notebook" in log
+    said = [
+        line for line in reported["hostile"]["report"][0].stdout.decode().splitlines() if "skipped" in line
+    ]
+    assert 0 < len(said) < 40  # the junk quiz file: a few lines named, the rest counted
+
+
+def test_each_honest_student_is_graded_and_reported_as_without_the_attackers(klass, reported):
+    hostile, baseline = (reported[label]["out"] for label in ("hostile", "baseline"))
+    ours, theirs = grade_rows(hostile), grade_rows(baseline)
+    assert set(ours) == {entry.pw_name for entry in klass[0]} and set(theirs) == {e.pw_name for e in klass[2]}
+    for entry in klass[2]:
+        name = entry.pw_name
+        assert ours[name] == theirs[name] and len(ours[name]) > 1
+        assert (hostile / name / "feedback.md").read_bytes() == (baseline / name / "feedback.md").read_bytes()
+    for export, skip in (("canvas.csv", 2), ("moodle.csv", 1)):
+        tables = [
+            list(csv.reader((folder / export).open(encoding="utf-8")))[skip:]
+            for folder in (hostile, baseline)
+        ]
+        honest = {entry.pw_name for entry in klass[2]}
+        assert [row for row in tables[0] if row[0] in honest] == tables[1]
+    page = (hostile / "report.html").read_text(encoding="utf-8")
+    assert len(page) < 2_000_000, len(page)  # the swap attacker's 2 MB of junk quiz lines cost a few lines
+    assert "\x1b" not in page and "\x07" not in page
+
+
+def test_no_output_of_grade_or_report_is_readable_by_any_student(klass, reported):
+    for run in reported.values():
+        out = run["out"]
+        assert stat.S_IMODE(out.stat().st_mode) == 0o700
+        for path, mode, uid in entries(out):
+            assert uid == 0 and stat.S_IMODE(mode) == (0o700 if stat.S_ISDIR(mode) else 0o600), path
+    targets = [str(reported["hostile"]["out"] / name) for name in OUTPUTS]
+    targets += [str(reported["hostile"]["out"] / entry.pw_name / "feedback.md") for entry in klass[0]]
+    probe = (
+        "import sys\nfor path in sys.argv[1:]:\n    try:\n        open(path, 'rb').read(1)\n"
+        "        print('READ', path)\n    except PermissionError:\n        pass\n"
+    )
+    for entry in (*klass[1].values(), klass[2][0]):
+        done = run_as(entry, f"import sys; sys.argv[1:] = {targets!r}\n{probe}")
+        assert done.stdout == "", done.stdout
