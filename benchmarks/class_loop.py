@@ -8,7 +8,14 @@ with a quiz-records file each. Every step of ours runs as the ``lecture12`` comm
 its peak memory is that child's (and its descendants') maximum RSS from ``wait4``. nbgrader's steps run the
 same way, one command per chapter. Its ``submit`` is the students' side and is not counted.
 
-Usage: ``python benchmarks/class_loop.py [--students 200] [--nbgrader-students 20] [--chapters 3]``
+With ``--hostile F`` (issue 28: 0.05), every ``round(1 / F)``-th student of the class also plants every trick
+of :func:`plant_hostile` in their course folder before the collection: 20,000 empty folders and 30,000
+empty files, a chain of 1,100 nested folders and one of 25 folders with 200-character names, links to
+``/etc/shadow`` and to a classmate's home, a FIFO for a notebook, 2 MB of bad quiz-record lines, and a FIFO
+for a feedback file that ``return`` would write. ``--nbgrader-students 0`` leaves nbgrader out.
+
+Usage: ``python benchmarks/class_loop.py [--students 200] [--nbgrader-students 20] [--chapters 3]
+[--hostile 0.05]``
 """
 
 from __future__ import annotations
@@ -90,7 +97,61 @@ def quiz_lines(student: str, rng: random.Random) -> str:
     return "\n".join(lines) + "\n"
 
 
-def make_users(class_dir: Path, base: Path, count: int) -> list:
+def _chain(folder: int, name: str, depth: int, leaf: str) -> None:
+    """Make ``depth`` nested folders ``name`` below the open ``folder`` (by descriptors: past PATH_MAX)."""
+    fd = os.dup(folder)
+    try:
+        for _ in range(depth):
+            os.mkdir(name, dir_fd=fd)
+            below = os.open(name, os.O_RDONLY | os.O_DIRECTORY, dir_fd=fd)
+            os.close(fd)
+            fd = below
+        os.close(os.open(leaf, os.O_CREAT | os.O_WRONLY, 0o644, dir_fd=fd))
+    finally:
+        os.close(fd)
+
+
+def plant_hostile(course: Path, neighbour: Path) -> None:
+    """Every trick of tests/test_loop_hostile.py's attackers at once, in one course folder (run as its
+    student)."""
+    for number in range(20_000):
+        (course / f"f{number:05d}").mkdir()
+    for number in range(30_000):
+        (course / f"n{number:05d}").touch()
+    folder = os.open(course, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        _chain(folder, "d", 1100, "x.ipynb")
+        _chain(folder, "c" * 200, 25, "deep.ipynb")
+    finally:
+        os.close(folder)
+    os.symlink("/etc/shadow", course / "shadow.ipynb")
+    os.symlink(neighbour, course / "neighbour")
+    (course / "04_stability.ipynb").unlink(missing_ok=True)
+    os.mkfifo(course / "04_stability.ipynb")
+    (course / "quiz-records.jsonl").write_bytes(b'\x1b[2J{"student": "\x1b]52;c;eA==\x07"}\n' * 60_000)
+    (course / "feedback").mkdir()
+    os.mkfifo(course / "feedback" / "03_pid.md")
+
+
+def _plant_as(entry, course: Path, neighbour: Path) -> None:
+    """Run :func:`plant_hostile` in a child that has become the student, so everything planted is theirs."""
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            os.setgroups([])
+            os.setgid(entry.pw_gid)
+            os.setuid(entry.pw_uid)
+            plant_hostile(course, neighbour)
+            code = 0
+        finally:
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    if status:
+        raise RuntimeError(f"planting the tricks of {entry.pw_name} failed (wait status {status})")
+
+
+def make_users(class_dir: Path, base: Path, count: int, hostile: float = 0.0) -> list:
     """One Unix user per synthetic student, their notebooks in ~/lecture12 (owned by them)."""
     tag = secrets.token_hex(2)
     rng = random.Random(3)
@@ -104,6 +165,8 @@ def make_users(class_dir: Path, base: Path, count: int) -> list:
         (course / "quiz-records.jsonl").write_text(quiz_lines(entry.pw_name, rng))
         for path in [course, *course.rglob("*")]:
             os.chown(path, entry.pw_uid, entry.pw_gid)
+        if hostile and number % round(1 / hostile) == round(1 / hostile) - 1:
+            _plant_as(entry, course, Path(users[-1][1].pw_dir) if users else base)
         users.append((folder.name, entry))
     return users
 
@@ -190,7 +253,10 @@ def main(argv=None) -> int:
     parser.add_argument("--nbgrader-students", type=int, default=20)
     parser.add_argument("--chapters", type=int, nargs="+", default=[3], help="chapters nbgrader grades")
     parser.add_argument("--timeout", type=int, default=10)
+    parser.add_argument("--hostile", type=float, default=0.0, help="fraction of the class planting tricks")
     args = parser.parse_args(argv)
+    if not 0 <= args.hostile <= 1:
+        parser.error(f"--hostile must be a fraction from 0 to 1, got {args.hostile}")
     if os.geteuid() != 0:
         raise SystemExit("class_loop.py: run as root (it makes Unix users)")
     work = Path(tempfile.mkdtemp(prefix="lecture12-loop-"))
@@ -199,8 +265,12 @@ def main(argv=None) -> int:
         build_class(work / "class", args.students)
         (work / "state" / "hub").mkdir(mode=0o700, parents=True)
         start = time.perf_counter()
-        users = make_users(work / "class", work, args.students)
-        print(f"{len(users)} Unix users with their course folders in {time.perf_counter() - start:.1f} s")
+        users = make_users(work / "class", work, args.students, args.hostile)
+        planted = sum(1 for _, entry in users if (Path(entry.pw_dir) / COURSE_FOLDER / "feedback").exists())
+        print(
+            f"{len(users)} Unix users with their course folders ({planted} hostile) in "
+            f"{time.perf_counter() - start:.1f} s"
+        )
         print(f"load average before: {os.getloadavg()}")
         whole = our_loop(work, users, "class")
         print(f"lecture12, {len(users)} students x 10 chapters ({whole['notebooks']} notebooks):")
@@ -209,6 +279,8 @@ def main(argv=None) -> int:
                 f"  {step:18s} {seconds:7.1f} s wall {cpu:6.1f} s CPU peak RSS {peak:4.0f} MiB exit {status}"
             )
         subset = users[: args.nbgrader_students]
+        if not subset:
+            return 0
         theirs = nbgrader_loop(work, subset, args.chapters, args.timeout)
         ours = whole if len(subset) == len(users) else our_loop(work, subset, "subset")
         print(
