@@ -168,9 +168,10 @@ def _size(text: str) -> int:
 def _escaped_print(text) -> None:
     """Print a log message line by line, each through :func:`lecture12.untrusted.printable`.
 
-    The grader's messages name the students' files: an escape sequence in a name reaches the terminal as
-    its Python escape, and a name that is not UTF-8 as its surrogate escapes, so no locale makes the print
-    fail and no name writes to the instructor's terminal.
+    ``lecture12 grade`` prints its log only after the reports are written, so a closed pipe cannot stop it
+    before them. The grader's messages name the students' files: an escape sequence in a name reaches the
+    terminal as its Python escape, and a name that is not UTF-8 as its surrogate escapes, so no locale
+    makes the print fail and no name writes to the instructor's terminal.
     """
     from lecture12.untrusted import printable
 
@@ -185,6 +186,7 @@ def _grade(args: argparse.Namespace) -> int:
         report.private_folder(args.out, option="--out", allow_shared=args.allow_shared_out)
     except report.SharedFolder as error:
         raise SystemExit(f"lecture12 grade: {printable(error, 2000)}") from None
+    said: list[str] = []  # printed once the reports are written: a failing print cannot cost them
     try:
         rows = grade.grade(
             args.submissions,
@@ -197,12 +199,14 @@ def _grade(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             seed=args.seed,
             sandbox=not args.no_sandbox,
-            log=_escaped_print,
+            log=said.append,
         )
     except (grade.GradeError, ValueError) as error:
         raise SystemExit(f"lecture12 grade: {printable(error, 2000)}") from None
     finally:
         report.make_private(args.out)
+        for text in said:
+            _escaped_print(text)
     print(f"wrote {printable(Path(args.out) / 'grades.csv')} ({len(rows)} rows)")
     return 0
 

@@ -80,3 +80,20 @@ def test_out_is_made_private_and_a_shared_one_is_refused_unless_allowed(tmp_path
     assert "--allow-shared-out" in said and not (shared / "grades.csv").exists()
     assert _grade(submissions, shared, "--allow-shared-out").returncode == 0
     assert stat.S_IMODE((shared / "grades.csv").stat().st_mode) == 0o600
+
+
+@pytest.mark.slow
+def test_the_reports_are_written_before_anything_is_printed(tmp_path):
+    """Its output a pipe closed at once (``lecture12 grade ... | true``): the first print fails with EPIPE,
+    and the reports are already there."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    command = [sys.executable, "-m", "lecture12.cli", "grade", str(_submissions(tmp_path))]
+    command += ["--out", str(tmp_path / "graded"), "--no-sandbox", "--seed=3"]
+    try:
+        done = subprocess.run(command, stdout=write_end, stderr=subprocess.PIPE, env=ENV, timeout=300)
+    finally:
+        os.close(write_end)
+    assert b"BrokenPipeError" in done.stderr  # it did print, after
+    with open(tmp_path / "graded" / "grades.csv", newline="", encoding="utf-8") as handle:
+        assert {row["student"] for row in csv.DictReader(handle)} == {"ada", "mallory"}
