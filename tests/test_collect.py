@@ -161,8 +161,8 @@ def test_a_change_after_the_deadline_with_the_mtime_set_back_is_late_not_on_time
         assert on_time["late"] == [] and on_time["graded_from"] == "on-time"
         assert (out / GRADED / punctual.pw_name / "03_pid.ipynb").read_text() == NOTEBOOK % 7
 
-        # the class report reads who was late, and the quiz records (self-checks: the student's own file), from
-        # this collection
+        # the class report reads who was late, and the quiz records (self-checks: the student's own
+        # file), from this collection
         rows = [Row(s.name, "03_pid.ipynb", "pid_loop", 2.0, 2.0, "passed", "ok") for s in students]
         write_reports(tmp_path / "graded", rows)
         data = load_class(tmp_path / "graded", collection=out)
