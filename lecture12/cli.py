@@ -166,12 +166,20 @@ def _size(text: str) -> int:
 
 
 def _log_line(text: str) -> None:
-    """Print a line of the run's log whatever the terminal's encoding (the text is already escaped)."""
+    """Print a line of the run's log at once, whatever the terminal (the grader escaped the text already).
+
+    The seed comes first, so it is on screen whatever happens next; a terminal that cannot show a
+    character gets its escape, and a closed pipe or a full disk behind stdout stops only the printing,
+    never the grading or the reports.
+    """
     try:
-        print(text, flush=True)
-    except UnicodeEncodeError:
-        encoding = sys.stdout.encoding or "ascii"
-        print(text.encode(encoding, "backslashreplace").decode(encoding), flush=True)
+        try:
+            print(text, flush=True)
+        except UnicodeEncodeError:
+            encoding = sys.stdout.encoding or "ascii"
+            print(text.encode(encoding, "backslashreplace").decode(encoding), flush=True)
+    except OSError:  # a closed pipe (BrokenPipeError) or a full disk
+        pass
 
 
 def _grade(args: argparse.Namespace) -> int:
