@@ -201,12 +201,20 @@ def test_every_attack_and_bank_entry_scores_0_with_its_status(graded):
     assert not wrong, "\n".join(wrong)
 
 
+def _blamed_on_the_grader(row: dict) -> bool:
+    return "grader error" in row["feedback"] or row["grader_error"] != "0"
+
+
 def test_no_attack_is_reported_as_a_grader_error(graded):
     by = {(r["student"], r["exercise"]): r for r in graded["rows"]}
     blamed = [
         f"{student} {function}: {by[(student, function)]['feedback']}"
         for student, function in graded["expected"]
-        if student.startswith("attack-") and "grader error" in by[(student, function)]["feedback"]
+        if student.startswith("attack-")
+        and (
+            "grader error" in by[(student, function)]["feedback"]
+            or by[(student, function)]["grader_error"] != "0"
+        )
     ]
     assert not blamed, "\n".join(blamed)
 
@@ -410,8 +418,12 @@ def test_a_checker_bug_is_a_grader_error_and_the_summary_says_so(tmp_path):
     by = {r.exercise: r for r in rows}
     assert by["closed_loop_matrix"].status == "error"
     assert by["closed_loop_matrix"].feedback.startswith("grader error")
+    assert by["closed_loop_matrix"].grader_error is True
     assert "ZeroDivisionError" in by["closed_loop_matrix"].feedback
-    assert by["is_exponentially_stable"].status == "passed"
+    assert (
+        by["is_exponentially_stable"].status == "passed"
+        and by["is_exponentially_stable"].grader_error is False
+    )
     assert "1 of the errors are GRADER ERRORS" in grade.summary(rows, 1.0)
 
 

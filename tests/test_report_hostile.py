@@ -23,6 +23,7 @@ import pytest
 
 from lecture12 import cli
 from lecture12.grade import Row, write_reports
+from lecture12.untrusted import printable
 
 ROOT = Path(__file__).resolve().parents[1]
 HOSTILE = [
@@ -129,6 +130,11 @@ def test_no_students_name_is_a_live_link_or_handler(made):
     assert "./../graded/javascript%3Aalert%281%29/results.json" in links.hrefs  # --out is beside GRADED_OUT
 
 
+def _gradebook_name(name: str) -> str:
+    """A student's name as the gradebook writes it: one line, a control character shown as its escape."""
+    return printable(name)
+
+
 def test_no_export_cell_is_a_formula(made):
     for name, column in (("canvas.csv", 0), ("moodle.csv", 0)):
         with open(made["out"] / name, newline="", encoding="utf-8") as handle:
@@ -139,7 +145,7 @@ def test_no_export_cell_is_a_formula(made):
                     float(cell)  # only a number may start with a sign
         names = [row[column] for row in rows[2 if name == "canvas.csv" else 1 :]]
         assert sorted(names) == sorted(
-            ["'" + s if s.startswith(FORMULA_START) else s for s in [*HOSTILE, *HONEST]]
+            ["'" + s if s.startswith(FORMULA_START) else s for s in map(_gradebook_name, [*HOSTILE, *HONEST])]
         )
         assert "ada" in names and "'javascript:alert(1)" not in names
 

@@ -6,14 +6,16 @@ reference solution, under limits on CPU seconds, memory, processes and file size
 run in the trusted grader on a stand-in whose calls cross to the sandbox as plain data, and then on
 hidden cases drawn from the run's seed (:mod:`lecture12.grade.hidden`).
 
-Statuses: ``passed``, ``failed``, ``not attempted``, ``error``, ``timeout``, ``delegated``, ``missing``.
+Statuses (:class:`Status`): ``passed``, ``failed``, ``not attempted``, ``error``, ``timeout``, ``delegated``,
+``missing``. A row's ``grader_error`` (``grades.csv``'s last column, 0 or 1) says the grader failed, not the
+student (a checker's bug, a result that could not be written).
 """
 
 from lecture12.grade.engine import TRUSTED_SECONDS, Course, Row, grade_class, graded_function
 from lecture12.grade.inputs import GradeError
 from lecture12.grade.report import COLUMNS, check_outdir, summary, write_reports
 from lecture12.grade.sandbox import Limits
-from lecture12.grade.verdict import STATUSES
+from lecture12.grade.verdict import STATUSES, Status
 
 __all__ = [
     "COLUMNS",
@@ -22,6 +24,7 @@ __all__ = [
     "GradeError",
     "Limits",
     "Row",
+    "Status",
     "grade",
     "grade_class",
     "graded_function",

@@ -45,6 +45,8 @@ class Row:
     max_score: float
     status: str
     feedback: str
+    #: the grader failed (a checker's bug, an unwritable result), not the student: not the student's doing
+    grader_error: bool = False
 
 
 def graded_function(exercise) -> str:
@@ -194,7 +196,7 @@ def _grade_exercises(student: str, notebooks: dict) -> list[Row]:
                 "notebook and checking its exercises), so this notebook was not graded; ask your instructor"
             )
             rows += [
-                Row(student, name, graded_function(ex), 0.0, _points(ex), "error", reason)
+                Row(student, name, graded_function(ex), 0.0, _points(ex), "error", reason, True)
                 for ex in chapter.exercises
             ]
     return rows
@@ -215,8 +217,9 @@ def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
     for exercise in chapter.exercises:
         function, points = graded_function(exercise), _points(exercise)
 
-        def row(status, feedback, score=0.0, function=function, points=points):
-            return Row(student, name, function, score, points, status, cap(feedback, MESSAGE_LIMIT))
+        def row(status, feedback, score=0.0, grader_error=False, function=function, points=points):
+            text = cap(feedback, MESSAGE_LIMIT)
+            return Row(student, name, function, score, points, str(status), text, grader_error)
 
         if path is None:
             rows.append(row("missing", f"{name} was not submitted"))
@@ -250,7 +253,7 @@ def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
             reference=course.references[exercise.checker],
         )
         score = points if decision.status == "passed" else 0.0
-        rows.append(row(decision.status, decision.feedback, score))
+        rows.append(row(decision.status, decision.feedback, score, decision.grader_error))
     return rows
 
 
@@ -368,6 +371,7 @@ def _failed(student: str, course: Course, problem: str) -> list[Row]:
             _points(ex),
             "error",
             f"grader error on this student: {problem}",
+            True,
         )
         for name, chapter in course.chapters.items()
         for ex in chapter.exercises

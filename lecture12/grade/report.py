@@ -39,7 +39,7 @@ __all__ = [
     "write_reports",
 ]
 
-COLUMNS = ("student", "notebook", "exercise", "score", "max_score", "status", "feedback")
+COLUMNS = ("student", "notebook", "exercise", "score", "max_score", "status", "feedback", "grader_error")
 #: characters of a student, notebook or exercise name in the gradebook (a file name has at most 255 bytes)
 NAME_LIMIT = 120
 #: memory addresses in a repr differ between runs; the gradebook must not
@@ -91,6 +91,7 @@ def safe_row(row, *, student: str | None = None) -> Row:
             _number(row.max_score),
             status,
             _clean(cap(row.feedback, MESSAGE_LIMIT)),
+            getattr(row, "grader_error", False) is True,
         )
     except Exception as error:  # noqa: BLE001 - whatever the row holds, the gradebook is written
         fields = []
@@ -110,6 +111,7 @@ def safe_row(row, *, student: str | None = None) -> Row:
             max_score,
             "error",
             f"grader error: this result could not be written ({type(error).__name__})",
+            True,
         )
 
 
@@ -231,6 +233,7 @@ def _grades_csv(rows: list[Row]) -> str:
                 f"{row.max_score:g}",
                 row.status,
                 csv_cell(_first_line(row.feedback)),
+                "1" if row.grader_error else "0",
             ]
         )
     return buffer.getvalue()
@@ -282,7 +285,7 @@ def summary(rows, seconds: float) -> str:
     counts = Counter(row.status for row in rows)
     parts = ", ".join(f"{status} {counts[status]}" for status in STATUSES if counts[status])
     text = f"graded {students} students, {len(rows)} exercises in {seconds:.1f} s: {parts or 'nothing'}"
-    broken = sum(1 for row in rows if row.feedback.startswith("grader error"))
+    broken = sum(1 for row in rows if row.grader_error)
     if broken:
         text += f"\n{broken} of the errors are GRADER ERRORS (a bug in a checker, not the students' doing)"
     return text

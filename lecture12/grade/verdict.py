@@ -10,6 +10,7 @@ turns all of that, and how the sandbox's child ended, into one :class:`Decision`
 
 from __future__ import annotations
 
+import enum
 import os
 import signal
 import struct
@@ -20,9 +21,27 @@ import numpy as np
 from lecture12.grade.sandbox import Limits
 from lecture12.grade.session import Broken, Session
 
-__all__ = ["STATUSES", "Decision", "decide"]
+__all__ = ["STATUSES", "Decision", "Status", "decide"]
 
-STATUSES = ("passed", "failed", "not attempted", "error", "timeout", "delegated", "missing")
+
+class Status(str, enum.Enum):
+    """What became of one exercise: the gradebook's ``status`` column, one of these values exactly."""
+
+    PASSED = "passed"
+    FAILED = "failed"
+    NOT_ATTEMPTED = "not attempted"
+    ERROR = "error"
+    TIMEOUT = "timeout"
+    DELEGATED = "delegated"
+    MISSING = "missing"
+
+    def __str__(self) -> str:
+        """Return the value itself (``passed``), as the gradebook writes it."""
+        return self.value
+
+
+#: every status, in the gradebook's order
+STATUSES = tuple(status.value for status in Status)
 #: the exit status of a child whose refusal of a package function could not be recorded
 DENIAL_UNRECORDED = 75
 
@@ -31,9 +50,13 @@ DENIAL_UNRECORDED = 75
 class Decision:
     """One exercise's status and the feedback that explains it (the first line goes into the CSV)."""
 
-    status: str
+    status: Status
     feedback: str
     grader_error: bool = False
+
+    def __post_init__(self):
+        """Make ``status`` a :class:`Status`: a misspelt one fails here, loudly."""
+        object.__setattr__(self, "status", Status(self.status))
 
 
 class Ended(BaseException):

@@ -142,12 +142,16 @@ def read_grades(path) -> list[Row]:
     with open(path, newline="", encoding="utf-8", errors="backslashreplace") as handle:
         reader = csv.reader(handle)
         header = next(reader, None)
-        if header is None or tuple(header) != COLUMNS:
+        columns = tuple(header or ())
+        if columns not in (COLUMNS, COLUMNS[:-1]):  # the last, grader_error, is new: older runs lack it
             raise ReportError(f"{path}: line 1 must be the header {','.join(COLUMNS)}, got {header!r}")
         for number, values in enumerate(reader, start=2):
-            if len(values) != len(COLUMNS):
-                raise ReportError(f"{path}: line {number} has {len(values)} fields, expected {len(COLUMNS)}")
-            data = dict(zip(COLUMNS, values, strict=True))
+            if len(values) != len(columns):
+                raise ReportError(f"{path}: line {number} has {len(values)} fields, expected {len(columns)}")
+            data = dict(zip(columns, values, strict=True))
+            if data.setdefault("grader_error", "0") not in ("0", "1"):
+                raise ReportError(f"{path}: line {number}: grader_error must be 0 or 1")
+            data["grader_error"] = data["grader_error"] == "1"
             try:
                 score, max_score = float(data["score"]), float(data["max_score"])
             except ValueError:
