@@ -6,7 +6,7 @@ STAMP   = $(VENV)/.installed
 COURSE_STAMP = $(VENV)/.installed-course
 OUT    ?= dist
 
-.PHONY: lab test lint unit install node chromium bubblewrap student slides grade clean graph hub hub-env
+.PHONY: lab test lint unit install node chromium bubblewrap podman student slides grade clean graph hub hub-env
 
 # `make lab`: the course and what it needs at run time, nothing else (a student's Lab shows the course, not
 # our test tools: no nbgrader panel, no playwright). `make test` and `make install` add the test tools.
@@ -59,6 +59,16 @@ bubblewrap:
 	  else echo "error: /usr/bin/bwrap missing: apt-get install bubblewrap (lecture12 grade needs it)"; exit 1; fi; \
 	fi
 
+# Debian's podman, mmdebstrap and runc: tests/test_images.py builds deploy/Dockerfile's images with them (as
+# root; no Docker daemon or image registry needed). Installed when missing, as root; otherwise the test skips.
+podman:
+	@if ! command -v podman >/dev/null || ! command -v mmdebstrap >/dev/null || ! command -v runc >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+	      podman mmdebstrap runc uidmap fuse-overlayfs >/dev/null) || echo "note: could not install podman; the image tests will skip"; \
+	  else echo "note: podman/mmdebstrap missing (apt-get install podman mmdebstrap runc as root); the image tests will skip"; fi; \
+	fi
+
 # The class's environment for `lecture12 hub`: students' servers run as their own Unix users, who cannot
 # enter root's home (where pyenv's python lives). So: a venv from the system's python3 under HUB_HOME, with
 # the course installed from this checkout (not editable: the files are copied, world-readable), and the
@@ -89,7 +99,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check
 	$(BIN)/ruff format --check
 
-test: $(STAMP) $(NODE_STAMP) chromium bubblewrap lint $(if $(filter 0,$(shell id -u)),hub-env)
+test: $(STAMP) $(NODE_STAMP) chromium bubblewrap podman lint $(if $(filter 0,$(shell id -u)),hub-env)
 	$(BIN)/python -m pytest -m "slow or not slow" --durations=25  # every test; plain `pytest` skips the slow ones
 
 student: $(COURSE_STAMP)

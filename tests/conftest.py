@@ -34,3 +34,28 @@ def course_decks(tmp_path_factory):
     started = time.perf_counter()
     decks = slides.build(notebooks, outdir)
     return types.SimpleNamespace(decks=decks, outdir=outdir, seconds=time.perf_counter() - started)
+
+
+def _is_image_test(item) -> bool:
+    return item.module.__name__ == "test_images"
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The image tests last: their build runs in the background meanwhile (see test_images.Prepared)."""
+    items.sort(key=_is_image_test)  # stable: every other test keeps its order
+
+
+def pytest_collection_finish(session):
+    """Start building the images now, if their tests will run: most of it is waiting for the network."""
+    modules = {item.module for item in session.items if _is_image_test(item)}
+    for module in modules:
+        module.start()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Remove the images' build even when their tests did not run to the end."""
+    import sys
+
+    module = sys.modules.get("test_images")
+    if module is not None:
+        module.stop()

@@ -34,6 +34,7 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+import threading
 import time
 import zipfile
 from pathlib import Path
@@ -202,34 +203,111 @@ def layers(podman: list[str], image: str, work: Path) -> list[Path]:
     return folders
 
 
-@pytest.fixture(scope="module")
-def podman(tmp_path_factory):
-    """``podman`` on a store of this module's own (its images never meet another run's), with the base
-    imported; the store is removed afterwards."""
-    _tools()
-    store = tmp_path_factory.mktemp("podman")
-    command = ["podman", "--runtime", "runc", f"--root={store / 'root'}", f"--runroot={store / 'run'}"]
-    _run([*command, "import", str(base_archive()), BASE], timeout=300)
-    yield command
-    subprocess.run([*command, "rm", "--all", "--force"], capture_output=True, timeout=120)
-    subprocess.run([*command, "rmi", "--all", "--force"], capture_output=True, timeout=300)
-    subprocess.run([*command, "system", "reset", "--force"], capture_output=True, timeout=120)
-    shutil.rmtree(store, ignore_errors=True)
+class Prepared:
+    """Both images built and unpacked, in a thread started when the session's tests are collected.
+
+    Building takes minutes of mostly waiting (apt, the package index), so ``conftest.py`` starts it as soon
+    as it knows this module will run (:func:`start`) and moves these tests to the end of the session; the
+    fixtures then wait for it. Its podman store and work folder are its own, removed by :meth:`remove`.
+    """
+
+    def __init__(self):
+        self.folder = Path(tempfile.mkdtemp(prefix="lecture12-images-"))
+        store = self.folder / "podman"
+        self.podman = [
+            "podman",
+            "--runtime",
+            "runc",
+            f"--root={store / 'root'}",
+            f"--runroot={store / 'run'}",
+        ]
+        self.built: dict[str, str] = {}
+        self.layers: dict[str, list[Path]] = {}
+        self.problem: BaseException | None = None
+        self.seconds = 0.0
+        self.thread = threading.Thread(target=self._run, name="lecture12-images", daemon=True)
+
+    def _run(self) -> None:
+        started = time.monotonic()
+        try:
+            _tools()
+            _run([*self.podman, "import", str(base_archive()), BASE], timeout=300)
+            volumes = pip_settings(self.folder)
+            for target in ("hub", "singleuser"):  # the students' image second: it reuses the builder
+                self.built[target] = build(self.podman, target, volumes, self.folder)
+            for target, image in self.built.items():
+                self.layers[target] = layers(self.podman, image, self.folder)
+        except BaseException as error:  # noqa: BLE001 - a skip, a failure or a bug: told by the fixtures
+            self.problem = error
+        self.seconds = time.monotonic() - started
+
+    def wait(self) -> Prepared:
+        """Wait for the build; raise what stopped it (a skip stays a skip)."""
+        self.thread.join(timeout=3600)
+        if self.thread.is_alive():
+            pytest.fail("building the images took more than an hour")
+        if self.problem is not None:
+            raise self.problem
+        return self
+
+    def remove(self) -> None:
+        """Remove every container and image of the store, and the work folder."""
+        if self.thread.is_alive():
+            self.thread.join(timeout=600)
+        if (self.folder / "podman").exists():
+            for verb in (
+                ["rm", "--all", "--force"],
+                ["rmi", "--all", "--force"],
+                ["system", "reset", "--force"],
+            ):
+                subprocess.run(
+                    [*self.podman, *verb], capture_output=True, timeout=300, stdin=subprocess.DEVNULL
+                )
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+_PREPARED: list[Prepared] = []
+
+
+def start() -> Prepared:
+    """Start building the images in the background (once a session); return the build."""
+    if not _PREPARED:
+        _PREPARED.append(Prepared())
+        _PREPARED[0].thread.start()
+    return _PREPARED[0]
+
+
+def stop() -> None:
+    """Remove the session's build, if one was started."""
+    while _PREPARED:
+        _PREPARED.pop().remove()
 
 
 @pytest.fixture(scope="module")
-def built(podman, tmp_path_factory):
-    """Both images built: ``{target: tag}`` (the students' image second: it reuses the builder)."""
-    work = tmp_path_factory.mktemp("build")
-    volumes = pip_settings(work)
-    return {target: build(podman, target, volumes, work) for target in ("hub", "singleuser")}
+def prepared():
+    """The session's build (started early by conftest.py, or now), waited for; removed afterwards."""
+    build = start().wait()
+    print(f"\nimages built and unpacked in {build.seconds:.0f} s (in the background)")
+    yield build
+    stop()
 
 
 @pytest.fixture(scope="module")
-def images(podman, built, tmp_path_factory):
+def podman(prepared):
+    """``podman`` on the build's own store (its images never meet another run's)."""
+    return prepared.podman
+
+
+@pytest.fixture(scope="module")
+def built(prepared):
+    """Both images built: ``{target: tag}``."""
+    return prepared.built
+
+
+@pytest.fixture(scope="module")
+def images(prepared):
     """Each image's layers unpacked: ``{target: [layer folder, ...]}``."""
-    work = tmp_path_factory.mktemp("layers")
-    return {target: layers(podman, image, work) for target, image in built.items()}
+    return prepared.layers
 
 
 @pytest.mark.slow
