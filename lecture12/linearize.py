@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 
 import numpy as np
@@ -44,8 +45,9 @@ def linearize(
     x_e = _validate.vector(x_e, "x_e")
     u_e = _validate.vector(u_e, "u_e")
     eps = _validate.scalar(eps, "eps", positive=True)
-    f0 = _evaluate(f, x_e, u_e)
     n, m = x_e.size, u_e.size
+    _check_signature(f)
+    f0 = _evaluate(f, x_e, u_e)
     if f0.size != n:
         raise ValueError(f"f(x_e, u_e) must have {n} entries (one per state), got {f0.size}")
     A = np.empty((n, n))
@@ -63,8 +65,37 @@ def linearize(
     return A, B
 
 
+def _check_signature(f) -> None:
+    """Refuse a function that cannot be called as ``f(x, u)``, naming the argument."""
+    try:
+        signature = inspect.signature(f)
+    except (TypeError, ValueError):  # a builtin or a C extension: nothing to read, the call will tell
+        return
+    try:
+        signature.bind(np.zeros(1), np.zeros(1))
+    except TypeError:
+        raise ValueError(
+            f"f: expected a function f(x, u) of the state and the input, got one with signature "
+            f"{getattr(f, '__name__', 'f')}{signature}"
+        ) from None
+
+
 def _evaluate(f, x, u) -> np.ndarray:
-    value = np.asarray(f(x, u), dtype=float).reshape(-1)
+    try:
+        returned = f(x, u)
+    except (TypeError, IndexError, ValueError) as error:  # f was written for other shapes than x's and u's
+        raise ValueError(
+            f"f: calling f(x, u) with x of {x.size} entries (x_e) and u of {u.size} (u_e) failed with "
+            f"{type(error).__name__}: {error}; f must take the state and the input as 1-D arrays and "
+            f"return xdot with one entry per state"
+        ) from error
+    try:
+        value = np.asarray(returned, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as error:
+        raise ValueError(
+            f"f: must return xdot as one 1-D array of numbers, got {type(returned).__name__} that is not "
+            f"one ({error})"
+        ) from None
     if not np.all(np.isfinite(value)):
         raise ValueError(f"f returned NaN or inf at x={x.tolist()}, u={u.tolist()}")
     return value

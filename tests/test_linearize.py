@@ -52,6 +52,24 @@ def test_drone_linearization_away_from_hover():
         (lambda: l12.linearize("f", [0], [0]), TypeError, "f must be callable"),
         (lambda: l12.linearize(lambda x, u: [np.nan], [0.0], [0.0]), ValueError, "f returned NaN"),
         (lambda: l12.linearize(lambda x, u: [0.0, 0.0], [0.0], [0.0]), ValueError, "must have 1 entries"),
+        # a function written for other shapes: the argument is named, not a raw TypeError or IndexError
+        (lambda: l12.linearize(lambda x: x, [0.0], [0.0]), ValueError, r"^f: expected a function f\(x, u\)"),
+        (
+            lambda: l12.linearize(lambda x, u, p: x, [0.0], [0.0]),
+            ValueError,
+            r"signature <lambda>\(x, u, p\)",
+        ),
+        (
+            lambda: l12.linearize(lambda x, u: x + u[1], [0.0], [0.0]),
+            ValueError,
+            r"^f: calling f\(x, u\) with x of 1",
+        ),
+        (lambda: l12.linearize(lambda x, u: x @ u, [0.0, 1.0], [0.0]), ValueError, "u of 1 \\(u_e\\) failed"),
+        (
+            lambda: l12.linearize(lambda x, u: [x, u], [0.0, 1.0], [0.0]),
+            ValueError,
+            "^f: must return xdot as one 1-D",
+        ),
     ],
 )
 def test_bad_input_names_the_argument(call, error, pattern):
