@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
-import sys
 from pathlib import Path
 
+from lecture12 import _help
 from lecture12.chapter import notebook_dir, student_edition_dir
-from lecture12.environment import NO_DELAY_SERVER_OPTION, kernel_environment
+from lecture12.environment import kernel_environment
 
 __all__ = ["LAB_NOTEBOOKS", "NOTEBOOKS", "build_parser", "kernel_environment", "main"]
 
@@ -35,37 +34,30 @@ def _notebook_dir(path: str | None, command: str = "lecture12") -> Path:
     return NOTEBOOKS
 
 
-def _lab_dir(path: str | None) -> Path:
-    if path:
-        return _notebook_dir(path, "lecture12 lab")
-    if not LAB_NOTEBOOKS.is_dir():
-        raise SystemExit(
-            f"lecture12 lab: no course notebooks: the package ships no student edition and there is no "
-            f"checkout at {str(LAB_NOTEBOOKS)!r}; reinstall the package from a wheel, or pass --notebooks DIR"
-        )
-    return LAB_NOTEBOOKS
-
-
 def _lab(args: argparse.Namespace) -> int:
-    folder = _lab_dir(args.notebooks)
-    command = [
-        sys.executable,
-        "-m",
-        "jupyter",
-        "lab",
-        f"--ServerApp.root_dir={folder}",
-        NO_DELAY_SERVER_OPTION,
-    ]
-    if args.no_browser:
-        command += ["--no-browser", f"--ip={args.ip}"]
-    if args.port:
-        command.append(f"--port={args.port}")
-    if hasattr(os, "geteuid") and os.geteuid() == 0:
-        command.append("--allow-root")  # containers and CI boxes run as root; Jupyter refuses otherwise
-    first_chapter = sorted(folder.glob("00_*.ipynb"))
-    if first_chapter:  # open the course on chapter 0; the file browser lists the rest
-        command.append(str(first_chapter[0].resolve()))
-    return subprocess.call(command, env=kernel_environment())
+    from lecture12 import lab
+
+    edition = student_edition_dir()
+    try:
+        if args.notebooks:  # a folder of the user's own, opened as it is
+            folder = _notebook_dir(args.notebooks, "lecture12 lab")
+        elif edition is not None or args.dir:  # the student's own copy, kept up to date
+            if edition is not None:
+                write = lab.copy_notebooks(edition)
+            else:  # a checkout: the student edition of its notebooks
+                from lecture12 import editions
+
+                source = _notebook_dir(None, "lecture12 lab")
+                write = lambda work: editions.write_student_edition(source, work)  # noqa: E731
+            folder = Path(args.dir or lab.DEFAULT_FOLDER).expanduser().absolute()
+            print(f"lecture12 lab: {lab.sync(write, folder)}", flush=True)
+        else:  # a checkout, for its instructors and developers: the notebooks themselves
+            folder = _notebook_dir(None, "lecture12 lab")
+    except lab.LabError as error:
+        raise SystemExit(f"lecture12 lab: {error}") from None
+    command = lab.jupyter_command(folder, no_browser=args.no_browser, ip=args.ip, port=args.port)
+    chapter = next((Path(part).name for part in command[-1:] if part.endswith(".ipynb")), None)
+    return lab.run(command, chapter=chapter)
 
 
 def _slides(args: argparse.Namespace) -> int:
@@ -284,13 +276,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    lab = sub.add_parser("lab", help="open the course in JupyterLab")
+    lab = sub.add_parser("lab", **_help.LAB)
+    lab.add_argument(
+        "--dir",
+        metavar="DIR",
+        help="your folder for the course (default: ~/lecture12); made on the first run, updated after",
+    )
     lab.add_argument("--no-browser", action="store_true", help="do not open a browser (remote/headless)")
     lab.add_argument("--ip", default="127.0.0.1", help="address to listen on with --no-browser")
     lab.add_argument("--port", type=int, help="port for the Jupyter server")
     lab.set_defaults(func=_lab)
 
-    slides = sub.add_parser("slides", help="build a reveal.js deck for each chapter into OUTDIR")
+    slides = sub.add_parser("slides", **_help.SLIDES)
     slides.add_argument("outdir", help="folder for the decks and their index.html")
     slides.add_argument(
         "--chapters", nargs="+", type=int, metavar="N", help="only these chapter numbers (default: all)"
@@ -298,7 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     slides.add_argument("--show-solutions", action="store_true", help="include exercise solutions")
     slides.set_defaults(func=_slides)
 
-    student = sub.add_parser("student", help="write the student edition (solutions removed) into OUTDIR")
+    student = sub.add_parser("student", **_help.STUDENT)
     student.add_argument("outdir", help="folder for the student notebooks")
     student.set_defaults(func=_student)
 
@@ -496,6 +493,11 @@ def build_parser() -> argparse.ArgumentParser:
         "the report holds every student's grades)",
     )
     report.set_defaults(func=_report)
+    _help.describe_grade(sub.choices["grade"])
+    for name in ("lab", "slides", "student", "grade", "hub"):  # also accepted after the command's name
+        sub.choices[name].add_argument(
+            "--notebooks", metavar="DIR", default=argparse.SUPPRESS, help="as --notebooks before the command"
+        )
     return parser
 
 

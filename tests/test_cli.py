@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from lecture12 import cli
+from lecture12 import cli, lab
 from lecture12.environment import NO_DELAY_SERVER_OPTION
 
 
@@ -23,25 +23,42 @@ def test_no_arguments_prints_help(capsys):
     assert "usage: lecture12" in capsys.readouterr().out
 
 
-def test_lab_starts_jupyterlab_on_the_notebooks(monkeypatch):
-    calls = []
-    monkeypatch.setattr(subprocess, "call", lambda command, env=None: calls.append(command) or 0)
-    assert cli.main(["lab", "--no-browser", "--port", "8899"]) == 0
-    (command,) = calls
-    assert command[:4] == [sys.executable, "-m", "jupyter", "lab"]
-    assert f"--ServerApp.root_dir={cli.LAB_NOTEBOOKS}" in command
+def test_lab_starts_jupyterlab_quietly_on_chapter_0():
+    command = lab.jupyter_command(cli.NOTEBOOKS, no_browser=True, ip="127.0.0.1", port=8899)
+    assert command[:3] == [sys.executable, "-m", "jupyterlab"]
+    assert f"--ServerApp.root_dir={cli.NOTEBOOKS}" in command
     assert "--no-browser" in command and "--port=8899" in command and "--ip=127.0.0.1" in command
     assert NO_DELAY_SERVER_OPTION in command  # the kernel websocket without Nagle's delay (lecture12.wire)
-    assert command[-1] == str(cli.LAB_NOTEBOOKS / "00_you_know_the_physics.ipynb")
+    assert "--ServerApp.log_level=WARN" in command  # the URL lecture12 lab prints is the last line
+    assert command[-1] == str(cli.NOTEBOOKS / "00_you_know_the_physics.ipynb")
 
 
 @pytest.mark.parametrize(("uid", "allowed"), [(0, True), (1000, False)])
 def test_lab_runs_as_root_only_with_allow_root(monkeypatch, uid, allowed):
-    calls = []
-    monkeypatch.setattr(subprocess, "call", lambda command, env=None: calls.append(command) or 0)
-    monkeypatch.setattr(cli.os, "geteuid", lambda: uid)
-    cli.main(["lab", "--no-browser"])
-    assert ("--allow-root" in calls[0]) is allowed
+    monkeypatch.setattr(lab.os, "geteuid", lambda: uid)
+    command = lab.jupyter_command(cli.NOTEBOOKS, no_browser=False, ip="127.0.0.1", port=None)
+    assert ("--allow-root" in command) is allowed
+
+
+@pytest.mark.parametrize("command", ["lab", "slides", "student", "grade"])
+def test_each_course_command_has_a_description_and_an_example(capsys, command):
+    with pytest.raises(SystemExit):
+        cli.main([command, "--help"])
+    out = capsys.readouterr().out
+    description = out.split("\n\n", 1)[1].split("\npositional arguments:")[0].split("\noptions:")[0]
+    assert len(description.split()) >= 25, description
+    assert f"\n  lecture12 {command} " in out or f"\n  lecture12 {command}\n" in out  # an example
+    if command == "grade":
+        assert "lecture12 report" in out and "--seed" in description + out and "grades.csv" in description
+
+
+def test_notebooks_is_accepted_after_the_command(tmp_path):
+    assert cli.main(["student", str(tmp_path / "out"), "--notebooks", str(cli.NOTEBOOKS)]) == 0
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.ipynb")) == sorted(
+        p.name for p in cli.NOTEBOOKS.glob("[0-9][0-9]_*.ipynb")
+    )
+    with pytest.raises(SystemExit, match="does not exist"):
+        cli.main(["lab", "--notebooks", str(tmp_path / "nope")])
 
 
 def test_lab_kernels_get_one_blas_thread_unless_chosen(monkeypatch):

@@ -25,8 +25,8 @@ DEVELOPERS = ROOT / "DEVELOPERS.md"
 #: The layers, top first. A component may import its own layer's and the lower layers' components, never
 #: a higher one's. A component that does not exist (yet) is fine; a module of no layer is an error.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("cli",),
-    ("slides", "editions", "grade", "hub", "report"),
+    ("cli", "_help"),
+    ("slides", "editions", "grade", "hub", "report", "lab"),
     ("chapter",),
     ("widgets", "checks", "quiz"),
     ("plots", "_quizbank", "quizrecords"),
