@@ -10,11 +10,16 @@ OUT    ?= dist
 
 # `make lab`: the course and what it needs at run time, nothing else (a student's Lab shows the course, not
 # our test tools: no nbgrader panel, no playwright). `make test` and `make install` add the test tools.
+# Quiet: one line per step; pip's own output goes to $(VENV)/install.log, shown only if a step fails.
+INSTALL_LOG = $(VENV)/install.log
 $(COURSE_STAMP): pyproject.toml
-	[ -x $(BIN)/python ] || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --upgrade pip
-	$(BIN)/python -m pip install -e .
-	touch $(COURSE_STAMP)
+	@echo "lecture12 [1/3] virtual environment: $(VENV)"
+	@[ -x $(BIN)/python ] || $(PYTHON) -m venv $(VENV)
+	@echo "lecture12 [2/3] updating pip"
+	@$(BIN)/python -m pip install --upgrade pip > $(INSTALL_LOG) 2>&1 || { tail -40 $(INSTALL_LOG); exit 1; }
+	@echo "lecture12 [3/3] installing the course and JupyterLab (3-10 minutes the first time; log: $(INSTALL_LOG))"
+	@$(BIN)/python -m pip install -e . >> $(INSTALL_LOG) 2>&1 || { tail -40 $(INSTALL_LOG); exit 1; }
+	@touch $(COURSE_STAMP)
 
 $(STAMP): pyproject.toml
 	[ -x $(BIN)/python ] || $(PYTHON) -m venv $(VENV)
@@ -39,7 +44,8 @@ node: $(NODE_STAMP)
 install: $(STAMP) $(NODE_STAMP)
 
 lab: $(COURSE_STAMP)
-	$(BIN)/lecture12 lab $(if $(NO_BROWSER),--no-browser)
+	@echo "lecture12: starting JupyterLab on chapter 0"
+	@$(BIN)/lecture12 lab $(if $(NO_BROWSER),--no-browser)
 
 # Debian's Chromium for the browser tests; needs root and apt. Without it those tests skip (fail under CI).
 chromium:
