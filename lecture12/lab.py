@@ -136,6 +136,7 @@ def jupyter_command(folder: Path, *, no_browser: bool, ip: str, port: int | None
         f"--ServerApp.root_dir={folder}",
         NO_DELAY_SERVER_OPTION,
         "--ServerApp.log_level=WARN",  # the student needs the URL, not the server's start-up log
+        "--LabApp.log_level=WARN",
     ]
     if no_browser:
         command += ["--no-browser", f"--ip={ip}"]
