@@ -136,7 +136,7 @@ class _Lab:
 
     def stop(self) -> set[int]:
         """SIGTERM ``lecture12 lab`` alone, as a service manager would; return what still runs of it."""
-        tree = _descendants(self.process.pid)
+        tree = self.tree = _descendants(self.process.pid)
         self.process.send_signal(signal.SIGTERM)
         self.process.wait(60)
         deadline = time.monotonic() + 30
@@ -145,7 +145,7 @@ class _Lab:
         return {pid for pid in tree if _alive(pid)}
 
     def kill(self) -> None:
-        for pid in [*_descendants(self.process.pid), self.process.pid]:
+        for pid in {*_descendants(self.process.pid), *getattr(self, "tree", ()), self.process.pid}:
             try:
                 os.kill(pid, signal.SIGKILL)
             except OSError:
