@@ -25,7 +25,7 @@ DEVELOPERS = ROOT / "DEVELOPERS.md"
 #: The layers, top first. A component may import its own layer's and the lower layers' components, never
 #: a higher one's. A component that does not exist (yet) is fine; a module of no layer is an error.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("cli", "_help"),
+    ("cli", "_help", "_classargs", "_classcli"),
     ("slides", "editions", "grade", "hub", "report", "lab"),
     ("chapter",),
     ("widgets", "checks", "quiz", "_quizwidget"),
