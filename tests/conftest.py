@@ -37,7 +37,8 @@ def course_decks(tmp_path_factory):
 
 
 def _is_image_test(item) -> bool:
-    return item.module.__name__ == "test_images"
+    module = getattr(item, "module", None)  # doctests and notebook cells have none
+    return getattr(module, "__name__", "") == "test_images"
 
 
 def pytest_collection_modifyitems(session, config, items):
@@ -47,7 +48,7 @@ def pytest_collection_modifyitems(session, config, items):
 
 def pytest_collection_finish(session):
     """Start building the images now, if their tests will run: most of it is waiting for the network."""
-    modules = {item.module for item in session.items if _is_image_test(item)}
+    modules = {item.module for item in session.items if _is_image_test(item)}  # at most one
     for module in modules:
         module.start()
 
