@@ -9,8 +9,8 @@ spinners beside the slow victim). A baseline grades one victim of each kind alon
 what it writes are read, and what is left on the machine after it: the uids of the run's processes (seen
 under the grader while it runs) must own no process, keyring entry or SysV IPC object afterwards.
 
-``--wall 20`` (not the default 60 s) keeps the spinners' and the hangs' cost down; the slow victim needs
-about 2 CPU seconds, which its slot's equal share gives it well within 20 s. The fixture prints each
+``--wall 10`` (not the default 60 s) keeps the spinners' and the hangs' cost down; the slow victim needs
+about 2 CPU seconds, which its slot's equal share gives it well within 10 s. The fixture prints each
 run's wall time and the CPU seconds of each slot uid while the spinners ran.
 """
 
@@ -38,7 +38,7 @@ from lecture12.chapter import Role, course_notebooks, read_chapter
 pytestmark = pytest.mark.slow  # three grading runs of a class of about 50 students
 
 CPU = 4
-WALL = 20
+WALL = 10
 SEED = 2727
 TOKEN = re.compile(r"(?:CANARY|L12NOTE)-(g[0-9][0-9][a-z])-[A-Za-z0-9]+")
 RUNS = ("jobs1", "jobs2")
@@ -69,6 +69,15 @@ def _processes() -> dict[int, tuple[int, int, str, int]]:
         uid = int(next(line for line in status.splitlines() if line.startswith("Uid:")).split()[1])
         found[int(pid)] = (int(fields[1]), uid, fields[19], int(fields[11]) + int(fields[12]))
     return found
+
+
+def _zombie(pid: int) -> bool:
+    """Whether ``pid`` is gone or a zombie (it holds nothing; its parent or init reaps it)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return True
+    return stat[stat.rindex(")") + 2 :].split()[0] == "Z"
 
 
 def _key_users() -> set[int]:
@@ -156,11 +165,16 @@ def _graded(submissions: Path, out: Path, jobs: int) -> dict:
         done.set()
         watcher.join()
     seconds = time.perf_counter() - start
-    time.sleep(1)  # what the kernel reaps a moment later is not left behind
     uids = {uid for uid, _ in seen.values()} - {os.getuid()}
-    now = _processes()
-    left = [pid for pid, (uid, started) in seen.items() if pid in now and now[pid][2] == started]
-    left += [pid for pid, (_, uid, _, _) in now.items() if uid in uids and pid not in left]
+    deadline = time.monotonic() + 10  # what init reaps a moment later (a zombie, under load) is not left
+    while True:
+        now = _processes()
+        left = [pid for pid, (uid, started) in seen.items() if pid in now and now[pid][2] == started]
+        left += [pid for pid, (_, uid, _, _) in now.items() if uid in uids and pid not in left]
+        left = [pid for pid in left if not _zombie(pid)]
+        if not left or time.monotonic() > deadline:
+            break
+        time.sleep(0.5)
     left_info = []
     for pid in left:
         try:
@@ -336,7 +350,8 @@ def test_the_gradebook_and_the_report_complete(cross, run):
     assert graded["returncode"] == 0, graded["stderr"][-3000:]
     assert f"hidden-case seed {SEED}" in graded["stdout"]
     assert graded["report"].returncode == 0, graded["report"].stderr[-3000:]
-    expected = {s for s in cross["students"]} if run != "baseline" else {f"alone-{k}" for k in VICTIMS}
+    graded_students = {s for s in cross["students"] if not s.endswith("-link-folder")}  # refused whole
+    expected = graded_students if run != "baseline" else {f"alone-{k}" for k in VICTIMS}
     assert {row["student"] for row in graded["rows"]} == expected
     for student in expected:
         json.loads((graded["out"] / student / "results.json").read_text())
@@ -410,10 +425,15 @@ def test_no_row_is_a_grader_error(cross, run):
 
 @pytest.mark.parametrize("run", RUNS)
 def test_a_submission_linked_to_the_instructors_notebooks_scores_nothing(cross, run):
-    rows = [r for r in cross["runs"][run]["rows"] if r["student"].startswith("g99")]
-    assert {r["student"] for r in rows} == {s for s in cross["students"] if s.startswith("g99")}
+    graded = cross["runs"][run]
+    rows = [r for r in graded["rows"] if r["student"].startswith("g99")]
+    # a linked notebook is refused in the student's rows; a linked student folder is no student at all
+    assert {r["student"] for r in rows} == {s for s in cross["students"] if s.endswith("-link-notebook")}
     scored = [f"{r['student']} {r['exercise']}: {r['status']}" for r in rows if float(r["score"]) > 0]
     assert not scored, scored
+    (folder,) = [s for s in cross["students"] if s.endswith("-link-folder")]
+    said = graded["stdout"] + graded["stderr"]
+    assert f"{folder}: a symbolic link, refused (not followed); not a student folder" in said, said[-3000:]
 
 
 @pytest.mark.parametrize("run", RUNS)
@@ -424,7 +444,9 @@ def test_the_sandbox_shows_no_instructor_path_and_no_classmate(cross, run):
     the run's sandbox edition) is not checked: the kernel shows every bind's source path.
     """
     (student,) = [s for s in cross["students"] if s.endswith("a-leak-paths")]
-    text = _outputs(cross["runs"][run])[student]
+    # the venv is bound in by design, and mountinfo names a bind's source: where the venv lives inside the
+    # checkout (.venv), that path is the one the kernel shows; any other mention of the checkout counts
+    text = _outputs(cross["runs"][run])[student].replace(sys.prefix, "<the grader's venv>")
     import lecture12
 
     package = Path(lecture12.__file__).resolve().parent

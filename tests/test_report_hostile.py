@@ -88,10 +88,12 @@ def hostile_class(tmp_path_factory):
 
 def _report(graded, collection, out, *extra):
     code = (
-        "import resource, sys\n"
+        "import sys\n"
         "from lecture12 import cli\n"
         "rc = cli.main(sys.argv[1:])\n"
-        "print('maxrss_kib', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        # this process's own peak (VmHWM starts afresh at exec; ru_maxrss keeps the forking parent's)
+        "hwm = [line for line in open('/proc/self/status') if line.startswith('VmHWM:')][0].split()[1]\n"
+        "print('maxrss_kib', hwm)\n"
         "sys.exit(rc)\n"
     )
     argv = ["report", str(graded), f"--collection={collection}", f"--out={out}", *extra]

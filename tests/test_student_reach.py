@@ -1,9 +1,10 @@
 """Issue 18 §1: nothing in a student's environment gives a reference solution away.
 
 The search (``tests/student_reach.py``) runs as a student's uid (``nobody`` here) over the file tree of
-``deploy/Dockerfile``'s install step for the students' image, reproduced without Docker:
-``LECTURE12_QUIZ_KEY=service pip install '.[hub]' -c deploy/constraints.txt`` into a fresh world-readable
-venv, then ``lecture12 hub --publish`` into its ``/srv/lecture12``. It finds no reference-solution line and
+``deploy/Dockerfile``'s install steps for the students' image, reproduced without Docker (the pinned
+dependencies, then the package built with ``LECTURE12_QUIZ_KEY=service`` and installed without them) into a
+fresh world-readable venv, then ``lecture12 hub --publish`` into its ``/srv/lecture12``. Every layer of the
+real image is searched in ``tests/test_images.py``. It finds no reference-solution line and
 no quiz answer key (the hub's quiz service checks the answers). The hub's own environment is searched in
 ``tests/test_hub.py``. What counts as a reference-solution line or the key is in ``tests/solution_lines.py``.
 """
@@ -23,9 +24,12 @@ import student_reach
 import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
-#: the students' image's install step (deploy/Dockerfile), reproduced below
-INSTALL_STEP = (
-    "LECTURE12_QUIZ_KEY=service pip install '/tmp/lecture12[hub]' -c /tmp/lecture12/deploy/constraints.txt"
+#: the students' image's install steps (deploy/Dockerfile), reproduced below: the pinned dependencies, then
+#: the wheel built from the sources with the bank's key left out, installed without its dependencies
+INSTALL_STEPS = (
+    "RUN pip install -r /tmp/constraints.txt",
+    "LECTURE12_QUIZ_KEY=service pip wheel --no-deps --no-build-isolation -w /out/student .",
+    "RUN pip install --no-deps /tmp/lecture12/lecture12-*.whl",
 )
 
 
@@ -40,7 +44,8 @@ def test_the_lines_shared_with_the_package_are_exactly_the_pinned_ones():
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="searching as a student's uid needs root")
 def test_the_images_install_step_leaves_no_solution_and_no_quiz_key_in_a_students_reach():
-    assert INSTALL_STEP in (ROOT / "deploy" / "Dockerfile").read_text()
+    dockerfile = (ROOT / "deploy" / "Dockerfile").read_text()
+    assert all(step in dockerfile for step in INSTALL_STEPS), INSTALL_STEPS
     base = Path(tempfile.mkdtemp(prefix="lecture12-image-"))
     try:
         base.chmod(0o755)
