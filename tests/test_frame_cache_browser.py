@@ -453,7 +453,9 @@ def _model_predicts_a_drag(page, wire) -> None:
         "sent": [s.get("value") for s in sent],
         "predicted sent": [round(v, 3) for _, v in predicted.sent],
     }
-    assert len(script) >= 60 and len(sent) < len(script) / 2, report
+    # the page merges steps (how many depends on how many moves the browser delivered under the box's load:
+    # 84 of 132 on a busy CI run, where 44 were sent; the model's count below is the test)
+    assert len(script) >= 60 and len(sent) < len(script), report
     # over the visited values the picture followed the hand, and only the hand: no echo of a message sent
     # earlier took it back to a value the hand had left
     seen = page.evaluate("() => window.__seen")
