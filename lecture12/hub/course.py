@@ -41,7 +41,7 @@ def commit_edition(write: Callable[[Path], object], repo: Path, *, message: str)
     """Commit the notebooks ``write(folder)`` puts in ``folder`` to ``repo``'s ``main`` (made if missing).
 
     The one place an edition enters a course repository: the hub's :func:`publish` and the student's own
-    copy of ``lecture12 lab`` (:mod:`lecture12.mycopy`) both go through it, and both copies are then
+    copy of ``lecture12 lab`` (:mod:`lecture12.lab`) both go through it, and both copies are then
     updated by :func:`pull`, the same merge.
 
     Parameters
