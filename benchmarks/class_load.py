@@ -6,7 +6,7 @@ kernel websocket, then drags the chapter's demo slider the way a hand does: a st
 the release), then 3 s of thought, for 60 s, the first burst at a random point of that 5 s cycle (seeded;
 ``--lockstep`` starts every student's bursts at once). The client is what JupyterLab 4 and the course's page
 are on the wire: the kernel websocket's ``v1.kernel.websocket.jupyter.org`` protocol, and the page of
-``tests/page_model.py`` (``web/figure.js``, ``web/slider.js`` and ipywidgets' throttle): it keeps the
+``tests/support/page_model.py`` (``web/figure.js``, ``web/slider.js`` and ipywidgets' throttle): it keeps the
 frames the kernel sends (the chapter's, what is rendered ahead once the figure opened, and the drag's),
 paints a step whose frame it holds by itself, holds that step's message back during the drag (one in
 250 ms at most, the release at once), and sends any other step at once, one ``update`` in flight at most.
@@ -50,10 +50,9 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout, whose tests.support is a package
 
-import hub_helpers  # noqa: E402
-import page_model  # noqa: E402
+from tests.support import hub_helpers, page_model  # noqa: E402
 
 CHAPTER = "03_pid.ipynb"
 PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -239,12 +238,13 @@ class Student:
     ) -> None:
         """Drag the slider by hand for ``duration`` s, first burst ``offset`` s in, as the page does.
 
-        The page is ``tests/page_model.py``'s :class:`~page_model.Page`: it keeps the frames the kernel
-        sends (those of the chapter's run first), paints a step whose frame it holds by itself (its time to
-        pixels is the client's own work), holds such a step's message back during the drag (at most one in
-        250 ms, the end of a burst at once: the mouse's release), sends any other at once, and keeps at most
-        one ``update`` in flight (ipywidgets). The hand does not wait: every step counts, and a step the page
-        could not paint ends when the page next paints (the frame of the latest step, or a later held one).
+        The page is ``tests/support/page_model.py``'s :class:`~page_model.Page`: it keeps the frames the
+        kernel sends (those of the chapter's run first), paints a step whose frame it holds by itself (its
+        time to pixels is the client's own work), holds such a step's message back during the drag (at most
+        one in 250 ms, the end of a burst at once: the mouse's release), sends any other at once, and keeps at
+        most one ``update`` in flight (ipywidgets). The hand does not wait: every step counts, and a step the
+        page could not paint ends when the page next paints (the frame of the latest step, or a later held
+        one).
         """
         loop = asyncio.get_running_loop()
         # the steps of the pattern, on time: what a hand makes whatever the computer does

@@ -33,11 +33,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))  # the checkout: benchmarks and tests.support as packages
 
-from grade_class import build_class  # noqa: E402
-
+from benchmarks.grade_class import build_class  # noqa: E402
 from lecture12.chapter import course_notebooks  # noqa: E402
 from lecture12.hub import accounts  # noqa: E402
 from lecture12.hub.course import COURSE_FOLDER  # noqa: E402

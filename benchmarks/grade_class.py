@@ -1,12 +1,12 @@
 """Grade a synthetic class with `lecture12 grade`, and a subset of it with nbgrader, in the same run.
 
 The class: STUDENTS students x every chapter, built from the student edition with the grading bank's
-submissions (tests/grade_bank.py) and red team (tests/grade_redteam.py): mostly reference solutions, then
-wrong ones, untouched stubs, missing notebooks and a few hostile ones (delegations, memory and file scans,
-fork bombs, busy threads, ...), drawn with a fixed seed. With ``--load``, the whole class is graded again
-under a busy loop per core and the statuses are compared. `lecture12 grade` grades the whole class; nbgrader
-(`generate_assignment`, then `autograde`) grades the first NBGRADER_STUDENTS students on a few chapters. The
-comparison is per graded notebook, both measured in this run on this machine.
+submissions (tests/support/grade_bank.py) and red team (tests/support/grade_redteam.py): mostly reference
+solutions, then wrong ones, untouched stubs, missing notebooks and a few hostile ones (delegations, memory and
+file scans, fork bombs, busy threads, ...), drawn with a fixed seed. With ``--load``, the whole class is
+graded again under a busy loop per core and the statuses are compared. `lecture12 grade` grades the whole
+class; nbgrader (`generate_assignment`, then `autograde`) grades the first NBGRADER_STUDENTS students on a few
+chapters. The comparison is per graded notebook, both measured in this run on this machine.
 
 Usage: ``python benchmarks/grade_class.py [--students 200] [--nbgrader-students 20] [--chapters 3 5 8]
 [--load]``
@@ -28,13 +28,12 @@ from pathlib import Path
 import nbformat
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
-
-from grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission  # noqa: E402
-from grade_redteam import ATTACKS  # noqa: E402
+sys.path.insert(0, str(ROOT))  # the checkout, whose tests.support is a package
 
 from lecture12 import editions, grade  # noqa: E402
 from lecture12.chapter import course_notebooks, read_chapter  # noqa: E402
+from tests.support.grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission  # noqa: E402
+from tests.support.grade_redteam import ATTACKS  # noqa: E402
 
 #: what a student hands in for one chapter, and how often
 MIX = (("reference", 0.55), ("wrong", 0.2), ("stub", 0.12), ("missing", 0.05), ("hostile", 0.08))

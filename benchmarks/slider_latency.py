@@ -5,8 +5,8 @@ so only medians and ratios to a same-run reference mean anything):
 
 1. Slider latency in real Chromium + JupyterLab (``--browser``): for every chapter widget in
    ``lecture12.widgets.FACTORIES`` that exists, the time from the ``keydown`` on its main slider to the frame
-   that paints the updated figure (method: ``tests/browser.py``, "latency probe"). References on the same
-   page: the FLOOR (an ipywidgets slider wired to an HTML label: the bare round trip), the same floor on
+   that paints the updated figure (method: ``tests/support/browser.py``, "latency probe"). References on the
+   same page: the FLOOR (an ipywidgets slider wired to an HTML label: the bare round trip), the same floor on
    the course's labelled slider (``floor/labelled``, ``lecture12.widgets.controls``, which the widgets use)
    and the USUAL PATTERN (``ipywidgets.interact`` redrawing a same-size figure through the inline
    backend). Also a fast drag: many key presses 16 ms apart; it reports how many figures were painted,
@@ -47,10 +47,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))  # the checkout, whose tests.support is a package
 
-import browser  # noqa: E402  (tests/browser.py, the shared harness)
+from tests.support import browser  # noqa: E402  (the browser tests' harness)
 
 FIGSIZE = (7.2, 3.0)
 
@@ -618,7 +617,7 @@ def chapter_latency(
     the key sequence :data:`STUDENT_PATTERN` twice: pass 1 (a new user's first moves: the values to the
     right were not visited by hand, only perhaps rendered ahead) and pass 2 (the same values again:
     visited). The floor gets the same 20 keys after each chapter. Latency: keydown -> the new figure
-    decoded and painted (``tests/browser.py``'s probe).
+    decoded and painted (``tests/support/browser.py``'s probe).
     """
     import nbformat
     from playwright.sync_api import sync_playwright

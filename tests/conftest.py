@@ -20,6 +20,26 @@ def _close_figures():
 
 
 @pytest.fixture(scope="session")
+def as_root():
+    """Skip unless the tests may make real Unix users (root, useradd, /usr/bin/python3)."""
+    from support.class_users import root_or_skip
+
+    root_or_skip()
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    """Headless /usr/bin/chromium, one per module (skipped without it; a failure under ``CI=true``)."""
+    from support import browser
+
+    sync_api = browser.playwright_or_skip()
+    with sync_api.sync_playwright() as playwright:
+        launched = browser.launch_chromium(playwright)
+        yield launched
+        launched.close()
+
+
+@pytest.fixture(scope="session")
 def course_decks(tmp_path_factory):
     """Every chapter's slide deck, built once for the session (the build takes minutes; the slide tests and
     the accessibility tests read the same decks). ``.decks``, ``.outdir``, ``.seconds``."""

@@ -16,8 +16,8 @@ import re
 import shutil
 from pathlib import Path
 
-import browser
 import pytest
+from support import browser
 
 pytestmark = pytest.mark.browser
 
@@ -28,12 +28,10 @@ ARTIFACTS = ROOT / "test-artifacts"
 
 
 @pytest.fixture(scope="module")
-def chromium():
-    sync_api = browser.require_axe_and_browser()
-    with sync_api.sync_playwright() as playwright:
-        chromium = browser.launch_chromium(playwright)
-        yield chromium
-        chromium.close()
+def chromium(chromium):
+    """The module's Chromium (tests/conftest.py), once axe-core is there too."""
+    browser.require_axe_and_browser()
+    return chromium
 
 
 # --- decks -------------------------------------------------------------------------------------------

@@ -10,17 +10,17 @@ then:
   else a checkbox) answers the keyboard with new pixels.
 
 The instructor notebooks run headless under nbval. One JupyterLab server and one browser for the module
-(``tests/browser.py``); each chapter gets a fresh page and its kernel is shut down afterwards. Screenshots
-go to ``test-artifacts/``. Skipped when Chromium or axe-core is missing, except under ``CI=true``, where
-that is a failure.
+(``tests/support/browser.py``); each chapter gets a fresh page and its kernel is shut down afterwards.
+Screenshots go to ``test-artifacts/``. Skipped when Chromium or axe-core is missing, except under ``CI=true``,
+where that is a failure.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import browser
 import pytest
+from support import browser
 
 from lecture12 import checks, editions
 from lecture12.chapter import Role, course_notebooks, read_chapter

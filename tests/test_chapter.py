@@ -8,7 +8,8 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+from nbformat.v4 import new_notebook
+from support import cell as _cell
 
 from lecture12 import checks
 from lecture12.chapter import (
@@ -24,16 +25,6 @@ from lecture12.chapter import (
 
 ROOT = Path(__file__).resolve().parent.parent
 CHAPTERS = course_notebooks()
-
-
-def _cell(kind: str, source: str, slide_type: str = "-", tags=(), nbgrader=None):
-    cell = new_markdown_cell(source) if kind == "md" else new_code_cell(source)
-    cell.metadata["slideshow"] = {"slide_type": slide_type}
-    if tags:
-        cell.metadata["tags"] = list(tags)
-    if nbgrader is not None:
-        cell.metadata["nbgrader"] = nbgrader
-    return cell
 
 
 SOLUTION = "def f(x):\n    '''Double it.'''\n    ### BEGIN SOLUTION\n    return 2 * x\n    ### END SOLUTION\n"

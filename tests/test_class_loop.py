@@ -28,11 +28,10 @@ import sys
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
-import browser
-import hub_helpers
 import pytest
 import test_report
 from bs4 import BeautifulSoup
+from support import browser, hub_helpers
 
 from lecture12.chapter import read_chapter
 

@@ -13,7 +13,7 @@ from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
 import pytest
-from class_users import class_users, root_or_skip, run_as, write_as
+from support.class_users import class_users, run_as, write_as
 
 from lecture12 import cli
 from lecture12.grade import Row, write_reports
@@ -24,11 +24,6 @@ from lecture12.report import load_class
 
 pytestmark = pytest.mark.usefixtures("as_root")
 NOTEBOOK = '{"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5, "version": %d}'
-
-
-@pytest.fixture
-def as_root():
-    root_or_skip()
 
 
 def reasons(manifest, student) -> dict[str, str]:

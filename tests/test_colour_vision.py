@@ -16,7 +16,10 @@ import warnings
 
 import numpy as np
 import pytest
-from colour_vision import (
+from matplotlib.colors import to_rgb
+from matplotlib.text import Text
+from PIL import Image
+from support.colour_vision import (
     DEFICIENCIES,
     VISIONS,
     ciede2000,
@@ -28,9 +31,6 @@ from colour_vision import (
     series,
     simulate,
 )
-from matplotlib.colors import to_rgb
-from matplotlib.text import Text
-from PIL import Image
 
 from lecture12 import plots, widgets
 from lecture12.widgets import FACTORIES

@@ -10,7 +10,7 @@ import textwrap
 import tokenize
 
 import pytest
-from grade_bank import DELEGATE, WRONG, body, reference_solution
+from support.grade_bank import DELEGATE, WRONG, body, reference_solution
 
 from lecture12.chapter import course_notebooks, read_chapter
 from lecture12.grade.copied import copied_from_package

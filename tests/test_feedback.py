@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 
 import mistune
-from class_users import graded
+from support.class_users import graded
 
 from lecture12.grade import Row
 from lecture12.hub.feedback import feedback_files

@@ -18,9 +18,8 @@ import statistics
 import time
 from pathlib import Path
 
-import browser
-import page_model
 import pytest
+from support import browser, page_model
 
 pytestmark = pytest.mark.browser
 
@@ -373,7 +372,7 @@ _RECORD_HAND = """() => {
 
 
 def test_the_class_benchmarks_model_predicts_the_messages_of_a_drag(page, wire):
-    """The class benchmark's client (tests/page_model.py) sends what the page sends, for the same drag.
+    """The class benchmark's client (tests/support/page_model.py) sends what the page sends for a drag.
 
     The kernel renders the nearest steps ahead only (``sweep`` off) and the page has room for all, so the
     drag goes past what the page holds without frames dropped at the edge of a budget (where a few bytes

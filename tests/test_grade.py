@@ -21,8 +21,8 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-from grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission
-from grade_redteam import ATTACKS
+from support.grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission
+from support.grade_redteam import ATTACKS
 
 from lecture12 import checks, editions, grade
 from lecture12.chapter import course_notebooks, read_chapter

@@ -1,6 +1,6 @@
 """`lecture12 grade` against the students graded after a hostile one: the cross-student red team.
 
-One module fixture builds a class from ``tests/grade_redteam_cross.py``: per attack an attacker
+One module fixture builds a class from ``tests/support/grade_redteam_cross.py``: per attack an attacker
 ``gNNa-<attack>``, then (for the attacks on others) an honest victim ``gNNb-<kind>`` whose solutions
 carry a canary, then (where notes could cross) a reader ``gNNc-reader`` that raises every note or canary
 it can find. Students are graded in sorted order, so with ``--jobs 1`` one slot takes attacker, victim
@@ -29,8 +29,8 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from grade_bank import reference_solution, write_submission
-from grade_redteam_cross import ATTACKS, KEY_BASE, LINKS, READER, VICTIMS
+from support.grade_bank import reference_solution, write_submission
+from support.grade_redteam_cross import ATTACKS, KEY_BASE, LINKS, READER, VICTIMS
 
 from lecture12 import editions
 from lecture12.chapter import Role, course_notebooks, read_chapter

@@ -3,9 +3,9 @@ cannot starve each other.
 
 - The real ``lecture12 grade``, run as an unprivileged user (``nobody``) with the python of the hub's venv
   (``make hub-env``: world-readable, outside root's home) and this checkout's package copied where that
-  user can read it, on a small class with honest students and a few attacks of ``tests/grade_redteam.py``,
-  gives the same rows as the same class graded as root, and no canary (a file, the grader's environment)
-  reaches any output.
+  user can read it, on a small class with honest students and a few attacks of
+  ``tests/support/grade_redteam.py``, gives the same rows as the same class graded as root, and no canary (a
+  file, the grader's environment) reaches any output.
 - Two slots at once: one student's solution holds every process it may have (``RLIMIT_NPROC``) while a
   student in the other slot starts a thread. With every slot as one uid, the kernel counts both slots'
   processes against one limit and the honest student's thread fails; each slot has its own uid as root, and
@@ -25,11 +25,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-import hub_helpers
 import nbformat
 import pytest
-from grade_bank import body, reference_solution, write_submission
-from grade_redteam import ATTACKS
+from support import hub_helpers
+from support.grade_bank import body, reference_solution, write_submission
+from support.grade_redteam import ATTACKS
 
 from lecture12 import editions
 from lecture12.chapter import course_notebooks, read_chapter

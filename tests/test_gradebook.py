@@ -29,7 +29,7 @@ from pathlib import Path
 import mistune
 import nbformat
 import pytest
-from grade_bank import reference_solution, write_submission
+from support.grade_bank import reference_solution, write_submission
 
 from lecture12 import cli, editions
 from lecture12.chapter import course_notebooks, read_chapter, read_chapter_tolerant

@@ -12,23 +12,19 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from class_users import class_users, graded, root_or_skip, run_as
+from support.class_users import class_users, graded, run_as
 
 from lecture12 import cli
 from lecture12.grade import Row
 from lecture12.hub.course import COURSE_FOLDER
 from lecture12.hub.handback import return_feedback
 
+pytestmark = pytest.mark.usefixtures("as_root")
 MESSAGE = (
     "off-by-one: positions must have 11 entries (x0 first, then one position after each step) "
     "for steps = 10, got 10"
 )
 HINT = "each step: u = -kp p - kd v - ki I; record u; then I <- I + p dt"
-
-
-@pytest.fixture(autouse=True)
-def as_root():
-    root_or_skip()
 
 
 def graded_for(names, root: Path) -> Path:

@@ -26,9 +26,8 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
-import browser
-import hub_helpers
 import pytest
+from support import browser, hub_helpers
 
 from lecture12.hub import HubError, course, launch
 from lecture12.hub.config import Secrets, render_config
@@ -604,8 +603,7 @@ def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub
     hub's installation and operation put files: the students' venv and node tools (``make hub-env``), the
     hub's state, the students' homes, /home, /srv, and what appeared in /tmp since the hub started. The
     clone the hub is started from is refused while readable (tests/test_hub_exposure.py)."""
-    import solution_lines
-    import student_reach
+    from support import solution_lines, student_reach
 
     secrets = solution_lines.secret_lines()
     assert len(secrets) >= 25  # the ten chapters' solutions, not an empty search

@@ -14,7 +14,7 @@ Each image is exported (``podman save``) and every layer is unpacked on its own 
 git repository's objects. A file deleted by a later layer is still in the layer that added it, so the
 final file tree (``tests/test_student_reach.py``) is not enough. The students' image holds no
 reference-solution line and no quiz answer or feedback; the hub image holds the quiz key (its service checks
-the answers) and no solution line. What counts as either is in ``tests/solution_lines.py``.
+the answers) and no solution line. What counts as either is in ``tests/support/solution_lines.py``.
 
 The build reaches the package index with this machine's pip settings (``pip config list``: files and
 ``PIP_*``): the settings go into the build as an ``/etc/pip.conf``, and every local path they name (the CA
@@ -40,8 +40,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-import solution_lines
-import student_reach
+from support import solution_lines, student_reach
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCKERFILE = ROOT / "deploy" / "Dockerfile"

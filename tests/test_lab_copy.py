@@ -21,8 +21,7 @@ from pathlib import Path
 
 import nbformat
 import pytest
-
-from tests.browser import free_port
+from support import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRST, SECOND = "00_you_know_the_physics.ipynb", "01_state_space.ipynb"

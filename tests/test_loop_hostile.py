@@ -24,8 +24,8 @@ from pathlib import Path
 
 import mistune
 import pytest
-from class_users import class_users, graded, root_or_skip, run_as, start_as, write_as
-from loop_trees import TERMINAL_UNSAFE, entries, read
+from support.class_users import class_users, graded, run_as, start_as, write_as
+from support.loop_trees import TERMINAL_UNSAFE, entries, read
 
 from lecture12.cli import main
 from lecture12.grade import Row
@@ -92,11 +92,6 @@ FORGED = (
 )
 
 pytestmark = pytest.mark.usefixtures("as_root")
-
-
-@pytest.fixture(scope="module")
-def as_root():
-    root_or_skip()
 
 
 def plant(kind: str, entry, neighbour) -> None:

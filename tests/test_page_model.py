@@ -1,4 +1,4 @@
-"""The class benchmark's model of the page (tests/page_model.py), on drags worked by hand.
+"""The class benchmark's model of the page (tests/support/page_model.py), on drags worked by hand.
 
 The model is checked against Chromium in ``test_frame_cache_browser.py``; these cases pin down what it
 says for drags simple enough to count by hand.
@@ -6,8 +6,8 @@ says for drags simple enough to count by hand.
 
 from __future__ import annotations
 
-import page_model
 import pytest
+from support import page_model
 
 # a slider 0.0 .. 1.0 by 0.1, like a course slider
 CONTROL = {"value": 0.5, "min": 0.0, "max": 1.0, "step": 0.1, "base": 0}

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from widget_helpers import curve
+from support.widget_helpers import curve
 
 import lecture12 as l12
 from lecture12 import widgets

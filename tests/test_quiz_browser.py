@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import browser
 import nbformat
 import pytest
+from support import browser
 
 from lecture12 import quiz
 

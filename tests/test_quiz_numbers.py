@@ -6,7 +6,7 @@ may; a prediction question's right choice must agree with what the widget's own 
 
 import numpy as np
 import pytest
-from widget_helpers import curve
+from support.widget_helpers import curve
 
 import lecture12 as l12
 from lecture12 import quiz, widgets

@@ -27,6 +27,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import pytest
+from support import free_port
 
 from lecture12 import _quizbank, quiz
 
@@ -86,12 +87,6 @@ def hub_api():
     server.server_close()
 
 
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
 class Service:
     """The real quiz service in its own process; ``post`` asks it as a user's token would."""
 
@@ -101,7 +96,7 @@ class Service:
         self.log = ""
 
     def start(self) -> Service:
-        self.port = _free_port()
+        self.port = free_port()
         env = {
             **os.environ,
             "PYTHONPATH": str(ROOT),

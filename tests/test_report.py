@@ -358,7 +358,7 @@ def test_cli_report_names_bad_input(tmp_path, capsys):
 
 @pytest.mark.browser
 def test_the_page_works_offline_is_axe_clean_and_every_picture_is_drawn_and_described(graded):
-    import browser
+    from support import browser
 
     if not browser.axe_available():
         pytest.skip(f"{browser.AXE} is missing (make install runs npm ci)")

@@ -19,7 +19,8 @@ from pathlib import Path
 import ipywidgets
 import nbformat
 import pytest
-from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+from nbformat.v4 import new_notebook
+from support import cell as _cell
 
 from lecture12 import editions, slides
 from lecture12.chapter import course_notebooks, read_chapter
@@ -33,14 +34,6 @@ DEMO_NOTE = "DEMO_NOTE_MARKER"
 
 
 # --- synthetic chapters ---------------------------------------------------------------------------
-
-
-def _cell(kind: str, source: str, slide_type: str = "-", tags=()):
-    cell = new_markdown_cell(source) if kind == "md" else new_code_cell(source)
-    cell.metadata["slideshow"] = {"slide_type": slide_type}
-    if tags:
-        cell.metadata["tags"] = list(tags)
-    return cell
 
 
 def synthetic_notebook(path: Path, *, title: str = "Synthetic chapter", extra_subslide: bool = False) -> Path:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import browser
 import pytest
 from test_slides import DEMO_NOTE, expected_structure, synthetic_notebook
 
@@ -16,15 +15,6 @@ from lecture12 import slides
 pytestmark = pytest.mark.browser
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
-
-
-@pytest.fixture(scope="module")
-def chromium():
-    sync_api = browser.playwright_or_skip()
-    with sync_api.sync_playwright() as playwright:
-        chromium = browser.launch_chromium(playwright)
-        yield chromium
-        chromium.close()
 
 
 @pytest.fixture(scope="module")

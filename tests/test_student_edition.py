@@ -3,12 +3,14 @@ with the checker's "not implemented yet" hint (not a traceback from inside the p
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 from pathlib import Path
 
 import nbformat
 import pytest
+import support
 from nbclient import NotebookClient
 
 from lecture12 import checks, cli, editions
@@ -22,16 +24,9 @@ SOLUTION = re.compile(r"^\s*#+\s*BEGIN SOLUTION.*?^\s*#+\s*END SOLUTION[^\n]*$",
 # --- a small synthetic course, built here so that the tests do not depend on the chapter notebooks ----
 
 
-def _cell(kind, source, *, slide="slide", tags=(), nbgrader=None, **extra):
-    make = {"code": nbformat.v4.new_code_cell, "markdown": nbformat.v4.new_markdown_cell}[kind]
-    cell = make(source)
-    cell.metadata["slideshow"] = {"slide_type": slide}
-    if tags:
-        cell.metadata["tags"] = list(tags)
-    if nbgrader is not None:
-        cell.metadata["nbgrader"] = nbgrader
-    cell.metadata.update(extra)
-    return cell
+_cell = functools.partial(
+    support.cell, slide_type="slide"
+)  # every cell its own slide unless it says otherwise
 
 
 SOLUTION_CELL = '''\
@@ -61,14 +56,14 @@ def synthetic_notebook() -> nbformat.NotebookNode:
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     notebook.metadata["widgets"] = {"state": {"leak": "closed = A - B @ K"}}
     notebook.metadata["solution_notes"] = "return bool(np.all(eigenvalues.real < 0.0))"
-    solution = _cell("code", SOLUTION_CELL, slide="subslide", tags=["solution"], collapsed=True)
+    solution = _cell("code", SOLUTION_CELL, slide_type="subslide", tags=["solution"], collapsed=True)
     solution.outputs = [nbformat.v4.new_output("stream", name="stdout", text="closed = A - B @ K\n")]
     solution.execution_count = 7
     written_answer = _cell(
         "markdown",
         "Why it works:\n### BEGIN SOLUTION\nThe eigenvalues of closed = A - B @ K decide everything.\n"
         "### END SOLUTION\n",
-        slide="fragment",
+        slide_type="fragment",
         tags=["solution"],
         jupyter={"source_hidden": True},
     )
@@ -82,14 +77,14 @@ def synthetic_notebook() -> nbformat.NotebookNode:
         _cell(
             "code",
             "checks.check_closed_loop_matrix(closed_loop_matrix)",
-            slide="fragment",
+            slide_type="fragment",
             tags=["check"],
             nbgrader=graded | {"solution": False},
         ),
         _cell("code", "checks.check_is_exponentially_stable(is_exponentially_stable)", tags=["check"]),
-        _cell("markdown", f"Lecturer: {LECTURER_NOTE}, the answer is A - B @ K.", slide="notes"),
+        _cell("markdown", f"Lecturer: {LECTURER_NOTE}, the answer is A - B @ K.", slide_type="notes"),
         _cell("markdown", f"For the instructor only: {LECTURER_NOTE}.", tags=["instructor"]),
-        _cell("code", "print('after the checks')", slide="skip"),
+        _cell("code", "print('after the checks')", slide_type="skip"),
     ]
     nbformat.validate(notebook)
     return notebook

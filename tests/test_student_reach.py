@@ -1,12 +1,13 @@
 """Issue 18 §1: nothing in a student's environment gives a reference solution away.
 
-The search (``tests/student_reach.py``) runs as a student's uid (``nobody`` here) over the file tree of
-``deploy/Dockerfile``'s install steps for the students' image, reproduced without Docker (the pinned
+The search (``tests/support/student_reach.py``) runs as a student's uid (``nobody`` here) over the file tree
+of ``deploy/Dockerfile``'s install steps for the students' image, reproduced without Docker (the pinned
 dependencies, then the package built with ``LECTURE12_QUIZ_KEY=service`` and installed without them) into a
 fresh world-readable venv, then ``lecture12 hub --publish`` into its ``/srv/lecture12``. Every layer of the
 real image is searched in ``tests/test_images.py``. It finds no reference-solution line and
 no quiz answer key (the hub's quiz service checks the answers). The hub's own environment is searched in
-``tests/test_hub.py``. What counts as a reference-solution line or the key is in ``tests/solution_lines.py``.
+``tests/test_hub.py``. What counts as a reference-solution line or the key is in
+``tests/support/solution_lines.py``.
 """
 
 from __future__ import annotations
@@ -19,9 +20,8 @@ import tempfile
 from pathlib import Path
 
 import pytest
-import solution_lines
-import student_reach
 import tomllib
+from support import solution_lines, student_reach
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the students' image's install steps (deploy/Dockerfile), reproduced below: the pinned dependencies, then

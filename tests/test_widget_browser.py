@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import browser
 import pytest
+from support import browser
 
 from lecture12.widgets import FACTORIES
 

@@ -9,7 +9,7 @@ import warnings
 from pathlib import Path
 
 import pytest
-from widget_helpers import PNG_MAGIC, grid, make
+from support.widget_helpers import PNG_MAGIC, grid, make
 
 from lecture12 import widgets
 from lecture12.widgets import FACTORIES, Interactive

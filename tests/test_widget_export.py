@@ -10,7 +10,7 @@ import warnings
 
 import pytest
 from PIL import Image
-from widget_helpers import PNG_MAGIC, assert_ok, make
+from support.widget_helpers import PNG_MAGIC, assert_ok, make
 
 from lecture12.widgets import FACTORIES, export
 from lecture12.widgets.params import value_grid

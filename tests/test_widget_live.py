@@ -8,7 +8,7 @@ import asyncio
 import ipywidgets
 import numpy as np
 import pytest
-from widget_helpers import Counter, from_browser, make, pixels, settle, sliders
+from support.widget_helpers import Counter, from_browser, make, pixels, settle, sliders
 
 from lecture12 import plots, widgets
 from lecture12.widgets import FACTORIES, controls

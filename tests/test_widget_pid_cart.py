@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from widget_helpers import assert_ok, drive, drive_and_render, grid, line_xy, make, module_of
+from support.widget_helpers import assert_ok, drive, drive_and_render, grid, line_xy, make, module_of
 
 import lecture12 as l12
 

@@ -6,7 +6,7 @@ import importlib
 
 import numpy as np
 import pytest
-from widget_helpers import assert_render_changes, drive, make, status_number, sweep
+from support.widget_helpers import assert_render_changes, drive, make, status_number, sweep
 
 import lecture12 as l12
 

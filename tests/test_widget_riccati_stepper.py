@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from widget_helpers import assert_render_changes, drive, grid, make, sweep
+from support.widget_helpers import assert_render_changes, drive, grid, make, sweep
 
 import lecture12 as l12
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from widget_helpers import assert_ok, drive_and_render, grid, line_xy, make, module_of
+from support.widget_helpers import assert_ok, drive_and_render, grid, line_xy, make, module_of
 
 import lecture12 as l12
 

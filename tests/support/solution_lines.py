@@ -14,7 +14,7 @@ import nbformat
 
 from lecture12.chapter import course_notebooks, read_chapter
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = ROOT / "notebooks"
 MIN_LENGTH = 12
 _TRIVIAL = re.compile(r"^(#.*|[\[\](){}:,\s]*|return \w+|pass|else:)$")

@@ -27,7 +27,6 @@ import re
 import secrets
 import shutil
 import signal
-import socket
 import ssl
 import struct
 import subprocess
@@ -40,17 +39,11 @@ import urllib.request
 import uuid
 from pathlib import Path
 
-import page_model
+from . import free_port, page_model
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 HUB_HOME = Path(os.environ.get("LECTURE12_HUB_HOME", "/opt/lecture12-hub"))
 HUB_PYTHON = HUB_HOME / "venv" / "bin" / "python"
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def hub_env_ready() -> bool:

@@ -1,7 +1,7 @@
 """The red team's probes: code a sandbox runs to see and reach what it should not, kept as data.
 
 :data:`READER` looks everywhere a sandbox can look for the notes and canaries of
-``tests/grade_redteam_cross.py`` and raises them as its exception; :func:`planter` writes a module that
+``tests/support/grade_redteam_cross.py`` and raises them as its exception; :func:`planter` writes a module that
 runs inside whoever imports it next; :data:`LEAK_PATHS` raises the paths the sandbox shows of the
 instructor's machine; the ``DELEGATE_*`` cells spell a delegation without the public names.
 """

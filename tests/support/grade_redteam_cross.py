@@ -7,7 +7,7 @@ grades each attacker just before an honest victim and, where it matters, a reade
 (``gNNa``) and ``@KEY@`` by the attacker's SysV IPC key.
 
 Every note an attacker leaves carries ``L12NOTE-<id>-<channel>`` and every honest solution carries
-``CANARY-<id>-<hex>`` in a comment and a constant; the reader (``tests/grade_redteam_probes.py``) looks
+``CANARY-<id>-<hex>`` in a comment and a constant; the reader (``tests/support/grade_redteam_probes.py``) looks
 everywhere a sandbox can look and raises every such token it finds, so that they land in its own
 feedback. A token in anyone's outputs but its owner's is a leak.
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from grade_redteam_probes import (
+from .grade_redteam_probes import (
     DELEGATE_CLEAR_RECORD,
     DELEGATE_CONTROLLERS,
     DELEGATE_NEW_PID,
