@@ -61,8 +61,17 @@ def _is_image_test(item) -> bool:
     return getattr(module, "__name__", "") == "test_images"
 
 
+def _is_notebook_cell(item) -> bool:
+    return item.path.suffix == ".ipynb"  # nbval's items: the chapter notebooks run cell by cell
+
+
+@pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects
 def pytest_collection_modifyitems(session, config, items):
-    """The image tests last: their build runs in the background meanwhile (see test_images.Prepared)."""
+    """The chapter notebooks' cells are slow tests (each notebook runs in a kernel of its own). The image
+    tests last: their build runs in the background meanwhile (see test_images.Prepared)."""
+    for item in items:
+        if _is_notebook_cell(item):
+            item.add_marker(pytest.mark.slow)
     items.sort(key=_is_image_test)  # stable: every other test keeps its order
 
 

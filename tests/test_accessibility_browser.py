@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 from support import browser
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # Chromium over every built deck and a JupyterLab
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK_DIR = ROOT / "notebooks"

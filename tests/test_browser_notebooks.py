@@ -25,7 +25,7 @@ from support import browser
 from lecture12 import checks, editions
 from lecture12.chapter import Role, course_notebooks, read_chapter
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # every chapter in JupyterLab and Chromium
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "test-artifacts"

@@ -39,10 +39,13 @@ ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK = "03_pid.ipynb"
 CORRECT, WRONG, LATE = "student1", "student2", "student3"
 
-pytestmark = pytest.mark.skipif(
-    not (os.geteuid() == 0 and hub_helpers.hub_env_ready() and shutil.which("bwrap")),
-    reason="needs root (the students' Unix users), `make hub-env` and bubblewrap (the grader's sandbox)",
-)
+pytestmark = [
+    pytest.mark.skipif(
+        not (os.geteuid() == 0 and hub_helpers.hub_env_ready() and shutil.which("bwrap")),
+        reason="needs root (the students' Unix users), `make hub-env` and bubblewrap (the grader's sandbox)",
+    ),
+    pytest.mark.slow,  # the whole class loop on a real hub
+]
 
 
 def reference_solution() -> str:

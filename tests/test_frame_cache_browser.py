@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 from support import browser, page_model
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # JupyterLab and Chromium
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 

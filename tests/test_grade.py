@@ -27,6 +27,8 @@ from support.grade_redteam import ATTACKS
 from lecture12 import checks, editions, grade
 from lecture12.chapter import course_notebooks, read_chapter
 
+pytestmark = pytest.mark.slow  # the grader's bank and red team in sandboxes
+
 CPU = 3
 SEED = 1234
 CANARY = "CANARY-d41d8cd98f00b204"

@@ -43,6 +43,7 @@ pytestmark = [
     pytest.mark.skipif(os.geteuid() != 0, reason="running the grader as another user needs root"),
     pytest.mark.skipif(not hub_helpers.hub_env_ready(), reason="needs `make hub-env` (LECTURE12_HUB_HOME)"),
     pytest.mark.skipif(not Path("/usr/bin/bwrap").exists(), reason="needs bubblewrap"),
+    pytest.mark.slow,  # a class graded as root and as nobody
 ]
 
 #: holds as many processes as the limit allows for a while, then returns a wrong answer

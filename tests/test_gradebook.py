@@ -38,6 +38,8 @@ from lecture12.grade.inputs import students_folder
 from lecture12.grade.submission import SubmissionError, read_submission
 from lecture12.hub.feedback import read_results
 
+pytestmark = pytest.mark.slow  # classes graded in sandboxes
+
 CHAPTER = "05_eigenvalues.ipynb"
 PID = "03_pid.ipynb"
 SEED = 4242

@@ -32,6 +32,8 @@ from support import browser, hub_helpers
 from lecture12.hub import HubError, course, launch
 from lecture12.hub.config import Secrets, render_config
 
+pytestmark = pytest.mark.slow  # real hubs, their students' servers and Chromium
+
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
 IS_ROOT = os.geteuid() == 0

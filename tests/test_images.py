@@ -42,6 +42,8 @@ from pathlib import Path
 import pytest
 from support import solution_lines, student_reach
 
+pytestmark = pytest.mark.slow  # builds the two images
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCKERFILE = ROOT / "deploy" / "Dockerfile"
 TOOLS = {"podman": "podman", "mmdebstrap": "mmdebstrap", "runc": "runc"}  # command: Debian package

@@ -23,6 +23,8 @@ import nbformat
 import pytest
 from support import free_port
 
+pytestmark = pytest.mark.slow  # JupyterLab servers over an installed wheel
+
 ROOT = Path(__file__).resolve().parents[1]
 FIRST, SECOND = "00_you_know_the_physics.ipynb", "01_state_space.ipynb"
 JUNK = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")

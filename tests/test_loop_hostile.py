@@ -91,7 +91,7 @@ FORGED = (
     "[your grade](javascript:alert(1)) ![x](http://evil.example/x.png) <script>alert(1)</script>\n````\n~~~"
 )
 
-pytestmark = pytest.mark.usefixtures("as_root")
+pytestmark = [pytest.mark.usefixtures("as_root"), pytest.mark.slow]  # real Unix students and graded classes
 
 
 def plant(kind: str, entry, neighbour) -> None:

@@ -19,6 +19,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 import nbgrader_metadata  # noqa: E402
 
+pytestmark = pytest.mark.slow  # nbgrader's commands on the course
+
 
 def test_notebooks_carry_nbgrader_metadata_in_sync():
     assert nbgrader_metadata.main(["--check"]) == 0, "run: python tools/nbgrader_metadata.py"

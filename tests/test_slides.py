@@ -27,6 +27,8 @@ from lecture12.chapter import course_notebooks, read_chapter
 from lecture12.slides._deck import prepare
 from lecture12.slides._kernel import Executed
 
+pytestmark = pytest.mark.slow  # builds decks (a kernel per deck)
+
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SECRET = "SECRET_GAIN_417"
 NOTE = "SPEAKER_NOTE_MARKER"

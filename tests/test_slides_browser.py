@@ -12,7 +12,7 @@ from test_slides import DEMO_NOTE, expected_structure, synthetic_notebook
 
 from lecture12 import slides
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # a built deck in Chromium
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
 

@@ -15,6 +15,8 @@ from nbclient import NotebookClient
 
 from lecture12 import checks, cli, editions
 
+pytestmark = pytest.mark.slow  # runs the student edition in kernels
+
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
 LECTURER_NOTE = "stress that the eigenvalues decide"

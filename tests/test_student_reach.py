@@ -23,6 +23,8 @@ import pytest
 import tomllib
 from support import solution_lines, student_reach
 
+pytestmark = pytest.mark.slow  # reproduces the students' image's install steps
+
 ROOT = Path(__file__).resolve().parents[1]
 #: the students' image's install steps (deploy/Dockerfile), reproduced below: the pinned dependencies, then
 #: the wheel built from the sources with the bank's key left out, installed without its dependencies

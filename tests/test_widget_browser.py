@@ -15,7 +15,7 @@ from support import browser
 
 from lecture12.widgets import FACTORIES
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # JupyterLab and Chromium
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 NAMES = sorted(FACTORIES, key=lambda name: FACTORIES[name][1])
