@@ -603,8 +603,9 @@ def bank_answer_is(chapter: int, question: int, choice: int) -> bool:
 def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub):
     """Issue 18 §1: as each student's uid, search every file (and git object) that user can read where this
     hub's installation and operation put files: the students' venv and node tools (``make hub-env``), the
-    hub's state, the students' homes, /home, /srv, and what appeared in /tmp since the hub started. The
-    clone the hub is started from is refused while readable (tests/test_hub_exposure.py)."""
+    hub's state, the students' homes, /home, /srv, and what the students' servers put in /tmp since the hub
+    started (only theirs: other runs on the machine have /tmp files of their own). The clone the hub is
+    started from is refused while readable (tests/test_hub_exposure.py)."""
     from support import solution_lines, student_reach
 
     secrets = solution_lines.secret_lines()
@@ -615,7 +616,16 @@ def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub
     for name in hub.names:
         hub.start_server(name)
     started = hub.state.stat().st_mtime - 5
-    fresh = [p for p in Path("/tmp").iterdir() if p.lstat().st_mtime >= started and p != hub.state.parent]
+    students = {pwd.getpwnam(name).pw_uid for name in hub.names}
+
+    def theirs(path: Path) -> bool:  # another run's file may go while this looks
+        try:
+            info = path.lstat()
+        except FileNotFoundError:
+            return False
+        return info.st_mtime >= started and info.st_uid in students
+
+    fresh = [p for p in Path("/tmp").iterdir() if theirs(p)]
     roots = [hub_helpers.HUB_HOME, hub.state, hub.homes, Path("/home"), Path("/srv"), *fresh]
     for name in hub.names:
         result = student_reach.search_as(name, roots, secrets)
