@@ -29,6 +29,7 @@ def test_the_lazy_api_lists_every_name_and_refuses_others():
         lecture12.lqrr  # noqa: B018 - the attribute access is the test
 
 
+@pytest.mark.slow
 def test_a_submodule_is_an_attribute_of_the_fresh_package_as_it_was_when_it_loaded_eagerly():
     """``l12.laws.riccati_recursion`` in a notebook or a solution works right after ``import lecture12``."""
     import subprocess

@@ -974,6 +974,7 @@ def test_a_second_checker_for_one_exercise_is_refused():
     assert checks.HINTS["pid_loop"] != "another hint"
 
 
+@pytest.mark.slow
 def test_importing_the_checks_solves_nothing():
     spy = """
 import control, scipy.linalg

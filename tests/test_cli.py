@@ -89,6 +89,7 @@ def test_instructor_commands_without_the_instructor_notebooks_say_where_they_exp
     assert not (tmp_path / "OUT").exists()
 
 
+@pytest.mark.slow
 def test_console_script_is_installed_or_module_runs():
     result = subprocess.run([sys.executable, "-m", "lecture12.cli", "--help"], capture_output=True, text=True)
     assert result.returncode == 0 and "JupyterLab" in result.stdout

@@ -22,7 +22,7 @@ from lecture12.hub.collect import GRADED, CollectError, Student, collect
 from lecture12.hub.course import COURSE_FOLDER
 from lecture12.report import load_class
 
-pytestmark = pytest.mark.usefixtures("as_root")
+pytestmark = [pytest.mark.usefixtures("as_root"), pytest.mark.slow]  # makes real Unix students
 NOTEBOOK = '{"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5, "version": %d}'
 
 

@@ -206,6 +206,7 @@ def test_figure_text_has_aa_contrast_on_what_is_behind_it(widget):
     assert not weak, f"{name_of(widget)}: text under AA contrast: {weak}"
 
 
+@pytest.mark.slow
 def test_scrubbing_never_flashes(widget):
     frames = [np.asarray(Image.open(io.BytesIO(png)).convert("RGB")) for _, png, _ in widget.frames()]
     assert len(frames) >= 2

@@ -259,6 +259,7 @@ def test_the_hub_image_is_the_charts_own_hub_with_the_quiz_key_for_the_service()
     assert ("USER", "1000") == hub[-1]
 
 
+@pytest.mark.slow
 def test_the_quiz_service_needs_nothing_the_hub_image_lacks():
     """The hub image installs lecture12 and numpy with ``--no-deps``: the service imports only the standard
     library, JupyterHub and what JupyterHub itself imports, and numpy."""
@@ -298,6 +299,7 @@ def test_no_classmate_can_claim_an_account():
     assert config["Authenticator"]["admin_users"]
 
 
+@pytest.mark.slow
 def test_a_sign_up_under_a_classmates_name_logs_in_only_once_the_instructor_approves():
     """The real NativeAuthenticator with the values' options and a database of its own: whoever signs up
     first under ``student1`` cannot log in until the instructor approves; with a roster (``allowed_users``)
@@ -386,6 +388,7 @@ def _log_in(authenticator, name: str, password: str):
     return asyncio.run(authenticator.authenticate(None, {"username": name, "password": password}))
 
 
+@pytest.mark.slow
 def test_no_one_can_lock_a_classmate_out_by_failing_their_logins():
     """NativeAuthenticator counts failures per name from any client and, past ``allowed_failed_logins``,
     refuses even the right password: the values set none, so six wrong tries under a classmate's name
@@ -404,6 +407,7 @@ def test_no_one_can_lock_a_classmate_out_by_failing_their_logins():
     assert after_attackers({"NativeAuthenticator": {"allowed_failed_logins": 5}}) is None  # locked out
 
 
+@pytest.mark.slow
 def test_a_user_name_is_a_plain_name():
     """No line separator, control character, capital or punctuation in a name: the name is a path in URLs
     and a field of the quiz records and the reports. The real NativeAuthenticator refuses the sign-up."""
@@ -524,6 +528,7 @@ def test_the_values_run_the_quiz_service_and_the_students_pods_reach_it():
     assert scope in hub["loadRoles"]["user"]["scopes"] and "self" in hub["loadRoles"]["user"]["scopes"]
 
 
+@pytest.mark.slow
 def test_the_quiz_services_command_starts_with_the_installed_bank_and_makes_its_folder(tmp_path):
     """The command of ``hub.services.quiz``, run here with this checkout's bank (which carries the key, as
     the hub image's does): it makes the records' folder and answers; a request without a hub token is
@@ -619,6 +624,7 @@ def test_binder_installs_the_course_from_this_repository():
     )
 
 
+@pytest.mark.slow
 def test_binder_leaves_the_student_edition_and_no_solution_and_the_courses_websocket(tmp_path):
     """postBuild, run as repo2docker runs it (cwd = REPO_DIR, a copy of the repository with its git
     history), leaves the student edition, no line of a solution, and a server config with lecture12.wire."""

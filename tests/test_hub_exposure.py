@@ -92,6 +92,7 @@ def test_the_git_history_and_the_hubs_state_are_checked_too(open_tree):
     assert found is not None and found.root == state / "quiz"
 
 
+@pytest.mark.slow
 def test_lecture12_hub_refuses_to_start_from_a_readable_clone(open_tree):
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))

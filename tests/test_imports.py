@@ -36,6 +36,7 @@ def test_the_layers_are_the_designed_ones():
     assert {"grade", "hub"} <= set(order)  # layered before they exist
 
 
+@pytest.mark.slow
 def test_developers_md_shows_the_real_imports():
     document = graph.DEVELOPERS.read_text(encoding="utf-8")
     assert graph.current(document) == graph.block(graph.diagram()), (
@@ -105,6 +106,7 @@ def test_a_module_of_no_layer_is_named(package):
     assert graph.problems(package) == ["gradebook is in no layer: add it to LAYERS in tools/import_graph.py"]
 
 
+@pytest.mark.slow
 def test_a_stale_diagram_fails_the_check(tmp_path):
     stale = tmp_path / "DEVELOPERS.md"
     text = graph.DEVELOPERS.read_text()
@@ -137,6 +139,7 @@ def test_the_students_server_wire_loads_no_course_numerics():
     assert _loaded_after("import lecture12.hub.course") == []  # the module every student's server starts as
 
 
+@pytest.mark.slow
 def test_the_package_loads_a_public_name_only_when_it_is_used():
     assert _loaded_after("import lecture12") == []
     assert "numpy" in _loaded_after("from lecture12 import lqr")

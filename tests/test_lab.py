@@ -28,6 +28,7 @@ def _change_first_cell(path, text):
     nbformat.write(notebook, path)
 
 
+@pytest.mark.slow
 def test_the_copy_is_made_then_merged_keeping_what_the_student_changed(tmp_path, edition):
     installed, folder = tmp_path / "installed", tmp_path / "home" / "lecture12"
     installed.mkdir()

@@ -97,6 +97,7 @@ def test_lqr_matches_scipy_continuous_are(data):
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.data())
+@pytest.mark.slow
 def test_converged_riccati_recursion_matches_scipy_discrete_are(data):
     A, B, Q, R = _random_stabilizable(data, discrete=True)
     if not l12.is_stabilizable(A, B, discrete=True):

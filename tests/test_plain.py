@@ -65,6 +65,7 @@ def _same(a, b) -> bool:
 
 @settings(max_examples=300, deadline=None)
 @given(values)
+@pytest.mark.slow
 def test_decode_of_encode_is_the_value_bit_for_bit(value):
     wire = json.loads(json.dumps(plain.encode(value)))  # as it crosses the pipe
     assert _same(plain.decode(wire), value)
@@ -93,6 +94,7 @@ def _garble(data, draw):
 
 @settings(max_examples=300, deadline=None)
 @given(values.filter(lambda v: v is not None and type(v) is not bool), st.data())
+@pytest.mark.slow
 def test_a_malformed_value_raises_protocol_error_and_nothing_else(value, data):
     wire = _garble(json.loads(json.dumps(plain.encode(value))), data.draw)
     try:

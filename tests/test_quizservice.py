@@ -31,6 +31,8 @@ from support import free_port
 
 from lecture12 import _quizbank, quiz
 
+pytestmark = pytest.mark.slow  # starts the quiz service process per test
+
 ROOT = Path(__file__).resolve().parents[1]
 SCOPE = "access:services!service=quiz"
 #: token -> hub user name; a stranger's token is unknown to the hub

@@ -357,6 +357,7 @@ def test_cli_report_names_bad_input(tmp_path, capsys):
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_the_page_works_offline_is_axe_clean_and_every_picture_is_drawn_and_described(graded):
     from support import browser
 

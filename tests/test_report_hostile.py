@@ -25,6 +25,8 @@ from lecture12 import cli
 from lecture12.grade import Row, write_reports
 from lecture12.untrusted import printable
 
+pytestmark = pytest.mark.slow  # graded classes and a child process per report
+
 ROOT = Path(__file__).resolve().parents[1]
 HOSTILE = [
     "javascript:alert(1)",

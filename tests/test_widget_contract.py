@@ -72,6 +72,7 @@ def test_update_is_keyworded_by_the_control_names(widget):
     assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in parameters.values())
 
 
+@pytest.mark.slow
 def test_every_control_over_its_whole_range(widget):
     figure, shape = widget.figure, artist_count(widget.figure)
     defaults = widget.values
@@ -123,6 +124,7 @@ def test_scrubber_is_self_contained(widget):
 # --- text alternatives (issue 12) --------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_the_alt_text_names_the_values_shown_and_follows_every_control(widget):
     """The image's text alternative is the scene's title, every value shown and the status line; moving
     any control changes it."""
@@ -140,6 +142,7 @@ def test_the_alt_text_names_the_values_shown_and_follows_every_control(widget):
                 assert alt != before, f"moving {name!r} to {value!r} left the alt text as it was"
 
 
+@pytest.mark.slow
 def test_a_scene_needs_no_ipywidgets():
     """A scene, its parameters and its scrubber work in a process where ipywidgets cannot be imported."""
     script = (
@@ -158,6 +161,7 @@ def test_a_scene_needs_no_ipywidgets():
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.slow
 def test_factory_survives_a_direct_submodule_import():
     """Importing a widget's module first (as a test or a benchmark does) must not shadow its factory."""
     script = (

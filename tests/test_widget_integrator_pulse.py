@@ -44,6 +44,7 @@ def test_integrator_pulse_matches_the_closed_form(system):
     np.testing.assert_allclose(other, other_position, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_integrator_pulse_defaults_and_render():
     widget = make("integrator_pulse")
     assert widget.controls["system"].value == "single"

@@ -107,6 +107,7 @@ def test_the_next_slider_step_is_rendered_ahead():
     assert widget.scene.line.get_ydata()[50] == pytest.approx(np.exp(-1.1 * 1.0), rel=1e-6)
 
 
+@pytest.mark.slow
 def test_a_warm_drag_runs_no_update_until_the_hand_rests():
     """Frames from the cache move the image only; when the hand rests, the artists follow, once."""
     widget = widgets.p_gain()
@@ -135,6 +136,7 @@ def test_a_warm_drag_runs_no_update_until_the_hand_rests():
     assert count.updates == 1
 
 
+@pytest.mark.slow
 def test_rendering_ahead_draws_the_whole_range_while_the_page_has_room():
     """The nearest steps always; the rest of the slider's range only while the page's budget has room."""
     grid = value_grid(widgets.p_gain().scene.params["k"])
@@ -173,6 +175,7 @@ def test_rendering_ahead_can_be_turned_off():
 
 
 @pytest.mark.parametrize("name", list(FACTORIES))
+@pytest.mark.slow
 def test_a_frame_rendered_ahead_equals_the_frame_rendered_live(name):
     """The contract the frame cache relies on: the figure is a function of the control values."""
     widget = make(name)
@@ -267,6 +270,7 @@ def test_the_live_region_and_the_alt_text_are_sent_with_the_image():
     assert "lecture12-interactive" in widget.view._dom_classes
 
 
+@pytest.mark.slow
 def test_reading_the_scene_or_the_figure_runs_no_update():
     """The getters have no side effects: during a drag they hand out the scene as it is."""
     widget = widgets.p_gain()
@@ -309,6 +313,7 @@ def test_an_error_met_while_rendering_ahead_is_shown_with_its_values():
     assert widget.image.status == widget.status_text  # said in the live region too
 
 
+@pytest.mark.slow
 def test_an_error_met_bringing_the_artists_back_is_shown():
     widget = widgets.p_gain()
 

@@ -57,6 +57,7 @@ def test_pid_cart_defaults_follow_the_lecture():
 
 
 @pytest.mark.parametrize("kp", [0.5, 2.0, 6.0])
+@pytest.mark.slow
 def test_pid_cart_sweep(kp):
     widget = make("pid_cart")
     controls = widget.controls
@@ -118,6 +119,7 @@ def test_pid_cart_too_much_integral_goes_unstable():
     ki=st.integers(0, 40).map(lambda i: i / 20),
     wind=st.integers(-20, 20).map(lambda i: i / 20),
 )
+@pytest.mark.slow
 def test_pid_cart_any_setting(kp, kd, ki, wind):
     _check_pid_cart(make("pid_cart"), kp, kd, ki, wind)
 
@@ -161,6 +163,7 @@ def pid_statuses():
     return widget, statuses
 
 
+@pytest.mark.slow
 def test_following_the_status_advice_never_slows_the_slowest_root(pid_statuses):
     widget, statuses = pid_statuses
     step = {name: widget.scene.params[name].step for name in ("kd", "ki")}

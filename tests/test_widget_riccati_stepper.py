@@ -53,6 +53,7 @@ def test_stepper_sweep_horizon_and_steps(stepper):
             assert "has only" in status
 
 
+@pytest.mark.slow
 def test_stepper_sweep_weights_and_plant(stepper):
     drive(stepper, N=12, steps=12)
     for pair in (["Q", "R"], ["Qf", "A"], ["R", "A"]):
