@@ -13,7 +13,7 @@ student (a checker's bug, a result that could not be written).
 
 from lecture12.grade.engine import TRUSTED_SECONDS, Course, Row, grade_class, graded_function
 from lecture12.grade.inputs import GradeError
-from lecture12.grade.report import COLUMNS, check_outdir, summary, write_reports
+from lecture12.grade.report import COLUMNS, Review, check_outdir, summary, write_reports
 from lecture12.grade.sandbox import Limits
 from lecture12.grade.verdict import STATUSES, Status
 
@@ -23,6 +23,7 @@ __all__ = [
     "Course",
     "GradeError",
     "Limits",
+    "Review",
     "Row",
     "Status",
     "grade",

@@ -28,7 +28,7 @@ from lecture12.grade.sandbox import Limits, Slot, SlotGroups, available, cleanup
 from lecture12.grade.submission import read_submission
 from lecture12.untrusted import MESSAGE_LIMIT, cap
 
-__all__ = ["TRUSTED_SECONDS", "Course", "Row", "grade_class", "graded_function"]
+__all__ = ["TRUSTED_SECONDS", "Course", "Row", "grade_class", "graded_function", "solution_sources"]
 
 #: CPU seconds the trusted side may spend on one student's chapter (reading it, checking its exercises)
 TRUSTED_SECONDS = 20.0
@@ -98,7 +98,7 @@ def _points(exercise) -> float:
     return float(exercise.points) if exercise.points else 1.0
 
 
-def _solution_sources(exercise, submission) -> list[list[str]]:
+def solution_sources(exercise, submission) -> list[list[str]]:
     """Return the submission's solution cells for ``exercise`` (same grade_id, else same functions)."""
     from lecture12.chapter import Role
 
@@ -227,7 +227,7 @@ def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
         if submission is None:
             rows.append(row("error", unreadable))
             continue
-        sources = _solution_sources(exercise, submission)
+        sources = solution_sources(exercise, submission)
         if not sources:
             rows.append(row("missing", f"{name} has no solution cell for {function}()"))
             continue

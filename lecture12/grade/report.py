@@ -7,6 +7,10 @@ format it lands in with :mod:`lecture12.untrusted`: a ``grades.csv`` cell cannot
 character escaped. A row that cannot be made safe becomes an ``error`` row that says so, and one
 student's files that cannot be written leave the others' written: the writer returns what failed.
 
+An exercise the instructor reviewed (``lecture12 review``, :mod:`lecture12.review`) carries a
+:class:`Review`: its row holds the instructor's score, and the files say what the grader gave and the
+instructor's comment (``results.json`` keeps both as data, so the gradebook can be written again from it).
+
 The folder and its files are the instructor's alone: created 0700 and 0600, and an existing folder that
 others can read or enter is refused unless the caller allows it.
 """
@@ -21,6 +25,7 @@ import os
 import re
 import stat
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 from lecture12.grade.engine import Row
@@ -31,6 +36,7 @@ from lecture12.untrusted import MESSAGE_LIMIT, cap, csv_cell, markdown_block, ma
 __all__ = [
     "COLUMNS",
     "NAME_LIMIT",
+    "Review",
     "check_outdir",
     "gradebook_names",
     "safe_row",
@@ -44,6 +50,17 @@ COLUMNS = ("student", "notebook", "exercise", "score", "max_score", "status", "f
 NAME_LIMIT = 120
 #: memory addresses in a repr differ between runs; the gradebook must not
 _ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,}")
+
+
+@dataclass(frozen=True)
+class Review:
+    """The instructor's review of one exercise: the score the grader gave and the instructor's comment.
+
+    The reviewed score is the row's own ``score``; ``graded_score`` is what the grader gave.
+    """
+
+    graded_score: float
+    comment: str = ""
 
 
 def _clean(text: str) -> str:
@@ -170,7 +187,15 @@ def _private_file(path: Path, text: str) -> None:
         handle.write(text)
 
 
-def write_reports(outdir, rows, *, allow_shared: bool = False, problems: list | None = None) -> list[Path]:
+def write_reports(
+    outdir,
+    rows,
+    *,
+    allow_shared: bool = False,
+    problems: list | None = None,
+    named: bool = False,
+    reviews: dict | None = None,
+) -> list[Path]:
     """Write the gradebook and the per-student files for ``rows`` into ``outdir``; return the paths.
 
     Parameters
@@ -183,17 +208,23 @@ def write_reports(outdir, rows, *, allow_shared: bool = False, problems: list | 
         Write into an existing folder that others can read.
     problems : list, optional
         Receives a message for each student whose files could not be written (the rest are).
+    named : bool
+        The rows already carry their gradebook names (a gradebook written again, :mod:`lecture12.review`):
+        they are kept as they are, not made gradebook names a second time.
+    reviews : dict, optional
+        ``reviews[student, notebook, exercise]`` (gradebook names) is that exercise's :class:`Review`.
     """
     out = check_outdir(outdir, allow_shared=allow_shared)
     problems = [] if problems is None else problems
     rows = list(rows)
-    names = gradebook_names(student_key(row) for row in rows)
+    names = {key: key for key in map(student_key, rows)} if named else gradebook_names(map(student_key, rows))
+    reviews = reviews or {}
     rows = [safe_row(row, student=names[student_key(row)]) for row in rows]
     previous = os.umask(0o077)
     try:
         out.mkdir(mode=0o700, parents=True, exist_ok=True)
         written = [out / "grades.csv"]
-        _private_file(written[0], _grades_csv(rows))
+        _private_file(written[0], _grades_csv(rows, reviews))
         by_student: dict[str, list[Row]] = {}
         for row in rows:
             by_student.setdefault(row.student, []).append(row)
@@ -204,7 +235,7 @@ def write_reports(outdir, rows, *, allow_shared: bool = False, problems: list | 
                 if not stat.S_ISDIR(folder.lstat().st_mode):
                     raise OSError(f"{folder.name} is not a folder (a link?)")
                 os.chmod(folder, 0o700)
-                feedback, results = _feedback_md(student, own), _results(own)
+                feedback, results = _feedback_md(student, own, reviews), _results(own, reviews)
                 _private_file(folder / "feedback.md", feedback)
                 _private_file(folder / "results.json", results)
             except (OSError, ValueError) as error:
@@ -216,14 +247,23 @@ def write_reports(outdir, rows, *, allow_shared: bool = False, problems: list | 
     return written
 
 
-def _grades_csv(rows: list[Row]) -> str:
-    """``grades.csv``: one row per exercise, every cell escaped, the feedback's first line only."""
+def _review(reviews: dict, row: Row) -> Review | None:
+    return reviews.get((row.student, row.notebook, row.exercise))
+
+
+def _grades_csv(rows: list[Row], reviews: dict) -> str:
+    """``grades.csv``: one row per exercise, every cell escaped, the feedback's first line only.
+
+    A reviewed exercise's feedback cell is the instructor's comment (its first line), when there is one.
+    """
     from io import StringIO
 
     buffer = StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(COLUMNS)
     for row in rows:
+        review = _review(reviews, row)
+        said = f"instructor: {_first_line(review.comment)}" if review and review.comment else None
         writer.writerow(
             [
                 csv_cell(row.student, 2 * NAME_LIMIT),
@@ -232,14 +272,14 @@ def _grades_csv(rows: list[Row]) -> str:
                 f"{row.score:g}",
                 f"{row.max_score:g}",
                 row.status,
-                csv_cell(_first_line(row.feedback)),
+                csv_cell(said or _first_line(row.feedback)),
                 "1" if row.grader_error else "0",
             ]
         )
     return buffer.getvalue()
 
 
-def _feedback_md(student: str, own: list[Row]) -> str:
+def _feedback_md(student: str, own: list[Row], reviews: dict) -> str:
     """One student's ``feedback.md``: headings the grader writes, each message in its own fence."""
     score, total = sum(r.score for r in own), sum(r.max_score for r in own)
     lines = [f"# Feedback for {markdown_inline(student)}", "", f"Score: {score:g} / {total:g}", ""]
@@ -254,27 +294,42 @@ def _feedback_md(student: str, own: list[Row]) -> str:
             markdown_block(row.feedback),
             "",
         ]
+        review = _review(reviews, row)
+        if review is not None and review.graded_score != row.score:
+            lines += [f"Reviewed by your instructor: the grader gave {review.graded_score:g}.", ""]
+        if review is not None and review.comment:
+            lines += ["Your instructor's comment:", "", markdown_block(review.comment), ""]
     return "\n".join(lines)
 
 
-def _results(own: list[Row]) -> str:
-    """Gradescope's ``results.json``, each test with lecture12's own fields in ``extra_data``."""
-    tests = [
-        {
-            "name": f"{row.notebook}: {row.exercise}",
-            "score": row.score,
-            "max_score": row.max_score,
-            "status": "passed" if row.status == "passed" else "failed",
-            "output": f"{row.status}\n{row.feedback}",
-            "extra_data": {
-                "notebook": csv_cell(row.notebook, NAME_LIMIT),
-                "exercise": csv_cell(row.exercise, NAME_LIMIT),
-                "status": row.status,
-                "feedback": row.feedback,
-            },
+def _results(own: list[Row], reviews: dict) -> str:
+    """Gradescope's ``results.json``, each test with lecture12's own fields in ``extra_data``.
+
+    A reviewed test's ``extra_data`` also holds ``graded_score`` (the grader's) and ``comment``.
+    """
+    tests = []
+    for row in own:
+        review = _review(reviews, row)
+        extra = {
+            "notebook": csv_cell(row.notebook, NAME_LIMIT),
+            "exercise": csv_cell(row.exercise, NAME_LIMIT),
+            "status": row.status,
+            "feedback": row.feedback,
         }
-        for row in own
-    ]
+        output = f"{row.status}\n{row.feedback}"
+        if review is not None:
+            extra.update(graded_score=review.graded_score, comment=review.comment)
+            output += f"\n\nYour instructor's comment:\n{review.comment}" if review.comment else ""
+        tests.append(
+            {
+                "name": f"{row.notebook}: {row.exercise}",
+                "score": row.score,
+                "max_score": row.max_score,
+                "status": "passed" if row.status == "passed" else "failed",
+                "output": output,
+                "extra_data": extra,
+            }
+        )
     return json.dumps({"score": sum(r.score for r in own), "tests": tests}, indent=1) + "\n"
 
 

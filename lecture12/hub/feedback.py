@@ -23,7 +23,7 @@ from pathlib import Path
 
 from lecture12.untrusted import markdown_block, markdown_inline, printable
 
-__all__ = ["MEANING", "RESULTS_FILE", "RESULTS_LIMIT", "feedback_files", "read_results"]
+__all__ = ["MEANING", "RESULTS_FILE", "RESULTS_LIMIT", "feedback_files", "read_results", "read_tests"]
 
 #: what each grading status tells the student
 MEANING = {
@@ -42,40 +42,52 @@ RESULTS_LIMIT = 32 << 20
 _FIELDS = ("notebook", "exercise", "status", "feedback")
 
 
-def read_results(folder: Path) -> tuple[dict[tuple[str, str], tuple[str, str]], list[str]]:
-    """Read one student's ``results.json``: ``{(notebook, exercise): (status, feedback)}`` and problems.
+def read_tests(folder: Path) -> tuple[list, list[str]]:
+    """Read one student's ``results.json``: its list of tests (each as written) and the problems.
 
-    Each test's ``extra_data`` must be an object of four strings; an entry that is not is left out and
-    counted, and a missing, oversized or unparsable file gives no entries; each is said in the problems.
+    The file is opened without following a link, its size checked against :data:`RESULTS_LIMIT` before
+    it is read; a missing, oversized or unparsable file gives no tests and says so in the problems.
     """
     path = Path(folder) / RESULTS_FILE
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as error:
-        return {}, [f"{RESULTS_FILE}: cannot be read ({error.strerror})"]
+        return [], [f"{RESULTS_FILE}: cannot be read ({error.strerror})"]
     with os.fdopen(fd, "rb") as handle:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            return {}, [f"{RESULTS_FILE}: not a regular file"]
+            return [], [f"{RESULTS_FILE}: not a regular file"]
         if info.st_size > RESULTS_LIMIT:
-            return {}, [f"{RESULTS_FILE}: {info.st_size} bytes, over the limit of {RESULTS_LIMIT}"]
+            return [], [f"{RESULTS_FILE}: {info.st_size} bytes, over the limit of {RESULTS_LIMIT}"]
         data = handle.read(RESULTS_LIMIT + 1)
     try:
         tests = json.loads(data.decode("utf-8"))["tests"]
         if not isinstance(tests, list):
             raise TypeError("'tests' is not a list")
     except (ValueError, KeyError, TypeError) as error:
-        return {}, [f"{RESULTS_FILE}: not the grader's results ({printable(error, 200)})"]
+        return [], [f"{RESULTS_FILE}: not the grader's results ({printable(error, 200)})"]
+    return tests, []
+
+
+def read_results(folder: Path) -> tuple[dict[tuple[str, str], tuple[str, str, str]], list[str]]:
+    """Read one student's ``results.json``: ``{(notebook, exercise): (status, feedback, comment)}``, problems.
+
+    ``comment`` is the instructor's (``lecture12 review``), empty when there is none.
+
+    Each test's ``extra_data`` must be an object of four strings; an entry that is not is left out and
+    counted, and a missing, oversized or unparsable file gives no entries; each is said in the problems.
+    """
+    tests, problems = read_tests(folder)
     found, bad = {}, 0
     for test in tests:
         extra = test.get("extra_data") if isinstance(test, dict) else None
         if not isinstance(extra, dict) or not all(isinstance(extra.get(key), str) for key in _FIELDS):
             bad += 1
             continue
-        found[extra["notebook"], extra["exercise"]] = (extra["status"], extra["feedback"])
-    problems = (
-        [f"{RESULTS_FILE}: {bad} of {len(tests)} tests without a well-formed extra_data"] if bad else []
-    )
+        comment = extra.get("comment") if isinstance(extra.get("comment"), str) else ""
+        found[extra["notebook"], extra["exercise"]] = (extra["status"], extra["feedback"], comment)
+    if bad:
+        problems.append(f"{RESULTS_FILE}: {bad} of {len(tests)} tests without a well-formed extra_data")
     return found, problems
 
 
@@ -87,7 +99,7 @@ def _verdict(status: str) -> str:
     return "not all passed"
 
 
-def _render(notebook: str, rows, messages: dict, when: str) -> str:
+def _render(notebook: str, rows, messages: dict, comments: dict, when: str) -> str:
     score, total = sum(r.score for r in rows), sum(r.max_score for r in rows)
     lines = [
         f"# Feedback: {markdown_inline(notebook)}",
@@ -109,6 +121,9 @@ def _render(notebook: str, rows, messages: dict, when: str) -> str:
             f"The grader's cases: {_verdict(row.status)} (their values are not shown here).",
             "",
         ]
+        comment = comments.get((row.notebook, row.exercise))
+        if comment:
+            lines += ["Your instructor's comment:", "", markdown_block(comment), ""]
     return "\n".join(lines)
 
 
@@ -138,11 +153,11 @@ def feedback_files(graded_out, rows, *, late=None) -> tuple[dict[str, dict[str, 
     notes: dict[str, list[str]] = {}
     for student, notebooks in sorted(by_student.items()):
         found, notes[student] = read_results(Path(graded_out) / student)
-        messages, missing = {}, 0
+        messages, comments, missing = {}, {}, 0
         for row in (row for own in notebooks.values() for row in own):
             entry = found.get((row.notebook, row.exercise))
             if entry is not None and entry[0] == row.status:
-                messages[row.notebook, row.exercise] = entry[1]
+                messages[row.notebook, row.exercise], comments[row.notebook, row.exercise] = entry[1:]
             else:
                 messages[row.notebook, row.exercise] = row.feedback
                 missing += 1
@@ -156,5 +171,5 @@ def feedback_files(graded_out, rows, *, late=None) -> tuple[dict[str, dict[str, 
         own = files[student] = {}
         for notebook, own_rows in sorted(notebooks.items()):
             when = "late (after the deadline)" if notebook in late.get(student, ()) else "at the deadline"
-            own[Path(notebook).stem + ".md"] = _render(notebook, own_rows, messages, when)
+            own[Path(notebook).stem + ".md"] = _render(notebook, own_rows, messages, comments, when)
     return files, notes

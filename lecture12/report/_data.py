@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ __all__ = [
     "ClassData",
     "QuizRecord",
     "ReportError",
+    "Reviewed",
     "RevealRecord",
     "load_class",
     "parse_quiz_records",
@@ -33,6 +35,19 @@ QUIZ_FILE = RECORDS_FILE
 #: the extra status the report counts from the collection's manifest (a late snapshot was graded)
 LATE = "late"
 _CHAPTER = re.compile(r"^(\d{2})_")
+
+
+@dataclass(frozen=True)
+class Reviewed:
+    """An exercise the instructor reviewed (``lecture12 review``), from the student's ``results.json``."""
+
+    student: str
+    notebook: str
+    exercise: str
+    graded_score: float
+    score: float
+    max_score: float
+    comment: str
 
 
 class ReportError(ValueError):
@@ -55,6 +70,8 @@ class ClassData:
         The checks from the students' own ``quiz-records.jsonl`` (the student can edit them).
     reveals : list of RevealRecord
         The answers the hub's service showed ("Show answer").
+    reviewed : list of Reviewed
+        The exercises the instructor reviewed, in the gradebook's order.
     problems : list of str
         Inputs that were skipped, each naming the file and line (a few per file, the rest counted).
     skipped : Counter
@@ -67,6 +84,7 @@ class ClassData:
     quiz: list[QuizRecord] = field(default_factory=list)
     self_checks: list[QuizRecord] = field(default_factory=list)
     reveals: list[RevealRecord] = field(default_factory=list)
+    reviewed: list[Reviewed] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     skipped: Counter = field(default_factory=Counter)
 
@@ -164,6 +182,36 @@ def read_grades(path) -> list[Row]:
     return rows
 
 
+def read_reviewed(graded_out, rows) -> list[Reviewed]:
+    """Return the reviewed exercises of ``rows``: their ``results.json`` test holds a ``graded_score``.
+
+    Only an entry that matches its ``grades.csv`` row (same score, status) and is well formed counts.
+    """
+    from lecture12.hub.feedback import read_tests
+
+    by_student: dict[str, list[Row]] = defaultdict(list)
+    for row in rows:
+        by_student[row.student].append(row)
+    reviewed = []
+    for student, own in by_student.items():
+        tests, _ = read_tests(Path(graded_out) / student)
+        found = {}
+        for test in tests:
+            extra = test.get("extra_data") if isinstance(test, dict) else None
+            if isinstance(extra, dict) and isinstance(extra.get("graded_score"), int | float):
+                found[extra.get("notebook"), extra.get("exercise")] = (extra, test.get("score"))
+        for row in own:
+            extra, score = found.get((row.notebook, row.exercise), ({}, None))
+            comment = extra.get("comment", "")
+            same = isinstance(score, int | float) and math.isclose(score, row.score, rel_tol=1e-5)
+            if same and extra.get("status") == row.status and isinstance(comment, str):
+                graded = float(extra["graded_score"])
+                reviewed.append(
+                    Reviewed(student, row.notebook, row.exercise, graded, row.score, row.max_score, comment)
+                )
+    return reviewed
+
+
 def _read_manifest(collection: Path) -> dict:
     path = collection / "manifest.json"
     try:
@@ -198,6 +246,7 @@ def load_class(graded_out, *, collection=None, quiz_records=()) -> ClassData:
         If ``grades.csv`` or the manifest is missing or malformed, or a hub records file cannot be read.
     """
     data = ClassData(read_grades(Path(graded_out) / "grades.csv"))
+    data.reviewed = read_reviewed(graded_out, data.rows)
     for path in quiz_records:
         try:
             log = read_quiz_file(path)

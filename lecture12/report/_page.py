@@ -180,6 +180,23 @@ def _messages_section(data: ClassData) -> str:
     )
 
 
+def _reviewed_section(data: ClassData) -> str:
+    if not data.reviewed:
+        return ""
+    rows = "".join(
+        f"<tr><th scope=row>{_e(r.student)}</th><td>{_e(r.notebook)}: {_e(r.exercise)}</td>"
+        f"<td class=n>{_num(r.graded_score)}</td><td class=n>{_num(r.score)} / {_num(r.max_score)}</td>"
+        f'<td class="message">{_e(r.comment)}</td></tr>'
+        for r in data.reviewed
+    )
+    return (
+        '<section aria-labelledby="reviewed"><h2 id="reviewed">Reviewed by the instructor</h2>'
+        '<table id="reviewed-table"><caption>Scores overridden and comments (lecture12 review)</caption>'
+        "<tr><th scope=col>student</th><th scope=col>exercise</th><th scope=col class=n>grader's score</th>"
+        "<th scope=col class=n>score</th><th scope=col>comment</th></tr>" + rows + "</table></section>"
+    )
+
+
 def _quiz_table(records, reveals, *, table_id: str, caption: str) -> str:
     stats = quiz_stats(records)
     if not stats:
@@ -318,6 +335,7 @@ def render(data: ClassData, *, title: str, exports: dict[str, str]) -> str:
         + _scores_section(data)
         + _status_section(data)
         + _messages_section(data)
+        + _reviewed_section(data)
         + _quiz_section(data)
         + _absent_section(data)
         + _exports_section(exports)
