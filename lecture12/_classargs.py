@@ -1,4 +1,4 @@
-"""The parsers of the class's commands (``hub``, ``grade``, ``collect``, ``return``, ``report``).
+"""The parsers of the class's commands (``hub``, ``grade``, ``collect``, ``return``, ``report``, ``review``).
 
 Their handlers are in :mod:`lecture12._classcli`; :mod:`lecture12.cli` adds these to the ``lecture12``
 command.
@@ -6,7 +6,7 @@ command.
 
 from __future__ import annotations
 
-from lecture12 import _classcli
+from lecture12 import _classcli, _help
 from lecture12._classcli import limit_defaults, size
 
 __all__ = ["add_commands"]
@@ -233,3 +233,19 @@ def add_commands(sub, *, notebook_folder) -> None:
         "the report holds every student's grades)",
     )
     report.set_defaults(func=_classcli.report, notebook_folder=notebook_folder)
+
+    review = sub.add_parser("review", **_help.REVIEW)
+    review.add_argument("graded", metavar="GRADED", help="the folder `lecture12 grade --out` wrote")
+    review.add_argument(
+        "--submissions",
+        metavar="DIR",
+        help="what was graded (as given to `lecture12 grade`), to show each exercise's code",
+    )
+    review.add_argument(
+        "--layout",
+        choices=("auto", "folders", "nbgrader"),
+        default="auto",
+        help="how --submissions is laid out, as for `lecture12 grade` (default auto)",
+    )
+    review.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: a free one)")
+    review.set_defaults(func=_classcli.review, notebook_folder=notebook_folder)

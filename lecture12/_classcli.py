@@ -1,4 +1,4 @@
-"""The ``lecture12`` commands of a class: ``hub``, ``grade``, ``collect``, ``return`` and ``report``.
+"""The ``lecture12`` commands of a class: ``hub``, ``grade``, ``collect``, ``return``, ``report``, ``review``.
 
 Each handler takes the parsed arguments and returns the exit code; a problem the instructor can fix ends
 the command with a one-line message (``SystemExit``), never a traceback. Their parsers are in
@@ -20,6 +20,7 @@ __all__ = [
     "limit_defaults",
     "report",
     "return_feedback",
+    "review",
     "size",
 ]
 
@@ -215,4 +216,27 @@ def report(args: argparse.Namespace) -> int:
     finally:
         os.umask(umask)
     print(f"wrote {untrusted.printable(page)} (and canvas.csv, moodle.csv beside it)")
+    return 0
+
+
+def review(args: argparse.Namespace) -> int:
+    from lecture12 import review
+    from lecture12.untrusted import printable
+
+    notebooks = None
+    if args.submissions:
+        notebooks = args.notebook_folder(args.notebooks, "lecture12 review")
+    try:
+        review.serve(
+            args.graded,
+            submissions=args.submissions,
+            notebooks=notebooks,
+            layout=args.layout,
+            port=args.port,
+            log=_log_line,
+        )
+    except review.ReviewError as error:
+        raise SystemExit(f"lecture12 review: {printable(error, 2000)}") from None
+    except OSError as error:  # the port is taken, or the gradebook could not be written
+        raise SystemExit(f"lecture12 review: {printable(error, 2000)}") from None
     return 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["LAB", "SLIDES", "STUDENT", "Help", "describe_grade"]
+__all__ = ["LAB", "REVIEW", "SLIDES", "STUDENT", "Help", "describe_grade"]
 
 
 class Help(argparse.HelpFormatter):
@@ -63,6 +63,32 @@ STUDENT = dict(
 )
 
 
+#: ``lecture12 review``: the keywords of its ``add_parser``
+REVIEW = dict(
+    help="review a graded class in the browser: override a score, add a comment",
+    description=(
+        "Serve one page on 127.0.0.1 for reviewing what `lecture12 grade` wrote into GRADED: each "
+        "student's exercises with the code they submitted (--submissions), the verdict and the "
+        "checker's message, and a form to override the score (0 to the exercise's points; empty keeps "
+        "the grader's) and to add a comment for the student. The address holds a random token, as "
+        "Jupyter's does; open it in a browser on this machine. Ctrl-C stops the server.\n\n"
+        "Each change is kept in GRADED/reviewed.json (mode 0600) and written at once into grades.csv, "
+        "the student's feedback.md and results.json; a report.html in GRADED is written again too. "
+        "Run `lecture12 report GRADED` for the report and the Canvas and Moodle exports, and `lecture12 "
+        "return GRADED` to hand the feedback back. After grading again into GRADED, start the review "
+        "again: the overrides go back in."
+    ),
+    epilog=(
+        "examples:\n"
+        "  lecture12 review graded --submissions submissions\n"
+        "  lecture12 review graded --port 8765\n\n"
+        "then:\n"
+        "  lecture12 report graded"
+    ),
+    formatter_class=Help,
+)
+
+
 def describe_grade(grade: argparse.ArgumentParser) -> None:
     """Give ``lecture12 grade --help`` its description and examples."""
     grade.formatter_class = Help
@@ -79,6 +105,7 @@ def describe_grade(grade: argparse.ArgumentParser) -> None:
         "examples:\n"
         "  lecture12 grade submissions --out graded\n"
         "  lecture12 grade submissions --out graded --seed 1234 --jobs 2\n\n"
-        "then the class report and the Canvas/Moodle exports:\n"
+        "then review it (override a score, comment) and make the class report and Canvas/Moodle exports:\n"
+        "  lecture12 review graded --submissions submissions\n"
         "  lecture12 report graded"
     )

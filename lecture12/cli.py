@@ -131,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     _classargs.add_commands(sub, notebook_folder=_notebook_dir)
     _help.describe_grade(sub.choices["grade"])
-    for name in ("lab", "slides", "student", "grade", "hub"):  # also accepted after the command's name
+    # also accepted after the command's name
+    for name in ("lab", "slides", "student", "grade", "hub", "review"):
         sub.choices[name].add_argument(
             "--notebooks", metavar="DIR", default=argparse.SUPPRESS, help="as --notebooks before the command"
         )
