@@ -26,7 +26,7 @@ DEVELOPERS = ROOT / "DEVELOPERS.md"
 #: a higher one's. A component that does not exist (yet) is fine; a module of no layer is an error.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("cli", "_help", "_classargs", "_classcli"),
-    ("slides", "editions", "grade", "hub", "report", "lab"),
+    ("slides", "editions", "grade", "hub", "report", "lab", "review"),
     ("chapter",),
     ("widgets", "checks", "quiz", "_quizwidget"),
     ("plots", "_quizbank", "_quizcheck", "quizrecords"),

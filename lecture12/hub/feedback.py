@@ -15,13 +15,11 @@ block and forge a heading, a score or a link.
 
 from __future__ import annotations
 
-import json
-import os
-import stat
 from collections import defaultdict
 from pathlib import Path
 
-from lecture12.untrusted import markdown_block, markdown_inline, printable
+from lecture12.report._data import RESULTS_FILE, RESULTS_LIMIT, read_tests
+from lecture12.untrusted import markdown_block, markdown_inline
 
 __all__ = ["MEANING", "RESULTS_FILE", "RESULTS_LIMIT", "feedback_files", "read_results", "read_tests"]
 
@@ -35,38 +33,7 @@ MEANING = {
     "delegated": "your code called the library function the exercise asks you to write; it scores 0.",
     "missing": "the grader found no notebook of yours for this chapter.",
 }
-#: the grader's structured results in each student's folder of GRADED_OUT
-RESULTS_FILE = "results.json"
-#: bytes of one results.json read at most
-RESULTS_LIMIT = 32 << 20
 _FIELDS = ("notebook", "exercise", "status", "feedback")
-
-
-def read_tests(folder: Path) -> tuple[list, list[str]]:
-    """Read one student's ``results.json``: its list of tests (each as written) and the problems.
-
-    The file is opened without following a link, its size checked against :data:`RESULTS_LIMIT` before
-    it is read; a missing, oversized or unparsable file gives no tests and says so in the problems.
-    """
-    path = Path(folder) / RESULTS_FILE
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except OSError as error:
-        return [], [f"{RESULTS_FILE}: cannot be read ({error.strerror})"]
-    with os.fdopen(fd, "rb") as handle:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            return [], [f"{RESULTS_FILE}: not a regular file"]
-        if info.st_size > RESULTS_LIMIT:
-            return [], [f"{RESULTS_FILE}: {info.st_size} bytes, over the limit of {RESULTS_LIMIT}"]
-        data = handle.read(RESULTS_LIMIT + 1)
-    try:
-        tests = json.loads(data.decode("utf-8"))["tests"]
-        if not isinstance(tests, list):
-            raise TypeError("'tests' is not a list")
-    except (ValueError, KeyError, TypeError) as error:
-        return [], [f"{RESULTS_FILE}: not the grader's results ({printable(error, 200)})"]
-    return tests, []
 
 
 def read_results(folder: Path) -> tuple[dict[tuple[str, str], tuple[str, str, str]], list[str]]:

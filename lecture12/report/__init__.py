@@ -12,7 +12,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from lecture12 import untrusted
-from lecture12.report._data import QUIZ_FILE, ClassData, ReportError, load_class, read_grades
+from lecture12.report._data import (
+    QUIZ_FILE,
+    ClassData,
+    ReportError,
+    Reviewed,
+    load_class,
+    read_grades,
+    read_reviewed,
+    read_tests,
+)
 from lecture12.report._out import SharedFolder, href, make_private, open_private, private_folder
 from lecture12.report._page import quiz_stats, render
 from lecture12.report._quiz import STUDENT_FILE_LIMIT, parse_quiz_records
@@ -23,6 +32,7 @@ __all__ = [
     "STUDENT_FILE_LIMIT",
     "ClassData",
     "ReportError",
+    "Reviewed",
     "SharedFolder",
     "build_report",
     "canvas_csv",
@@ -33,6 +43,8 @@ __all__ = [
     "private_folder",
     "quiz_stats",
     "read_grades",
+    "read_reviewed",
+    "read_tests",
     "render",
 ]
 

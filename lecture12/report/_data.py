@@ -9,7 +9,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import re
+import stat
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,21 +19,30 @@ from pathlib import Path
 from lecture12.grade import COLUMNS, STATUSES, Row
 from lecture12.quizrecords import RECORDS_FILE, QuizRecord, RevealRecord
 from lecture12.report._quiz import STUDENT_FILE_LIMIT, parse_quiz_records, read_quiz_file
+from lecture12.untrusted import printable
 
 __all__ = [
     "QUIZ_FILE",
     "ClassData",
     "QuizRecord",
+    "RESULTS_FILE",
+    "RESULTS_LIMIT",
     "ReportError",
     "Reviewed",
     "RevealRecord",
     "load_class",
     "parse_quiz_records",
     "read_grades",
+    "read_reviewed",
+    "read_tests",
 ]
 
 #: the file in a student's course folder (and so in the collected snapshot) that holds their quiz records
 QUIZ_FILE = RECORDS_FILE
+#: the grader's structured results in each student's folder of GRADED_OUT (Gradescope's results.json)
+RESULTS_FILE = "results.json"
+#: bytes of one results.json read at most
+RESULTS_LIMIT = 32 << 20
 #: the extra status the report counts from the collection's manifest (a late snapshot was graded)
 LATE = "late"
 _CHAPTER = re.compile(r"^(\d{2})_")
@@ -182,13 +193,38 @@ def read_grades(path) -> list[Row]:
     return rows
 
 
+def read_tests(folder: Path) -> tuple[list, list[str]]:
+    """Read one student's ``results.json``: its list of tests (each as written) and the problems.
+
+    The file is opened without following a link, its size checked against :data:`RESULTS_LIMIT` before
+    it is read; a missing, oversized or unparsable file gives no tests and says so in the problems.
+    """
+    path = Path(folder) / RESULTS_FILE
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as error:
+        return [], [f"{RESULTS_FILE}: cannot be read ({error.strerror})"]
+    with os.fdopen(fd, "rb") as handle:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            return [], [f"{RESULTS_FILE}: not a regular file"]
+        if info.st_size > RESULTS_LIMIT:
+            return [], [f"{RESULTS_FILE}: {info.st_size} bytes, over the limit of {RESULTS_LIMIT}"]
+        data = handle.read(RESULTS_LIMIT + 1)
+    try:
+        tests = json.loads(data.decode("utf-8"))["tests"]
+        if not isinstance(tests, list):
+            raise TypeError("'tests' is not a list")
+    except (ValueError, KeyError, TypeError) as error:
+        return [], [f"{RESULTS_FILE}: not the grader's results ({printable(error, 200)})"]
+    return tests, []
+
+
 def read_reviewed(graded_out, rows) -> list[Reviewed]:
     """Return the reviewed exercises of ``rows``: their ``results.json`` test holds a ``graded_score``.
 
     Only an entry that matches its ``grades.csv`` row (same score, status) and is well formed counts.
     """
-    from lecture12.hub.feedback import read_tests
-
     by_student: dict[str, list[Row]] = defaultdict(list)
     for row in rows:
         by_student[row.student].append(row)

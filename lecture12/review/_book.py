@@ -19,8 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lecture12.grade import Review, Row, write_reports
-from lecture12.hub.feedback import read_tests
-from lecture12.report import ReportError, read_grades
+from lecture12.report import ReportError, read_grades, read_tests
 from lecture12.untrusted import valid_utf8
 
 __all__ = ["COMMENT_LIMIT", "OVERRIDES_FILE", "Gradebook", "Override", "ReviewError"]
