@@ -229,6 +229,7 @@ def test_requests_without_the_token_from_elsewhere_or_too_large_are_refused(serv
     base = url.split("/?", 1)[0]
     assert _get(url) == 200
     assert [_get(base + "/"), _get(base + "/?token=" + "x" * len(token)), _get(base + "/other")] == [403] * 3
+    assert _get(url + "&student=ada" * 20) == 400
     change = {"token": token, "student": "ada", "notebook": NOTEBOOK, "exercise": EXERCISE, "score": "0"}
     assert _post(url, change, origin="http://evil.example")[0] == 403
     assert _post(url, change, origin=None)[0] == 403
@@ -264,7 +265,10 @@ def test_an_override_and_a_comment_made_by_keyboard_flow_into_the_gradebook_and_
             assert page.evaluate("() => document.activeElement.textContent") == f"Save {EXERCISE}"
             page.keyboard.press("Enter")
             page.get_by_role("status").wait_for()
+            assert page.get_by_role("status").text_content() == f"Saved {NOTEBOOK}: {EXERCISE}."
+            assert urlsplit(page.url).fragment == "ex-0"  # the next Tab goes on from the exercise saved
             assert page.get_by_label("Comment for the student").input_value() == comment
+            page.screenshot(path=str(tmp_path / "saved.png"), full_page=True)
             page.get_by_role("link", name=HOSTILE).click()
             page.get_by_role("heading", name=HOSTILE).wait_for()
             hostile = page.evaluate(

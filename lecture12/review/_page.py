@@ -84,8 +84,10 @@ def _form(exercise: Exercise, number: int, token: str) -> str:
     )
 
 
-def _exercise(exercise: Exercise, number: int, token: str, code: str | None) -> str:
+def _exercise(exercise: Exercise, number: int, token: str, code: str | None, saved: str) -> str:
     row = exercise.row
+    where = f"{row.notebook}: {row.exercise}"
+    status = f'<p class="status" role="status">Saved {_e(where)}.</p>' if saved == where else ""
     heading = f"ex-{number}-title"
     shown = (
         f'<pre tabindex="0" aria-label="code of {_e(row.exercise)}"><code>{_e(code)}</code></pre>'
@@ -104,7 +106,7 @@ def _exercise(exercise: Exercise, number: int, token: str, code: str | None) -> 
         f"<h4>Code</h4>{shown}"
         f'<h4>Feedback</h4><pre tabindex="0" aria-label="feedback on {_e(row.exercise)}">'
         f"{_e(row.feedback)}</pre>"
-        f"{_form(exercise, number, token)}</section>"
+        f"{status}{_form(exercise, number, token)}</section>"
     )
 
 
@@ -125,12 +127,11 @@ def review_page(book, code: dict | None, *, student: str, token: str, nonce: str
         )
     exercises = book.of(student)
     sections = [
-        _exercise(exercise, number, token, None if code is None else code.get(key, ""))
+        _exercise(exercise, number, token, None if code is None else code.get(key, ""), saved)
         for number, exercise in enumerate(exercises)
         for key in [(student, exercise.row.notebook, exercise.row.exercise)]
     ]
     notes = "".join(f"<li>{_e(problem)}</li>" for problem in book.problems[:20])
-    status = f'<p class="status" role="status">Saved {_e(saved)}.</p>' if saved else ""
     return (
         _head(f"Review: {student}", nonce)
         + "<body><header><h1>Review of a graded class</h1>"
@@ -140,7 +141,7 @@ def review_page(book, code: dict | None, *, student: str, token: str, nonce: str
         + '<div class="layout"><nav aria-label="Students"><h2>Students</h2><ul>'
         + "".join(links)
         + "</ul></nav><main>"
-        + f"<h2>{_e(student)}</h2>{status}"
+        + f"<h2>{_e(student)}</h2>"
         + (f'<div class="problem"><p>Skipped inputs:</p><ul>{notes}</ul></div>' if notes else "")
         + "".join(sections)
         + "</main></div></body></html>\n"

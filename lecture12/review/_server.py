@@ -73,7 +73,10 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_GET(self):  # noqa: N802 - http.server's name
         url = urlsplit(self.path)
-        query = parse_qs(url.query, max_num_fields=10)
+        try:
+            query = parse_qs(url.query, max_num_fields=10)
+        except ValueError:
+            return self._refuse(HTTPStatus.BAD_REQUEST, "too many fields in the address")
         if not self._host_ok():
             return self._refuse(HTTPStatus.FORBIDDEN, "this server answers only at its own address")
         if not self._token_ok(query.get("token", [None])[0]):
@@ -135,16 +138,21 @@ class _Handler(BaseHTTPRequestHandler):
                     values["score"],
                     values["comment"],
                 )
-        except ReviewError as error:
+        except (ReviewError, OSError) as error:  # a refused change, or a gradebook that cannot be written
+            refused = isinstance(error, ReviewError)
+            status = HTTPStatus.BAD_REQUEST if refused else HTTPStatus.INTERNAL_SERVER_ERROR
             nonce = secrets.token_urlsafe(16)
             page = error_page("Not saved", str(error), nonce=nonce, back=back)
-            return self._send(HTTPStatus.BAD_REQUEST, page, nonce)
+            return self._send(status, page, nonce)
         saved = f"{values['notebook']}: {values['exercise']}"
+        number = [(e.row.notebook, e.row.exercise) for e in self.server.book.of(values["student"])].index(
+            (values["notebook"], values["exercise"])
+        )  # the page opens at the exercise saved, where a keyboard's next Tab goes on
         self._send(
             HTTPStatus.SEE_OTHER,
             "",
             secrets.token_urlsafe(16),
-            location=f"{back}&{urlencode({'saved': saved})}",
+            location=f"{back}&{urlencode({'saved': saved})}#ex-{number}",
         )
 
 
