@@ -128,6 +128,16 @@ def test_an_overrides_file_not_the_commands_and_a_shared_folder_are_refused(book
         serve(book)
 
 
+def test_the_command_names_a_graded_folder_it_cannot_review(tmp_path):
+    from lecture12 import cli
+
+    with pytest.raises(SystemExit, match="lecture12 review: GRADED: .*nope is not a folder"):
+        cli.main(["review", str(tmp_path / "nope")])
+    tmp_path.chmod(0o700)
+    with pytest.raises(SystemExit, match="lecture12 review: .*grades.csv is missing"):
+        cli.main(["review", str(tmp_path)])
+
+
 # --- the real commands, in Chromium ------------------------------------------------------------------
 
 HOSTILE_CODE = (

@@ -178,7 +178,8 @@ class Gradebook:
         Raises
         ------
         ReviewError
-            If the exercise is not in the gradebook, the score is out of its range or the comment too long.
+            If the exercise is not in the gradebook, the score is out of its range or the comment too long
+            (nothing is changed then), or a student's files could not be written (the override is kept).
         """
         key = (student, notebook, exercise)
         if key not in self.exercises:
@@ -195,7 +196,9 @@ class Gradebook:
             overrides[key] = override
         self._save(overrides)
         self.overrides = overrides
-        self.write()
+        problems = self.write()
+        if problems:
+            raise ReviewError(f"saved in {OVERRIDES_FILE}, but not written: {'; '.join(problems)[:2000]}")
         return overrides.get(key)
 
     def _save(self, overrides: dict) -> None:
