@@ -40,7 +40,7 @@ def test_lab_runs_as_root_only_with_allow_root(monkeypatch, uid, allowed):
     assert ("--allow-root" in command) is allowed
 
 
-@pytest.mark.parametrize("command", ["lab", "slides", "student", "grade"])
+@pytest.mark.parametrize("command", ["lab", "slides", "student", "grade", "review"])
 def test_each_course_command_has_a_description_and_an_example(capsys, command):
     with pytest.raises(SystemExit):
         cli.main([command, "--help"])
@@ -50,6 +50,9 @@ def test_each_course_command_has_a_description_and_an_example(capsys, command):
     assert f"\n  lecture12 {command} " in out or f"\n  lecture12 {command}\n" in out  # an example
     if command == "grade":
         assert "lecture12 report" in out and "--seed" in description + out and "grades.csv" in description
+        assert "lecture12 review" in out
+    if command == "review":
+        assert "reviewed.json" in description and "token" in description and "lecture12 report" in out
 
 
 def test_notebooks_is_accepted_after_the_command(tmp_path):
