@@ -5,7 +5,9 @@
 message. The gradebook ``grades.csv`` holds the scores and each message's first line. A feedback file is
 made from those two, never from ``feedback.md`` read back: the scores and statuses come from
 ``grades.csv``, the message from ``results.json`` when its entry is there, well formed and of the same
-status, else the first line from ``grades.csv`` (and that is recorded for the student).
+status, else the first line from ``grades.csv`` (and that is recorded for the student). An exercise the
+instructor reviewed (``lecture12 review``) has its score in ``grades.csv`` and the instructor's comment
+in ``extra_data["comment"]``, shown after the checker's message in a fence of its own.
 
 The Markdown is made here. A message is one fenced block (:func:`lecture12.untrusted.markdown_block`:
 the fence is longer than any run of backticks in it), and a notebook or exercise name is escaped inline
