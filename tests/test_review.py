@@ -288,35 +288,38 @@ def test_an_override_and_a_comment_made_by_keyboard_flow_into_the_gradebook_and_
             )
             page.screenshot(path=str(tmp_path / "review.png"), full_page=True)
             violations = browser.real_violations(browser.run_axe(page))
+            # the real `lecture12 report`, run while the review is open, shows the change (axe-clean too)
+            done = subprocess.run(
+                [sys.executable, "-m", "lecture12.cli", "report", str(graded)],
+                capture_output=True,
+                env=ENV,
+                timeout=300,
+            )
+            assert done.returncode == 0, done.stderr
+            page.goto((graded / "report.html").as_uri())
+            reviewed = page.evaluate(
+                "() => Array.from(document.querySelectorAll('#reviewed-table td'), td => td.textContent)"
+            )
+            violations += browser.real_violations(browser.run_axe(page))
         finally:
             chromium.close()
     assert hostile["pwned"] is None and hostile["scripts"] == 0, hostile
     assert all(link.startswith("/?token=") for link in hostile["links"]), hostile["links"]
     assert '<a href="javascript:window.pwned = 2">click</a>' in hostile["code"]
     assert violations == [], browser.describe_violations(violations)
+    assert reviewed == [f"{NOTEBOOK}: {EXERCISE}", "1", "0.5 / 1", comment]
     with open(graded / "grades.csv", newline="", encoding="utf-8") as handle:
         ada = next(row for row in csv.DictReader(handle) if row["student"] == "ada")
     assert (ada["score"], ada["status"], ada["feedback"]) == ("0.5", "passed", f"instructor: {comment}")
     feedback = (graded / "ada" / "feedback.md").read_text()
     assert "Score: 0.5 / 1" in feedback and comment in feedback and "the grader gave 1." in feedback
+    canvas = list(csv.reader((graded / "canvas.csv").read_text().splitlines()))
+    moodle = list(csv.reader((graded / "moodle.csv").read_text().splitlines()))
+    assert ["ada", "", "ada", "ada", "", "0.5"] in canvas and ["ada", "0.5"] in moodle
     # the server stops on SIGTERM, its port closed, and leaves no temporary file
     process.send_signal(signal.SIGTERM)
     assert process.wait(timeout=60) == 0
     with socket.socket() as probe, pytest.raises(ConnectionRefusedError):
         probe.connect(("127.0.0.1", urlsplit(url).port))
-    assert sorted(p.name for p in graded.iterdir()) == ["ada", "grades.csv", HOSTILE, OVERRIDES_FILE]
-    done = subprocess.run(
-        [sys.executable, "-m", "lecture12.cli", "report", str(graded)],
-        capture_output=True,
-        env=ENV,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
-    canvas = list(csv.reader((graded / "canvas.csv").read_text().splitlines()))
-    moodle = list(csv.reader((graded / "moodle.csv").read_text().splitlines()))
-    assert ["ada", "", "ada", "ada", "", "0.5"] in canvas and ["ada", "0.5"] in moodle
-    from bs4 import BeautifulSoup
-
-    soup = BeautifulSoup((graded / "report.html").read_text(), "html.parser")
-    cells = [td.get_text() for td in soup.select("#reviewed-table td")]
-    assert cells == [f"{NOTEBOOK}: {EXERCISE}", "1", "0.5 / 1", comment]
+    written = ["ada", "canvas.csv", "grades.csv", HOSTILE, "moodle.csv", "report.html", OVERRIDES_FILE]
+    assert sorted(p.name for p in graded.iterdir()) == written
