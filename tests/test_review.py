@@ -240,6 +240,8 @@ def test_requests_without_the_token_from_elsewhere_or_too_large_are_refused(serv
     assert _get(url) == 200
     assert [_get(base + "/"), _get(base + "/?token=" + "x" * len(token)), _get(base + "/other")] == [403] * 3
     assert _get(url + "&student=ada" * 20) == 400
+    with socket.socket() as probe, pytest.raises(ConnectionRefusedError):  # bound to 127.0.0.1 alone
+        probe.connect(("127.0.0.2", urlsplit(url).port))
     change = {"token": token, "student": "ada", "notebook": NOTEBOOK, "exercise": EXERCISE, "score": "0"}
     assert _post(url, change, origin="http://evil.example")[0] == 403
     assert _post(url, change, origin=None)[0] == 403
