@@ -5,7 +5,9 @@
 message. The gradebook ``grades.csv`` holds the scores and each message's first line. A feedback file is
 made from those two, never from ``feedback.md`` read back: the scores and statuses come from
 ``grades.csv``, the message from ``results.json`` when its entry is there, well formed and of the same
-status, else the first line from ``grades.csv`` (and that is recorded for the student).
+status, else the first line from ``grades.csv`` (and that is recorded for the student). An exercise the
+instructor reviewed (``lecture12 review``) has its score in ``grades.csv`` and the instructor's comment
+in ``extra_data["comment"]``, shown after the checker's message in a fence of its own.
 
 The Markdown is made here. A message is one fenced block (:func:`lecture12.untrusted.markdown_block`:
 the fence is longer than any run of backticks in it), and a notebook or exercise name is escaped inline
@@ -15,15 +17,13 @@ block and forge a heading, a score or a link.
 
 from __future__ import annotations
 
-import json
-import os
-import stat
 from collections import defaultdict
 from pathlib import Path
 
-from lecture12.untrusted import markdown_block, markdown_inline, printable
+from lecture12.report._data import RESULTS_FILE, RESULTS_LIMIT, read_tests
+from lecture12.untrusted import markdown_block, markdown_inline
 
-__all__ = ["MEANING", "RESULTS_FILE", "RESULTS_LIMIT", "feedback_files", "read_results"]
+__all__ = ["MEANING", "RESULTS_FILE", "RESULTS_LIMIT", "feedback_files", "read_results", "read_tests"]
 
 #: what each grading status tells the student
 MEANING = {
@@ -35,47 +35,28 @@ MEANING = {
     "delegated": "your code called the library function the exercise asks you to write; it scores 0.",
     "missing": "the grader found no notebook of yours for this chapter.",
 }
-#: the grader's structured results in each student's folder of GRADED_OUT
-RESULTS_FILE = "results.json"
-#: bytes of one results.json read at most
-RESULTS_LIMIT = 32 << 20
 _FIELDS = ("notebook", "exercise", "status", "feedback")
 
 
-def read_results(folder: Path) -> tuple[dict[tuple[str, str], tuple[str, str]], list[str]]:
-    """Read one student's ``results.json``: ``{(notebook, exercise): (status, feedback)}`` and problems.
+def read_results(folder: Path) -> tuple[dict[tuple[str, str], tuple[str, str, str]], list[str]]:
+    """Read one student's ``results.json``: ``{(notebook, exercise): (status, feedback, comment)}``, problems.
+
+    ``comment`` is the instructor's (``lecture12 review``), empty when there is none.
 
     Each test's ``extra_data`` must be an object of four strings; an entry that is not is left out and
     counted, and a missing, oversized or unparsable file gives no entries; each is said in the problems.
     """
-    path = Path(folder) / RESULTS_FILE
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except OSError as error:
-        return {}, [f"{RESULTS_FILE}: cannot be read ({error.strerror})"]
-    with os.fdopen(fd, "rb") as handle:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            return {}, [f"{RESULTS_FILE}: not a regular file"]
-        if info.st_size > RESULTS_LIMIT:
-            return {}, [f"{RESULTS_FILE}: {info.st_size} bytes, over the limit of {RESULTS_LIMIT}"]
-        data = handle.read(RESULTS_LIMIT + 1)
-    try:
-        tests = json.loads(data.decode("utf-8"))["tests"]
-        if not isinstance(tests, list):
-            raise TypeError("'tests' is not a list")
-    except (ValueError, KeyError, TypeError) as error:
-        return {}, [f"{RESULTS_FILE}: not the grader's results ({printable(error, 200)})"]
+    tests, problems = read_tests(folder)
     found, bad = {}, 0
     for test in tests:
         extra = test.get("extra_data") if isinstance(test, dict) else None
         if not isinstance(extra, dict) or not all(isinstance(extra.get(key), str) for key in _FIELDS):
             bad += 1
             continue
-        found[extra["notebook"], extra["exercise"]] = (extra["status"], extra["feedback"])
-    problems = (
-        [f"{RESULTS_FILE}: {bad} of {len(tests)} tests without a well-formed extra_data"] if bad else []
-    )
+        comment = extra.get("comment") if isinstance(extra.get("comment"), str) else ""
+        found[extra["notebook"], extra["exercise"]] = (extra["status"], extra["feedback"], comment)
+    if bad:
+        problems.append(f"{RESULTS_FILE}: {bad} of {len(tests)} tests without a well-formed extra_data")
     return found, problems
 
 
@@ -87,7 +68,7 @@ def _verdict(status: str) -> str:
     return "not all passed"
 
 
-def _render(notebook: str, rows, messages: dict, when: str) -> str:
+def _render(notebook: str, rows, messages: dict, comments: dict, when: str) -> str:
     score, total = sum(r.score for r in rows), sum(r.max_score for r in rows)
     lines = [
         f"# Feedback: {markdown_inline(notebook)}",
@@ -109,6 +90,9 @@ def _render(notebook: str, rows, messages: dict, when: str) -> str:
             f"The grader's cases: {_verdict(row.status)} (their values are not shown here).",
             "",
         ]
+        comment = comments.get((row.notebook, row.exercise))
+        if comment:
+            lines += ["Your instructor's comment:", "", markdown_block(comment), ""]
     return "\n".join(lines)
 
 
@@ -138,11 +122,11 @@ def feedback_files(graded_out, rows, *, late=None) -> tuple[dict[str, dict[str, 
     notes: dict[str, list[str]] = {}
     for student, notebooks in sorted(by_student.items()):
         found, notes[student] = read_results(Path(graded_out) / student)
-        messages, missing = {}, 0
+        messages, comments, missing = {}, {}, 0
         for row in (row for own in notebooks.values() for row in own):
             entry = found.get((row.notebook, row.exercise))
             if entry is not None and entry[0] == row.status:
-                messages[row.notebook, row.exercise] = entry[1]
+                messages[row.notebook, row.exercise], comments[row.notebook, row.exercise] = entry[1:]
             else:
                 messages[row.notebook, row.exercise] = row.feedback
                 missing += 1
@@ -156,5 +140,5 @@ def feedback_files(graded_out, rows, *, late=None) -> tuple[dict[str, dict[str, 
         own = files[student] = {}
         for notebook, own_rows in sorted(notebooks.items()):
             when = "late (after the deadline)" if notebook in late.get(student, ()) else "at the deadline"
-            own[Path(notebook).stem + ".md"] = _render(notebook, own_rows, messages, when)
+            own[Path(notebook).stem + ".md"] = _render(notebook, own_rows, messages, comments, when)
     return files, notes

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import csv
 import json
+import math
+import os
 import re
+import stat
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,23 +19,46 @@ from pathlib import Path
 from lecture12.grade import COLUMNS, STATUSES, Row
 from lecture12.quizrecords import RECORDS_FILE, QuizRecord, RevealRecord
 from lecture12.report._quiz import STUDENT_FILE_LIMIT, parse_quiz_records, read_quiz_file
+from lecture12.untrusted import printable
 
 __all__ = [
     "QUIZ_FILE",
     "ClassData",
     "QuizRecord",
+    "RESULTS_FILE",
+    "RESULTS_LIMIT",
     "ReportError",
+    "Reviewed",
     "RevealRecord",
     "load_class",
     "parse_quiz_records",
     "read_grades",
+    "read_reviewed",
+    "read_tests",
 ]
 
 #: the file in a student's course folder (and so in the collected snapshot) that holds their quiz records
 QUIZ_FILE = RECORDS_FILE
+#: the grader's structured results in each student's folder of GRADED_OUT (Gradescope's results.json)
+RESULTS_FILE = "results.json"
+#: bytes of one results.json read at most
+RESULTS_LIMIT = 32 << 20
 #: the extra status the report counts from the collection's manifest (a late snapshot was graded)
 LATE = "late"
 _CHAPTER = re.compile(r"^(\d{2})_")
+
+
+@dataclass(frozen=True)
+class Reviewed:
+    """An exercise the instructor reviewed (``lecture12 review``), from the student's ``results.json``."""
+
+    student: str
+    notebook: str
+    exercise: str
+    graded_score: float
+    score: float
+    max_score: float
+    comment: str
 
 
 class ReportError(ValueError):
@@ -55,6 +81,8 @@ class ClassData:
         The checks from the students' own ``quiz-records.jsonl`` (the student can edit them).
     reveals : list of RevealRecord
         The answers the hub's service showed ("Show answer").
+    reviewed : list of Reviewed
+        The exercises the instructor reviewed, in the gradebook's order.
     problems : list of str
         Inputs that were skipped, each naming the file and line (a few per file, the rest counted).
     skipped : Counter
@@ -67,6 +95,7 @@ class ClassData:
     quiz: list[QuizRecord] = field(default_factory=list)
     self_checks: list[QuizRecord] = field(default_factory=list)
     reveals: list[RevealRecord] = field(default_factory=list)
+    reviewed: list[Reviewed] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     skipped: Counter = field(default_factory=Counter)
 
@@ -164,6 +193,61 @@ def read_grades(path) -> list[Row]:
     return rows
 
 
+def read_tests(folder: Path) -> tuple[list, list[str]]:
+    """Read one student's ``results.json``: its list of tests (each as written) and the problems.
+
+    The file is opened without following a link, its size checked against :data:`RESULTS_LIMIT` before
+    it is read; a missing, oversized or unparsable file gives no tests and says so in the problems.
+    """
+    path = Path(folder) / RESULTS_FILE
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as error:
+        return [], [f"{RESULTS_FILE}: cannot be read ({error.strerror})"]
+    with os.fdopen(fd, "rb") as handle:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            return [], [f"{RESULTS_FILE}: not a regular file"]
+        if info.st_size > RESULTS_LIMIT:
+            return [], [f"{RESULTS_FILE}: {info.st_size} bytes, over the limit of {RESULTS_LIMIT}"]
+        data = handle.read(RESULTS_LIMIT + 1)
+    try:
+        tests = json.loads(data.decode("utf-8"))["tests"]
+        if not isinstance(tests, list):
+            raise TypeError("'tests' is not a list")
+    except (ValueError, KeyError, TypeError) as error:
+        return [], [f"{RESULTS_FILE}: not the grader's results ({printable(error, 200)})"]
+    return tests, []
+
+
+def read_reviewed(graded_out, rows) -> list[Reviewed]:
+    """Return the reviewed exercises of ``rows``: their ``results.json`` test holds a ``graded_score``.
+
+    Only an entry that matches its ``grades.csv`` row (same score, status) and is well formed counts.
+    """
+    by_student: dict[str, list[Row]] = defaultdict(list)
+    for row in rows:
+        by_student[row.student].append(row)
+    reviewed = []
+    for student, own in by_student.items():
+        tests, _ = read_tests(Path(graded_out) / student)
+        found = {}
+        for test in tests:
+            extra = test.get("extra_data") if isinstance(test, dict) else None
+            if isinstance(extra, dict) and isinstance(extra.get("graded_score"), int | float):
+                found[extra.get("notebook"), extra.get("exercise")] = (extra, test.get("score"))
+        for row in own:
+            extra, score = found.get((row.notebook, row.exercise), ({}, None))
+            comment = extra.get("comment", "")
+            same = isinstance(score, int | float) and math.isclose(score, row.score, rel_tol=1e-5)
+            if same and extra.get("status") == row.status and isinstance(comment, str):
+                graded = float(extra["graded_score"])
+                reviewed.append(
+                    Reviewed(student, row.notebook, row.exercise, graded, row.score, row.max_score, comment)
+                )
+    return reviewed
+
+
 def _read_manifest(collection: Path) -> dict:
     path = collection / "manifest.json"
     try:
@@ -198,6 +282,7 @@ def load_class(graded_out, *, collection=None, quiz_records=()) -> ClassData:
         If ``grades.csv`` or the manifest is missing or malformed, or a hub records file cannot be read.
     """
     data = ClassData(read_grades(Path(graded_out) / "grades.csv"))
+    data.reviewed = read_reviewed(graded_out, data.rows)
     for path in quiz_records:
         try:
             log = read_quiz_file(path)
