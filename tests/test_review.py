@@ -151,7 +151,7 @@ HOSTILE = "mallory<img src=x onerror=window.pwned=4>"  # a folder's name: no sla
 def graded_class(tmp_path_factory):
     """Chapter 1 graded by the real ``lecture12 grade``: ada's reference solution, and the hostile one."""
     import nbformat
-    from grade_bank import reference_solution, write_submission
+    from support.grade_bank import reference_solution, write_submission
 
     from lecture12 import editions
     from lecture12.chapter import course_notebooks, read_chapter
@@ -255,7 +255,7 @@ def test_requests_without_the_token_from_elsewhere_or_too_large_are_refused(serv
 @pytest.mark.slow
 @pytest.mark.browser
 def test_an_override_and_a_comment_made_by_keyboard_flow_into_the_gradebook_and_report(served, tmp_path):
-    import browser
+    from support import browser
 
     graded, process, url = served
     sync_api = browser.require_axe_and_browser()
