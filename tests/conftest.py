@@ -36,9 +36,13 @@ def course_decks(tmp_path_factory):
     return types.SimpleNamespace(decks=decks, outdir=outdir, seconds=time.perf_counter() - started)
 
 
+#: the modules whose tests use the images that test_images builds once a session (each has ``start``)
+IMAGE_MODULES = ("test_images", "test_class_in_containers")
+
+
 def _is_image_test(item) -> bool:
     module = getattr(item, "module", None)  # doctests and notebook cells have none
-    return getattr(module, "__name__", "") == "test_images"
+    return getattr(module, "__name__", "") in IMAGE_MODULES
 
 
 def pytest_collection_modifyitems(session, config, items):
@@ -48,13 +52,12 @@ def pytest_collection_modifyitems(session, config, items):
 
 def pytest_collection_finish(session):
     """Start building the images now, if their tests will run: most of it is waiting for the network."""
-    modules = {item.module for item in session.items if _is_image_test(item)}  # at most one
-    for module in modules:
-        module.start()
+    for module in {item.module for item in session.items if _is_image_test(item)}:
+        module.start()  # one build for the session, whichever module asks first
 
 
 def pytest_sessionfinish(session, exitstatus):
-    """Remove the images' build even when their tests did not run to the end."""
+    """Remove the images' build, once every module that uses it has run (or stopped early)."""
     import sys
 
     module = sys.modules.get("test_images")

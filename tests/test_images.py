@@ -3,11 +3,12 @@
 There is no Docker daemon and no registry of images here, so the images are built with Debian's podman
 (as root, ``--runtime runc``, ``--network host`` for the package index) from a base made with mmdebstrap:
 Debian bookworm's own Python with git and tini, its ``EXTERNALLY-MANAGED`` marker removed so that pip
-installs into it as into ``python:3.11-slim``. That base stands for both build arguments (``PYTHON_BASE``
-and ``HUB_BASE``; the chart's hub image cannot be pulled here, and the hub stage only adds a wheel and
-numpy to it). The base is kept as a tar file under ``$TMPDIR/lecture12-image-base/``, named by
-its recipe, so a second run skips mmdebstrap; each run imports it into a podman store of its own, removed
-afterwards, so its images never meet another run's.
+installs into it as into ``python:3.11-slim``. That base is ``PYTHON_BASE``; the chart's hub image cannot
+be pulled here, so ``HUB_BASE`` is the Dockerfile's own ``runtime`` stage built from it, which has what the
+hub stage counts on the chart's image for (the chart's JupyterHub, 5.5.0, and tornado) and so runs the
+quiz service (``tests/test_class_in_containers.py``). The base is kept as a tar file under
+``$TMPDIR/lecture12-image-base/``, named by its recipe, so a second run skips mmdebstrap; each run imports
+it into a podman store of its own, removed at the session's end, so its images never meet another run's.
 
 Each image is exported (``podman save``) and every layer is unpacked on its own and searched, as
 ``docker save IMAGE | tar x`` would let anyone who can pull it: each file, each wheel's contents, and each
@@ -59,6 +60,7 @@ MIRROR = "http://deb.debian.org/debian"
 BASE_CACHE = Path(tempfile.gettempdir()) / "lecture12-image-base"
 BASE = "localhost/lecture12-test-base:latest"
 IMAGES = {
+    "runtime": "localhost/lecture12-test-runtime:latest",
     "hub": "localhost/lecture12-test-hub:latest",
     "singleuser": "localhost/lecture12-test-singleuser:latest",
 }
@@ -160,7 +162,7 @@ def build(podman: list[str], target: str, volumes: list[str], work: Path) -> str
         f"--file={DOCKERFILE}",
         f"--target={target}",
         f"--build-arg=PYTHON_BASE={BASE}",
-        f"--build-arg=HUB_BASE={BASE}",
+        f"--build-arg=HUB_BASE={IMAGES['runtime']}",
         *volumes,
         f"--tag={tag}",
         str(ROOT),
@@ -184,15 +186,22 @@ def _unpack(layer: tarfile.TarFile, into: Path) -> None:
                 shutil.copyfileobj(source, out)
 
 
-def layers(podman: list[str], image: str, work: Path) -> list[Path]:
-    """Every layer of ``image``, each unpacked in a folder of its own, with every wheel in it unzipped."""
+def layers(podman: list[str], image: str, work: Path, unpacked: dict[str, Path] | None = None) -> list[Path]:
+    """Every layer of ``image``, each unpacked in a folder of its own, with every wheel in it unzipped.
+
+    ``unpacked`` maps a layer's name in the archive (its digest) to its folder: a layer another image
+    shares (the hub's base is the students' ``runtime``) is unpacked once."""
+    unpacked = {} if unpacked is None else unpacked
     archive = work / f"{image.rsplit('/', 1)[-1].replace(':', '-')}.tar"
     _run([*podman, "save", "--format=docker-archive", f"--output={archive}", image], timeout=600)
     folders = []
     with tarfile.open(archive) as saved:
         (manifest,) = json.load(saved.extractfile("manifest.json"))
         for i, name in enumerate(manifest["Layers"]):
-            folder = archive.with_suffix(f".layer{i}")
+            if name in unpacked:
+                folders.append(unpacked[name])
+                continue
+            folder = unpacked[name] = archive.with_suffix(f".layer{i}")
             with tarfile.open(fileobj=saved.extractfile(name)) as layer:
                 _unpack(layer, folder)
             for wheel in folder.rglob("*.whl"):
@@ -233,10 +242,12 @@ class Prepared:
             _tools()
             _run([*self.podman, "import", str(base_archive()), BASE], timeout=300)
             volumes = pip_settings(self.folder)
+            build(self.podman, "runtime", volumes, self.folder)  # the hub's base (see above)
             for target in ("hub", "singleuser"):  # the students' image second: it reuses the builder
                 self.built[target] = build(self.podman, target, volumes, self.folder)
+            unpacked: dict[str, Path] = {}
             for target, image in self.built.items():
-                self.layers[target] = layers(self.podman, image, self.folder)
+                self.layers[target] = layers(self.podman, image, self.folder, unpacked)
         except BaseException as error:  # noqa: BLE001 - a skip, a failure or a bug: told by the fixtures
             self.problem = error
         self.seconds = time.monotonic() - started
@@ -285,11 +296,11 @@ def stop() -> None:
 
 @pytest.fixture(scope="module")
 def prepared():
-    """The session's build (started early by conftest.py, or now), waited for; removed afterwards."""
+    """The session's build (started early by conftest.py, or now), waited for; conftest.py removes it at
+    the session's end (tests/test_class_in_containers.py runs the same images)."""
     build = start().wait()
     print(f"\nimages built and unpacked in {build.seconds:.0f} s (in the background)")
-    yield build
-    stop()
+    return build
 
 
 @pytest.fixture(scope="module")
