@@ -60,13 +60,25 @@ HOLD = dict(
         ("no damping", lambda t, x: -2.0 * (x[0] - TARGET), "never settles: add damping (a velocity term"),
         ("too little damping", lambda t, x: -2.0 * (x[0] - TARGET) - 0.05 * x[1], "Add damping"),
         ("damping sign", lambda t, x: -2.0 * (x[0] - TARGET) + 2.0 * x[1], "pushes along the velocity"),
-        ("ignores the target", lambda t, x: -2.0 * x[0] - 2.0 * x[1], "error from the target, x[0] - TARGET"),
+        (
+            "ignores the target",
+            lambda t, x: -2.0 * x[0] - 2.0 * x[1],
+            "error from the target, x[0] - 1, not x[0]",
+        ),
         ("too soft", lambda t, x: -0.3 * (x[0] - TARGET) - 1.0 * x[1], "stiffer position gain"),
         ("velocity only", lambda t, x: -2.0 * x[1], "ignores the position"),
-        ("aims at 1.2", lambda t, x: -10.0 * (x[0] - 1.2) - 6.0 * x[1], "holds about 1.2, not TARGET"),
-        ("stiff, at 1.2", lambda t, x: -50.0 * (x[0] - 1.2) - 14.0 * x[1], "holds about 1.2, not TARGET"),
-        ("aims at 0.8", lambda t, x: -10.0 * (x[0] - 0.8) - 6.0 * x[1], "holds about 0.8, not TARGET"),
-        ("stiff, at 0.8", lambda t, x: -50.0 * (x[0] - 0.8) - 14.0 * x[1], "holds about 0.8, not TARGET"),
+        ("aims at 1.2", lambda t, x: -10.0 * (x[0] - 1.2) - 6.0 * x[1], "holds about 1.2, not the target 1"),
+        (
+            "stiff, at 1.2",
+            lambda t, x: -50.0 * (x[0] - 1.2) - 14.0 * x[1],
+            "holds about 1.2, not the target 1",
+        ),
+        ("aims at 0.8", lambda t, x: -10.0 * (x[0] - 0.8) - 6.0 * x[1], "holds about 0.8, not the target 1"),
+        (
+            "stiff, at 0.8",
+            lambda t, x: -50.0 * (x[0] - 0.8) - 14.0 * x[1],
+            "holds about 0.8, not the target 1",
+        ),
         ("still swinging", lambda t, x: -1.0 * (x[0] - TARGET) - 0.5 * x[1], "has not come to rest"),
         ("wrong shape", lambda t, x: np.array([1.0, 2.0]) * hold_target(t, x), "must be a single number"),
     ],
@@ -778,6 +790,64 @@ def test_mistake_is_rejected_for_the_right_reason(name, fn, expected):
     else:
         assert expected in message, message
     assert "Traceback" not in message
+    assert _names_the_notebook_lacks(name, message) == set(), message
+
+
+# a word spelled like a Python constant (TARGET, SETTLE_TOL), not an acronym such as PID or LQR
+_CONSTANT = re.compile(r"\b[A-Z][A-Z0-9]*(?:_[A-Z0-9]+)+\b|\b[A-Z]{5,}\b")
+
+
+def _notebook_defines(exercise: str) -> set[str]:
+    """Every name the student edition of the exercise's chapter defines (assigned, imported or def'd)."""
+    import ast
+
+    import nbformat
+
+    from lecture12.chapter import course_notebooks
+    from lecture12.editions import student_notebook
+
+    for path in course_notebooks().values():
+        cells = student_notebook(nbformat.read(path, as_version=4)).cells
+        code = "\n".join(
+            line
+            for cell in cells
+            if cell.cell_type == "code"
+            for line in cell.source.splitlines()
+            if not line.lstrip().startswith(("%", "!"))
+        )
+        tree = ast.parse(code)
+        functions = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
+        if exercise not in functions:
+            continue
+        names = set(functions)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+                names.add(node.id)
+            elif isinstance(node, ast.alias):
+                names.add((node.asname or node.name).split(".")[0])
+        return names
+    raise AssertionError(f"no chapter notebook defines {exercise}()")
+
+
+_DEFINED: dict[str, set[str]] = {}
+
+
+#: capitals a message uses for emphasis, not as a name
+_EMPHASIS = {"BEFORE", "AFTER"}
+
+
+def _names_the_notebook_lacks(exercise: str, text: str) -> set[str]:
+    if exercise not in _DEFINED:
+        _DEFINED[exercise] = _notebook_defines(exercise)
+    return set(_CONSTANT.findall(text)) - _DEFINED[exercise] - _EMPHASIS
+
+
+@pytest.mark.parametrize("name", list(BANK))
+def test_hints_and_results_name_only_what_the_notebook_defines(name):
+    """Pasting a hint or a result line into the chapter's notebook never meets an undefined name."""
+    result = checker(name)(BANK[name]["reference"])
+    for text in (checks.HINTS[name], repr(result)):
+        assert _names_the_notebook_lacks(name, text) == set(), text
 
 
 # --- what the results say ---------------------------------------------------------------------------
