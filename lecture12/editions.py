@@ -18,6 +18,7 @@ roles:
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 import nbformat
@@ -108,9 +109,39 @@ def _stubbed(source: str, regions, *, code: bool, where: str, hints: dict | None
                 f"(known: {', '.join(sorted(hints))})",
                 notebook=where,
             )
-        return f"{indent}raise NotImplementedError({json.dumps(hints[name], ensure_ascii=False)})\n"
+        return stub_line(hints[name], indent)
 
     return replace_regions(source, regions, stub)
+
+
+#: the longest stub line the edition writes; a longer hint is split over lines of adjacent strings
+STUB_WIDTH = 100
+
+
+def stub_line(hint: str, indent: str) -> str:
+    """``raise NotImplementedError("<hint>")`` at ``indent``, the hint over several lines when long.
+
+    A long hint becomes adjacent string literals, one per line, inside the call's parentheses: Python
+    joins them into the very same message, and the student reads it without scrolling sideways.
+
+    >>> print(stub_line("short", "    "), end="")
+        raise NotImplementedError("short")
+    """
+    one = f"{indent}raise NotImplementedError({json.dumps(hint, ensure_ascii=False)})\n"
+    if len(one) <= STUB_WIDTH + 1:
+        return one
+    inner = indent + "    "
+    width = STUB_WIDTH - len(inner) - 2
+    pieces = textwrap.wrap(hint, width, break_long_words=False, break_on_hyphens=False, drop_whitespace=False)
+    for i in range(1, len(pieces)):  # a space that starts a line ends the line before instead
+        stripped = pieces[i].lstrip(" ")
+        pieces[i - 1] += pieces[i][: len(pieces[i]) - len(stripped)]
+        pieces[i] = stripped
+    pieces = [piece for piece in pieces if piece]
+    if "".join(pieces) != hint:  # textwrap changed the whitespace: keep the hint exact on one line
+        return one
+    body = "".join(f"{inner}{json.dumps(piece, ensure_ascii=False)}\n" for piece in pieces)
+    return f"{indent}raise NotImplementedError(\n{body}{indent})\n"
 
 
 def student_notebook(notebook: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:

@@ -83,14 +83,26 @@ def _assert_same_hidden(path: Path, release_path: Path, edition_path: Path) -> N
             line for line in by_id[cell.grade_id].source.splitlines() if line.strip() not in NBGRADER_STUB
         ]
         (student,) = [c for c in edition.cells_with(Role.SOLUTION) if c.grade_id == cell.grade_id]
-        stubbed = [
-            line for line in student.lines if not line.strip().startswith("raise NotImplementedError(")
-        ]
+        stubbed = _without_stubs(student.lines)
         assert released == visible == stubbed, f"{path.name}: {cell.grade_id} differs"
         assert not hidden & {line.strip() for line in released + stubbed}
     shown_release = {line.strip() for cell in release.cells for line in cell.source.splitlines()}
     shown_edition = {line.strip() for cell in edition.cells for line in cell.lines}
     assert hidden & shown_release == hidden & shown_edition, f"{path.name}: they hide different lines"
+
+
+def _without_stubs(lines: list[str]) -> list[str]:
+    """A student cell's lines without its ``raise NotImplementedError(...)`` stubs (of one or more lines)."""
+    kept, inside = [], False
+    for line in lines:
+        if not inside and line.strip().startswith("raise NotImplementedError("):
+            inside = not line.rstrip().endswith(")")
+            continue
+        if inside:
+            inside = line.strip() != ")"
+            continue
+        kept.append(line)
+    return kept
 
 
 def _with_solution(release: Path, function: str, body: str | None, target: Path) -> None:

@@ -3,11 +3,11 @@ with the checker's "not implemented yet" hint (not a traceback from inside the p
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import pytest
 from nbclient import NotebookClient
 
@@ -165,11 +165,16 @@ def test_solutions_become_hinted_stubs(synthetic_course, tmp_path):
     assert [p.name for p in written] == ["05_tiny.ipynb"]
     student = nbformat.read(written[0], as_version=4)
     source = student.cells[3].source
-    loop_hint = json.dumps(checks.HINTS["closed_loop_matrix"])
-    stable_hint = json.dumps(checks.HINTS["is_exponentially_stable"])
-    assert f"    raise NotImplementedError({loop_hint})\n" in source
-    assert f"        raise NotImplementedError({stable_hint})\n" in source  # the region's own indentation
+    assert "    raise NotImplementedError(\n" in source
+    assert "        raise NotImplementedError(\n" in source  # the region's own indentation
     assert source.count("raise NotImplementedError") == 3
+    added = set(source.splitlines()) - set(SOLUTION_CELL.splitlines())
+    assert max(len(line) for line in added) <= editions.STUB_WIDTH  # the stubs need no sideways scrolling
+    namespace = {"np": np}
+    exec(compile(source, "student cell", "exec"), namespace)  # the stubs raise each hint, word for word
+    with pytest.raises(NotImplementedError) as raised:
+        namespace["closed_loop_matrix"](np.eye(2), np.ones((2, 1)), np.ones((1, 2)))
+    assert str(raised.value) == checks.HINTS["closed_loop_matrix"]
     assert "BEGIN SOLUTION" not in source and "END SOLUTION" not in source
     assert '"""The closed-loop matrix of xdot = A x + B u under u = -K x."""' in source  # the prompt stays
     compile(source, "student cell", "exec")
