@@ -63,21 +63,29 @@ HOLD = dict(
         (
             "ignores the target",
             lambda t, x: -2.0 * x[0] - 2.0 * x[1],
-            "error from the target, x[0] - 1, not x[0]",
+            "error from the target, x[0] - 1.0, not x[0]",
         ),
         ("too soft", lambda t, x: -0.3 * (x[0] - TARGET) - 1.0 * x[1], "stiffer position gain"),
         ("velocity only", lambda t, x: -2.0 * x[1], "ignores the position"),
-        ("aims at 1.2", lambda t, x: -10.0 * (x[0] - 1.2) - 6.0 * x[1], "holds about 1.2, not the target 1"),
+        (
+            "aims at 1.2",
+            lambda t, x: -10.0 * (x[0] - 1.2) - 6.0 * x[1],
+            "holds about 1.2, not the target 1.0",
+        ),
         (
             "stiff, at 1.2",
             lambda t, x: -50.0 * (x[0] - 1.2) - 14.0 * x[1],
-            "holds about 1.2, not the target 1",
+            "holds about 1.2, not the target 1.0",
         ),
-        ("aims at 0.8", lambda t, x: -10.0 * (x[0] - 0.8) - 6.0 * x[1], "holds about 0.8, not the target 1"),
+        (
+            "aims at 0.8",
+            lambda t, x: -10.0 * (x[0] - 0.8) - 6.0 * x[1],
+            "holds about 0.8, not the target 1.0",
+        ),
         (
             "stiff, at 0.8",
             lambda t, x: -50.0 * (x[0] - 0.8) - 14.0 * x[1],
-            "holds about 0.8, not the target 1",
+            "holds about 0.8, not the target 1.0",
         ),
         ("still swinging", lambda t, x: -1.0 * (x[0] - TARGET) - 0.5 * x[1], "has not come to rest"),
         ("wrong shape", lambda t, x: np.array([1.0, 2.0]) * hold_target(t, x), "must be a single number"),
@@ -1060,3 +1068,45 @@ print(calls)
 """
     result = subprocess.run([sys.executable, "-c", spy], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]", result.stdout
+
+
+# --- a slow check says what it is on ------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_a_slow_check_says_which_case_it_is_on_in_the_notebook(tmp_path):
+    """In a real kernel, a check that takes long prints its case as it goes; a quick one prints nothing."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    slow = (
+        "import time\n"
+        "from lecture12 import checks\n"
+        "checks.PROGRESS_AFTER = 0.5\n"
+        "first = []\n"
+        "def hold_target(t, x):\n"
+        "    first.append(first[0] if first else time.monotonic())\n"
+        "    if time.monotonic() - first[0] < 1.5:  # correct, but slow for its first 1.5 s\n"
+        "        time.sleep(0.01)\n"
+        "    return -10.0 * (x[0] - 1.0) - 6.0 * x[1]\n"
+        "checks.check_hold_target(hold_target)"
+    )
+    quick = "checks.check_closed_loop_matrix(lambda A, B, K: A - B @ K)"
+    notebook = nbformat.v4.new_notebook(
+        cells=[nbformat.v4.new_code_cell(slow), nbformat.v4.new_code_cell(quick)]
+    )
+    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    NotebookClient(notebook, timeout=120, resources={"metadata": {"path": str(tmp_path)}}).execute()
+    slow_cell, quick_cell = notebook.cells
+
+    def printed(cell):
+        return "".join(out.get("text", "") for out in cell.outputs if out.output_type == "stream")
+
+    said = printed(slow_cell)
+    assert re.search(
+        r"check_hold_target \(\d+ s so far\) (case 1 of 5: x0 = \[0\.0, 0\.0\]|waiting for)", said
+    ), said
+    assert re.search(r"check_hold_target: checked in \d+ s", said), said
+    shown = "".join(str(out.get("data", {}).get("text/plain", "")) for out in slow_cell.outputs)
+    assert "check_hold_target: passed" in shown
+    assert printed(quick_cell) == ""

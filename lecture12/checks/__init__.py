@@ -32,6 +32,9 @@ from lecture12.checks._core import CHECKERS, HINTS, CheckFailed, CheckResult, Sa
 
 _PREFIX = "check_"
 
+#: seconds a check runs before it says which case it is on (see ``lecture12.checks._progress``)
+PROGRESS_AFTER = 2.0
+
 for _topic in pkgutil.iter_modules(__path__):
     importlib.import_module(f"{__name__}.{_topic.name}")  # registers the module's checkers
 
@@ -52,6 +55,7 @@ __all__ = [
     "CheckFailed",
     "CheckResult",
     "HINTS",
+    "PROGRESS_AFTER",
     "Sampled",
     *(_PREFIX + name for name in CHECKERS),
 ]

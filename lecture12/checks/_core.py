@@ -23,6 +23,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from lecture12.checks import _progress
+from lecture12.checks._format import close, described, fmt, short
+
 __all__ = [
     "CHECKERS",
     "CheckFailed",
@@ -34,6 +37,8 @@ __all__ = [
     "as_array",
     "as_pair",
     "as_scalar",
+    "close",
+    "fmt",
 ]
 
 #: the message prefix of an exercise the student has not written yet
@@ -153,12 +158,13 @@ def exercise(name: str, hint: str, *, chapter: int) -> Callable:
         def wrapper(fn):
             try:
                 if not callable(fn):
-                    got = "None" if fn is None else f"{type(fn).__name__} {_short(fn)}"
+                    got = "None" if fn is None else f"{type(fn).__name__} {short(fn)}"
                     raise CheckFailed(
                         f"check_{name} needs your function itself, e.g. check_{name}({name}) "
                         f"(without calling it), got {got}"
                     )
-                return checker(fn)
+                with _progress.watching(name, enabled=not (isinstance(fn, Remote) and fn.remote is True)):
+                    return checker(fn)
             except CheckFailed as failure:
                 if failure.exercise is None:
                     failure.exercise = name
@@ -193,6 +199,7 @@ def call(fn: Callable, name: str, *args, shown: str | Callable[[], str] | None =
     function that runs in another process (``fn.remote`` is True: the grader's stand-in for a function in
     its sandbox) gets the arguments themselves: they travel as copies, and nothing runs here to silence.
     """
+    _progress.calling(name, shown if shown is not None else (lambda: described(name, args, kwargs)))
     try:
         if isinstance(fn, Remote) and fn.remote is True:
             return fn(*args, **kwargs)
@@ -205,11 +212,7 @@ def call(fn: Callable, name: str, *args, shown: str | Callable[[], str] | None =
     except CheckFailed:
         raise
     except Exception as error:  # the student's bug, reported rather than crashing the checker
-        if shown is None:
-            parts = [_short(a) for a in args] + [f"{k}={_short(v)}" for k, v in kwargs.items()]
-            shown = f"{name}({', '.join(parts)})"
-        elif callable(shown):
-            shown = shown()
+        shown = described(name, args, kwargs) if shown is None else shown() if callable(shown) else shown
         message = f"your {shown} raised {type(error).__name__}: {error}{_student_line(error, fn)}"
         raise CheckFailed(message) from None
 
@@ -234,14 +237,6 @@ def _student_line(error: BaseException, fn: Callable) -> str:
     return f"\n  at line {frame.lineno} of your code: {text}" if text else ""
 
 
-def _short(value, limit: int = 60) -> str:
-    if isinstance(value, np.ndarray):
-        text = np.array2string(value, precision=3, separator=", ", threshold=8).replace("\n", "")
-    else:
-        text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def as_array(value: object, what: str, *, shape: tuple[int, ...] | None = None, hint: str = "") -> np.ndarray:
     """``value`` as a finite float array of the given shape, or a CheckFailed naming ``what``."""
     if value is None:
@@ -257,12 +252,12 @@ def as_array(value: object, what: str, *, shape: tuple[int, ...] | None = None, 
         raise
     except (TypeError, ValueError) as error:
         raise CheckFailed(
-            f"{what} must be an array of numbers, got {type(value).__name__} {_short(value)} ({error})"
+            f"{what} must be an array of numbers, got {type(value).__name__} {short(value)} ({error})"
         ) from None
     if shape is not None and array.shape != tuple(shape):
         raise CheckFailed(f"wrong shape: expected {tuple(shape)} for {what}, got {array.shape}{hint}")
     if not np.all(np.isfinite(array)):
-        raise CheckFailed(f"{what} has NaN or infinite entries: {_short(array)}")
+        raise CheckFailed(f"{what} has NaN or infinite entries: {short(array)}")
     return array
 
 
@@ -296,7 +291,7 @@ def as_pair(value: object, what: str, names: Sequence[str]) -> tuple:
         got = (
             f"{type(value).__name__} of length {len(value)}"
             if isinstance(value, tuple | list)
-            else (f"{type(value).__name__} {_short(value)}")
+            else (f"{type(value).__name__} {short(value)}")
         )
         raise CheckFailed(f"{what} must return {len(names)} things, ({wanted}); got a {got}")
     return tuple(value)
@@ -380,17 +375,3 @@ def ahead(fn: Callable, *arguments) -> Callable[[Callable], Callable]:
         return _Ahead(policy, fn.run_loop_ahead, arguments) if isinstance(fn, Remote) else policy
 
     return decorate
-
-
-def close(a: ArrayLike, b: ArrayLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    return a.shape == b.shape and bool(np.allclose(a, b, rtol=rtol, atol=atol))
-
-
-def fmt(value: ArrayLike, precision: int = 4) -> str:
-    """Render a number or array compactly, for messages."""
-    array = np.asarray(value, dtype=float)
-    if array.ndim == 0:
-        return f"{float(array):.{precision}g}"
-    return np.array2string(array, precision=precision, separator=", ", suppress_small=True).replace("\n", "")

@@ -26,6 +26,7 @@ from ._core import (
     fmt,
     simulate_policy,
 )
+from ._progress import cases
 
 #: the position the Chapter 0 cart must hold
 TARGET = 1.0
@@ -51,8 +52,8 @@ _HOLD_CASES = (
 
 @exercise(
     "hold_target",
-    f"return a force u that pulls the cart toward the target position {TARGET:g} and brakes its "
-    f"velocity, e.g. u = -kp * (x[0] - {TARGET:g}) - kd * x[1] with kp, kd > 0",
+    f"return a force u that pulls the cart toward the target position {TARGET} and brakes its "
+    f"velocity, e.g. u = -kp * (x[0] - {TARGET}) - kd * x[1] with kp, kd > 0",
     chapter=0,
 )
 def check_hold_target(hold_target: Callable) -> CheckResult:
@@ -75,20 +76,20 @@ def check_hold_target(hold_target: Callable) -> CheckResult:
         raise CheckFailed(
             f"your policy ignores the state (open loop): it returns u = {fmt(values[0])} wherever the cart "
             "is. A feedback policy reads x = [position, velocity] and pushes back toward the target "
-            f"{TARGET:g}."
+            f"{TARGET}."
         )
     stiffness = -(values[1] - values[2]) / (2 * delta)
     damping = -(values[3] - values[4]) / (2 * delta)
     if stiffness < -1e-9:
         raise CheckFailed(
             "your policy pushes away from the target (positive feedback: sign error): to the right of "
-            f"the target {TARGET:g} it gives u = {fmt(values[1])}, to the left u = {fmt(values[2])}. Push "
-            f"back: u should be negative when x[0] > {TARGET:g}."
+            f"the target {TARGET} it gives u = {fmt(values[1])}, to the left u = {fmt(values[2])}. Push "
+            f"back: u should be negative when x[0] > {TARGET}."
         )
     if abs(stiffness) <= 1e-9:
         raise CheckFailed(
-            f"your policy ignores the position: moving the cart off the target {TARGET:g} does not change u, "
-            f"so nothing pulls it home. Add a term proportional to x[0] - {TARGET:g}."
+            f"your policy ignores the position: moving the cart off the target {TARGET} does not change u, "
+            f"so nothing pulls it home. Add a term proportional to x[0] - {TARGET}."
         )
     if damping < -1e-9:
         raise CheckFailed(
@@ -97,7 +98,7 @@ def check_hold_target(hold_target: Callable) -> CheckResult:
         )
 
     verified = []
-    for x0, push, steady, described in _HOLD_CASES:
+    for x0, push, steady, described in cases(_HOLD_CASES, lambda case: f"x0 = {list(case[0])}, {case[3]}"):
         run = simulate_policy(double_integrator(), x0, RUN_TIME, policy, disturbance=push)
         start = f"from x0 = {list(x0)} with {described}"
         if run.diverged:
@@ -121,27 +122,25 @@ def check_hold_target(hold_target: Callable) -> CheckResult:
                 )
             rest = float(position.mean())
             advice = (
-                f" It settles near 0: measure the error from the target, x[0] - {TARGET:g}, not x[0]."
+                f" It settles near 0: measure the error from the target, x[0] - {TARGET}, not x[0]."
                 if abs(rest) < SETTLE_TOL
                 else " A steady push leaves an offset of about push / stiffness: a stiffer position gain "
                 "shrinks it."
             )
             raise CheckFailed(
                 f"your cart settles at {fmt(rest, 3)} {start}, not within {SETTLE_TOL} of the target "
-                f"{TARGET:g}." + advice
+                f"{TARGET}." + advice
             )
         _rests_where_its_stiffness_says(position, velocity, steady, stiffness, start)
-        verified.append(
-            f"{start}: within {worst:.3f} of the target {TARGET:g} from t = {SETTLED_AFTER:g} s on"
-        )
+        verified.append(f"{start}: within {worst:.3f} of the target {TARGET} from t = {SETTLED_AFTER:g} s on")
     return CheckResult(
         "hold_target",
         (
-            f"u reads the state (closed loop), pushes back toward the target {TARGET:g} and opposes the "
+            f"u reads the state (closed loop), pushes back toward the target {TARGET} and opposes the "
             "velocity",
             *verified,
-            f"with no push left it rests within {REST_TOL} of {TARGET:g}; under a steady push, within "
-            f"{OFFSET_TOL} of {TARGET:g} + push / stiffness (your stiffness: {stiffness:.3g})",
+            f"with no push left it rests within {REST_TOL} of {TARGET}; under a steady push, within "
+            f"{OFFSET_TOL} of {TARGET} + push / stiffness (your stiffness: {stiffness:.3g})",
         ),
     )
 
@@ -165,7 +164,7 @@ def _rests_where_its_stiffness_says(position, velocity, steady, stiffness, start
             "stiffness, so it settles within the run."
         )
     if steady == 0:
-        explained = f"with no push left it should rest on the target {TARGET:g} itself"
+        explained = f"with no push left it should rest on the target {TARGET} itself"
     else:
         explained = (
             f"a push of {steady:+g} against your stiffness {stiffness:.3g} explains a rest at "
@@ -173,8 +172,8 @@ def _rests_where_its_stiffness_says(position, velocity, steady, stiffness, start
         )
     raise CheckFailed(
         f"your cart rests at {fmt(rest, 3)} {start}, but {explained}: your policy holds about "
-        f"{fmt(rest - steady / stiffness, 3)}, not the target {TARGET:g}. Measure the error from the target: "
-        f"u = -kp * (x[0] - {TARGET:g}) - kd * x[1]."
+        f"{fmt(rest - steady / stiffness, 3)}, not the target {TARGET}. Measure the error from the target: "
+        f"u = -kp * (x[0] - {TARGET}) - kd * x[1]."
     )
 
 
