@@ -149,7 +149,7 @@ def cart_track(ax, *, xlim: tuple[float, float], target: float):
     ax.set_xlim(*xlim)
     ax.set_ylim(-1.0, 1.0)
     ax.set_yticks([])
-    ax.set_xlabel("position")
+    ax.set_xlabel("position [m]")
     ax.axhline(-0.55, color="0.5", lw=1.5)
     ax.axvline(target, color=COLORS["target"], ls="--", lw=1.2)
     (cart,) = ax.plot([], [], marker="s", ms=16, color=COLORS["state"], mec="black", ls="none")

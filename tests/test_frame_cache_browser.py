@@ -146,7 +146,7 @@ def _described(page, text: str, *, timeout: float = 30_000) -> None:
 
 
 def _gain(text: str) -> str:
-    """The gain the alt text names ("Gain k = 1.1")."""
+    """The gain the alt text names ("Gain k = 1.1 1/s")."""
     found = re.search(r"Gain k = ([0-9.]+)", text)
     assert found, text
     return found.group(1)
@@ -171,7 +171,7 @@ def test_visited_values_are_painted_by_the_page_while_the_kernel_is_busy(page):
     visited = [shown]
     for key in ["ArrowRight"] * 3:  # 0.9, 1.0, 1.1: each drawn by the kernel and sent to the page
         visited.append(_press(page, key, visited[-1]))
-    assert [_gain(v["alt"]) for v in visited] == ["0.8", "0.9", "1", "1.1"]
+    assert [_gain(v["alt"]) for v in visited] == ["0.8", "0.9", "1.0", "1.1"]
     browser.wait_idle(page)
 
     sleeping = _run(page, "import time; time.sleep(12)", wait=False)
@@ -265,7 +265,7 @@ def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
 def test_a_visited_value_is_painted_before_its_value_leaves_for_the_kernel(page):
     browser.wait_idle(page)
     _run(page, "w.controls['k'].value = 2.0")
-    _described(page, "Gain k = 2:")
+    _described(page, "Gain k = 2.0 1/s:")
     shown = _shown(page)
     for _ in range(2):  # 2.1, 2.2: drawn by the kernel, now on the page
         shown = _press(page, "ArrowRight", shown)
@@ -480,7 +480,7 @@ def test_the_page_keeps_its_frames_within_the_widgets_budget(page):
     page.wait_for_function("() => +document.querySelector('.lecture12-figure').dataset.frameBytes > 200000")
     budget = 100_000  # four or five frames of this figure
     _run(page, f"w.image.budget = {budget}\nw.controls['k'].value = 1.0")
-    _described(page, "Gain k = 1:")
+    _described(page, "Gain k = 1.0 1/s:")
     try:
         shown = _shown(page)
         for key in ["ArrowRight"] * 8 + ["ArrowLeft"] * 8:  # out to 1.8 and back: frames dropped, asked again

@@ -116,7 +116,7 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     assert int(slider.input_value()) == start + 4
     # the live widget's labelled slider: named by its label, saying the value it shows
     assert page.get_by_role("slider", name="Gain k").count() == 1
-    assert slider.get_attribute("aria-valuetext") == "1.8"
+    assert slider.get_attribute("aria-valuetext") == "1.8 1/s"
     assert page.evaluate("Reveal.getIndices()") == indices
     after = {
         "src": image.get_attribute("data-shown"),

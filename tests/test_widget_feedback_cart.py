@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from widget_helpers import assert_ok, drive_and_render, grid, line_xy, make, module_of
@@ -15,7 +17,7 @@ def test_feedback_cart_defaults_follow_the_lecture():
     assert widget.controls["disturbance"].description == "Disturbance"
     assert widget.controls["feedback"].value is True
     assert widget.controls["feedback"].description == "feedback on"
-    assert "settled 0.04 from the target" in widget.status_text
+    assert "settled 0.040 m from the target" in widget.status_text
 
 
 @pytest.mark.parametrize("feedback", [True, False])
@@ -41,7 +43,10 @@ def test_feedback_cart_sweep_matches_the_package(feedback):
             np.testing.assert_allclose(x, expected.position, atol=1e-9)
             # it settles at the steady offset push / Kp, whatever the push
             assert abs(x[-1] - module.TARGET) == pytest.approx(disturbance / module.KP, abs=1e-3)
-            assert f"settled {abs(x[-1] - module.TARGET):.2f} from the target" in status
+            assert f"settled {abs(x[-1] - module.TARGET):.3f} m from the target" in status
+            # one offset, one number: the status names no second value for it (0.06 beside 0.07)
+            numbers = {float(n) for n in re.findall(r"(?<![\d.])\d\.\d{3}(?!\d)", status)}
+            assert numbers == {round(disturbance / module.KP, 3)}, status
             cart_x, _ = line_xy(widget.scene.cart)
             np.testing.assert_allclose(cart_x, [x[-1]])
         else:

@@ -7,7 +7,9 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from widget_helpers import make
 
+from lecture12.widgets import FACTORIES
 from lecture12.widgets.params import (
     Param,
     checkbox,
@@ -68,7 +70,9 @@ def test_neighbours_nearest_first_within_the_range():
 
 
 def test_formats():
-    assert slider("k", 0.8, 0.1, 5.0, 0.1).format(5.0) == "5"
+    assert slider("k", 0.8, 0.1, 5.0, 0.1).format(5.0) == "5.0"  # the decimals of the step, as the readout
+    assert slider("w", 0.4, 0.0, 1.5, 0.05, units="N").format(0.4) == "0.40 N"
+    assert slider("k", 0.8, 0.1, 5.0, 0.1, readout=".3g").format(5.0) == "5"
     assert checkbox("on", True).format(False) == "off"
     assert choice("Model", [("single integrator  x' = u", "single")], "single").format("single") == (
         "single integrator  x' = u"
@@ -93,3 +97,42 @@ def test_formats():
 def test_bad_declarations_say_what_is_wrong(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+# --- what the student reads: one format per value, units, a range ---------------------------------------
+
+
+@pytest.mark.parametrize("factory", sorted(FACTORIES))
+def test_the_readout_and_the_captions_print_a_value_the_same_way(factory):
+    """A slider's readout and the figure's captions agree ("0.40" beside "0.40", never "0.4").
+
+    Each float slider reads with as many decimals as its step, and its units follow the value.
+    """
+    widget = make(factory)
+    for name, param in widget.scene.params.items():
+        if param.kind != "float":
+            continue
+        control = widget.controls[name]
+        decimals = len(f"{param.step:.6f}".rstrip("0").split(".")[1])
+        assert control.readout_format == f".{decimals}f", (factory, name)
+        for value in (param.min, param.default, param.max):
+            shown = format(value, control.readout_format) + (f" {control.units}" if control.units else "")
+            assert param.format(value) == shown, (factory, name)
+
+
+def test_a_value_outside_a_slider_is_refused_by_name():
+    """``update`` takes what the sliders can reach; a value past the end is an error naming it."""
+    widget = make("pid_cart")
+    with pytest.raises(ValueError, match=r"^kp: 1000000000\.0 is outside the slider's range \[0\.5, 6\]$"):
+        widget.update(kp=1e9)
+    with pytest.raises(ValueError, match=r"^kq: not a parameter of this widget \(it has kp, kd, ki, wind\)$"):
+        widget.update(kq=1.0)
+    with pytest.raises(ValueError, match=r"^kd: expected a number, got str '1'$"):
+        widget.update(kd="1")
+    with pytest.raises(ValueError, match=r"^ki: nan is outside"):
+        widget.update(ki=float("nan"))
+    # a value in range, the others from the controls: one consistent verdict
+    status = widget.update(ki=0.5)
+    assert "exponentially stable" in status and "unstable" not in status
+    with pytest.raises(ValueError, match=r"^feedback: expected True or False, got 1$"):
+        make("feedback_cart").update(feedback=1)

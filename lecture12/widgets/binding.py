@@ -72,6 +72,8 @@ def control_for(param: Param) -> ipywidgets.ValueWidget:
         common.update(min=param.min, max=param.max, step=param.step)
         if param.readout:
             common["readout_format"] = param.readout
+        if param.units:
+            common["units"] = param.units
         if param.kind == "float":
             return _FloatSlider(**common)
         if param.kind == "int":

@@ -36,7 +36,7 @@ class EigenvaluePlacement(Scene):
     params = {
         "Kp": slider("Kp", 1.0, -1.0, 8.0, 0.1),
         "Kd": slider("Kd", 2.0, -1.0, 6.0, 0.1),
-        "T": slider("sample T [s]", 0.1, 0.02, 0.6, 0.02, readout=".2f"),
+        "T": slider("sample T [s]", 0.1, 0.02, 0.6, 0.02),
     }
     figsize = (7.2, 3.3)
 

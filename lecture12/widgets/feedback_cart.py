@@ -35,7 +35,7 @@ class FeedbackCart(Scene):
     main_parameter = "disturbance"
     title = f"Cart position over {T_FINAL:g} s under a steady push, the target at {TARGET:g}"
     params = {
-        "disturbance": slider("Disturbance", 0.40, 0.0, 1.5, 0.05, readout=".2f"),
+        "disturbance": slider("Disturbance", 0.40, 0.0, 1.5, 0.05, units="N"),
         "feedback": checkbox("feedback on", True),
     }
     figsize = (7.2, 3.4)
@@ -43,7 +43,7 @@ class FeedbackCart(Scene):
     def build(self, figure) -> None:
         """Draw the axes, the static curves and the artists that ``update`` moves."""
         trace, track = figure.subplots(2, 1, gridspec_kw={"height_ratios": [4, 1]})
-        plots.trace_axes(trace, t_final=T_FINAL, ylim=VIEW, ylabel="position x(t)", target=TARGET)
+        plots.trace_axes(trace, t_final=T_FINAL, ylim=VIEW, ylabel="position x(t) [m]", target=TARGET)
         (self.other,) = trace.plot(
             [], [], color=plots.COLORS["reference"], lw=1.5, label="with feedback flipped"
         )
@@ -79,9 +79,14 @@ class FeedbackCart(Scene):
         error = abs(final - TARGET)
         if feedback:
             offset = iss_offset(disturbance, KP)
+            if abs(error - offset) < 5e-4:  # one offset, one number
+                return (
+                    f"Feedback on: settled {offset:.3f} m from the target despite the push: the steady "
+                    f"offset push / K_p = {disturbance:.2f} / {KP:g}."
+                )
             return (
-                f"Feedback on: settled {error:.2f} from the target despite the push "
-                f"(steady offset = push / K_p = {offset:.2f})."
+                f"Feedback on: {error:.3f} m from the target at t = {T_FINAL:g} s, settling toward the "
+                f"steady offset push / K_p = {offset:.3f} m."
             )
         left = plots.time_leaving_view(run.t, run.position, VIEW)
         if left is not None:

@@ -141,8 +141,17 @@ class Interactive:
         return self._scheduled or self._wakeup is not None or self._ahead.pending or self._resting is not None
 
     def update(self, **values) -> str:
-        """Run the scene's pure ``update`` for ``values`` (its artists follow) and return the status line."""
-        return self._scene.draw(values)
+        """Run the scene's pure ``update`` for ``values`` (its artists follow) and return the status line.
+
+        Each value must be one the control can take (a slider's value within its range): anything else is
+        a ``ValueError`` naming the parameter. A parameter not given keeps its control's value.
+        """
+        params = self._scene.params
+        unknown = sorted(set(values) - set(params))
+        if unknown:
+            raise ValueError(f"{unknown[0]}: not a parameter of this widget (it has {', '.join(params)})")
+        checked = {name: params[name].check(value, name) for name, value in values.items()}
+        return self._scene.draw({**self.values, **checked})  # a value not given is the control's
 
     def render(self) -> bytes:
         """Draw the scene for the controls' values and return the PNG."""

@@ -62,7 +62,7 @@ class LQRTradeoff(Scene):
         position.axhline(0.0, color=plots.COLORS["target"], ls="--", lw=1)
         (self.position_line,) = position.plot([], [], color=plots.COLORS["state"], lw=2)
         position.set_ylim(*POSITION_LIMITS)
-        position.set_ylabel("position x(t)")
+        position.set_ylabel("position x(t) [m]")
         position.tick_params(labelbottom=False)
 
         effort.axhline(0.0, color="0.6", lw=0.8)
@@ -70,7 +70,7 @@ class LQRTradeoff(Scene):
         effort.set_xlim(0, T_FINAL)
         effort.set_ylim(*EFFORT_LIMITS)
         effort.set_xlabel("t [s]")
-        effort.set_ylabel("effort u(t)")
+        effort.set_ylabel("effort u(t) [N]")
 
         plots.complex_plane(poles, extent=3.0)
         poles.set_xlim(*POLE_VIEW[0])

@@ -27,7 +27,7 @@ class PGain(Scene):
 
     main_parameter = "k"
     title = f"Error x(t) of xdot = -k x from x(0) = 1 over {T_FINAL:g} s"
-    params = {"k": slider("Gain k", 0.8, 0.1, 5.0, 0.1)}
+    params = {"k": slider("Gain k", 0.8, 0.1, 5.0, 0.1, units="1/s")}
 
     def build(self, figure) -> None:
         """Draw the axes, the static curves and the artists that ``update`` moves."""

@@ -54,7 +54,12 @@ class Param:
     base : float
         The base of a ``"log"`` slider.
     readout : str, optional
-        A format spec for the slider's readout, such as ``".2f"``.
+        A format spec for the slider's readout, such as ``".2f"``; by default as many decimals as the
+        step has (a step of 0.05 reads "0.40", of 0.1 "2.0", of 5 "20"). Captions, the figure's text
+        alternative and the status print the value the same way, so the page never shows "0.4" beside
+        "0.40".
+    units : str, optional
+        The value's units, read after it ("N/m", "s"): beside the readout, by a screen reader, in captions.
     """
 
     kind: str
@@ -66,9 +71,17 @@ class Param:
     options: tuple[tuple[str, Any], ...] = ()
     base: float = 10.0
     readout: str | None = None
+    units: str = ""
 
     def __post_init__(self):
         """Check the declaration; a bad one raises ``ValueError`` naming the field."""
+        if (
+            self.kind == "float"
+            and self.readout is None
+            and isinstance(self.step, int | float)
+            and self.step > 0
+        ):
+            object.__setattr__(self, "readout", f".{_decimals(self.step)}f")
         if self.kind not in KINDS:
             raise ValueError(f"kind: expected one of {KINDS}, got {self.kind!r}")
         if not isinstance(self.label, str) or not self.label:
@@ -102,8 +115,41 @@ class Param:
         if self.kind == "choice":
             return next((label.strip() for label, option in self.options if option == value), str(value))
         if isinstance(value, float):
-            return f"{value:.3g}"
-        return str(value)
+            text = format(value, self.readout) if self.readout else f"{value:.3g}"
+        else:
+            text = str(value)
+        return f"{text} {self.units}" if self.units else text
+
+    def check(self, value, name: str):
+        """Return ``value`` if this parameter can take it; else a ``ValueError`` naming ``name``.
+
+        A slider's value lies in its range: the figure, the status and the stability verdicts are made
+        for what the slider can reach (outside it, a fixed-step simulation can blow up where the roots
+        say "stable", and the page could never show that frame).
+        """
+        if self.kind in ("float", "int", "log"):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{name}: expected a number, got {type(value).__name__} {value!r}")
+            low, high = (
+                (self.base**self.min, self.base**self.max) if self.kind == "log" else (self.min, self.max)
+            )
+            if not (math.isfinite(value) and low - 1e-9 * abs(low) <= value <= high + 1e-9 * abs(high)):
+                raise ValueError(f"{name}: {value!r} is outside the slider's range [{low:g}, {high:g}]")
+        elif self.kind == "bool" and not isinstance(value, bool):
+            raise ValueError(f"{name}: expected True or False, got {value!r}")
+        elif self.kind == "choice" and value not in [option for _, option in self.options]:
+            raise ValueError(
+                f"{name}: expected one of {[option for _, option in self.options]}, got {value!r}"
+            )
+        return value
+
+
+def _decimals(step: float) -> int:
+    """How many decimals a step needs: 0.05 -> 2, 0.1 -> 1, 0.25 -> 2, 5 -> 0."""
+    for decimals in range(7):
+        if abs(round(step, decimals) - step) <= 1e-9 * max(1.0, abs(step)):
+            return decimals
+    return 6
 
 
 def slider(label: str, default: float, min: float, max: float, step: float, **kwargs) -> Param:

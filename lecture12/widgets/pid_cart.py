@@ -129,22 +129,22 @@ class PIDCart(Scene):
     main_parameter = "kd"
     title = f"Cart position over {T_FINAL:g} s from x = -1 toward the target 0 under PID, against a wind"
     params = {
-        "kp": slider("Kp (stiffness)", 2.0, 0.5, 6.0, 0.1),
-        "kd": slider("Kd (damping)", 0.5, 0.0, 4.0, 0.1),
-        "ki": slider("Ki (integral)", 0.0, 0.0, 2.0, 0.05),
-        "wind": slider("Wind", 0.40, -1.0, 1.0, 0.05),
+        "kp": slider("Kp (stiffness)", 2.0, 0.5, 6.0, 0.1, units="N/m"),
+        "kd": slider("Kd (damping)", 0.5, 0.0, 4.0, 0.1, units="N·s/m"),
+        "ki": slider("Ki (integral)", 0.0, 0.0, 2.0, 0.05, units="N/(m·s)"),
+        "wind": slider("Wind", 0.40, -1.0, 1.0, 0.05, units="N"),
     }
 
     def build(self, figure) -> None:
         """Draw the axes, the static curves and the artists that ``update`` moves."""
         ax = figure.add_subplot()
-        plots.trace_axes(ax, t_final=T_FINAL, ylim=VIEW, ylabel="position x(t)", target=TARGET)
+        plots.trace_axes(ax, t_final=T_FINAL, ylim=VIEW, ylabel="position x(t) [m]", target=TARGET)
         (self.offset_line,) = ax.plot(
             [0.0, T_FINAL], [np.nan, np.nan], color=plots.COLORS["marginal"], ls=":", lw=1.5,
             label="wind / Kp (the P/PD offset)",
         )  # fmt: skip
         (self.without_integral,) = ax.plot(
-            [], [], color=plots.COLORS["reference"], lw=1.5, label="same gains, Ki = 0"
+            [], [], color=plots.COLORS["reference"], lw=1.5, label="same gains, Ki = 0 (drawn when Ki > 0)"
         )
         (self.line,) = ax.plot([], [], color=plots.COLORS["state"], lw=2, label="cart position")
         plots.legend_above(ax)

@@ -54,7 +54,7 @@ class StabilityFlavours(Scene):
 
     main_parameter = "damping"
     title = f"x(t) of xddot = -x - c xdot over {T_FINAL:g} s from a nudge, beside one run of each flavour"
-    params = {"damping": slider("Damping", 0.60, -0.5, 2.0, 0.05, readout=".2f")}
+    params = {"damping": slider("Damping", 0.60, -0.5, 2.0, 0.05)}
 
     def build(self, figure) -> None:
         """Draw the axes, the static curves and the artists that ``update`` moves."""

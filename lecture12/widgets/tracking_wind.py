@@ -44,7 +44,7 @@ class TrackingWind(Scene):
     main_parameter = "wind"
     title = f"Cart tracking the target x_d(t) = sin t over {T_FINAL:g} s under wind, and its error"
     params = {
-        "wind": slider("Wind", 0.4, 0.0, 1.5, 0.05),
+        "wind": slider("Wind", 0.4, 0.0, 1.5, 0.05, units="N"),
         "feedforward": checkbox("feedforward ẍ_d", True),
     }
     figsize = (7.2, 3.6)
@@ -61,7 +61,7 @@ class TrackingWind(Scene):
         (self.cart_line,) = track.plot([], [], color=plots.COLORS["state"], lw=2, label="cart x(t)")
         (self.cart,) = track.plot([], [], marker="s", ms=9, ls="none", color=plots.COLORS["state"])
         track.set_ylim(*POSITION_LIMITS)
-        track.set_ylabel("position")
+        track.set_ylabel("position [m]")
         error.axhline(0.0, color=plots.COLORS["target"], lw=0.8)
         (self.offset_line,) = error.plot(
             [0, T_FINAL], [0, 0], ls=":", color=plots.COLORS["marginal"], label="steady offset wind / Kp"
@@ -71,7 +71,7 @@ class TrackingWind(Scene):
         error.set_xlim(0, T_FINAL * 1.02)  # room for the cart's marker at the end
         error.set_ylim(*ERROR_LIMITS)
         error.set_xlabel("t [s]")
-        error.set_ylabel("error")
+        error.set_ylabel("error [m]")
         # one legend above the plots: the blitted curves would be drawn over a legend inside the axes
         handles = [*track.get_lines()[:2], self.error_line, self.offset_line, window]
         track.legend(
