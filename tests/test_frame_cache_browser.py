@@ -230,7 +230,7 @@ def test_a_fast_mouse_drag_over_visited_values_sends_few_messages(page):
     shown = _shown(page)
     for _ in range(5):  # 2.6 .. 3.0, each a key step, so the kernel draws them
         shown = _press(page, "ArrowRight", shown)
-    assert _gain(shown["alt"]) == "3"
+    assert _gain(shown["alt"]) == "3.0"
     browser.wait_idle(page)
 
     page.evaluate(

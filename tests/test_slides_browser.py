@@ -132,7 +132,7 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     last = int(slider.get_attribute("max"))
     slider.evaluate(f"(el) => {{ el.value = {last}; el.dispatchEvent(new Event('input')); }}")
     page.wait_for_function(
-        "el => el.textContent.toLowerCase().includes('gain k = 5 ')",
+        "el => el.textContent.toLowerCase().includes('gain k = 5.0 ')",
         arg=caption.element_handle(),
         timeout=5000,
     )
