@@ -106,7 +106,7 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     assert int(slider.input_value()) == start + 4
     # the live widget's labelled slider: named by its label, saying the value it shows
     assert page.get_by_role("slider", name="Gain k").count() == 1
-    assert slider.get_attribute("aria-valuetext") == "1.8"
+    assert slider.get_attribute("aria-valuetext") == "1.8 1/s"
     assert page.evaluate("Reveal.getIndices()") == indices
     after = {
         "src": image.get_attribute("data-shown"),
@@ -122,7 +122,7 @@ def test_the_deck_runs_offline_and_its_scrubber_scrubs(chromium, deck):
     last = int(slider.get_attribute("max"))
     slider.evaluate(f"(el) => {{ el.value = {last}; el.dispatchEvent(new Event('input')); }}")
     page.wait_for_function(
-        "el => el.textContent.toLowerCase().includes('gain k = 5 ')",
+        "el => el.textContent.toLowerCase().includes('gain k = 5.0 ')",
         arg=caption.element_handle(),
         timeout=5000,
     )
