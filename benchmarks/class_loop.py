@@ -8,7 +8,7 @@ with a quiz-records file each. Every step of ours runs as the ``lecture12`` comm
 its peak memory is that child's (and its descendants') maximum RSS from ``wait4``. nbgrader's steps run the
 same way, one command per chapter. Its ``submit`` is the students' side and is not counted.
 
-With ``--hostile F`` (issue 28: 0.05), every ``round(1 / F)``-th student of the class also plants every trick
+With ``--hostile F`` (e.g. 0.05), every ``round(1 / F)``-th student of the class also plants every trick
 of :func:`plant_hostile` in their course folder before the collection: 20,000 empty folders and 30,000
 empty files, a chain of 1,100 nested folders and one of 25 folders with 200-character names, links to
 ``/etc/shadow`` and to a classmate's home, a FIFO for a notebook, 2 MB of bad quiz-record lines, and a FIFO

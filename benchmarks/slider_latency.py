@@ -228,7 +228,7 @@ def benchmark_notebook(path: Path, names) -> list[dict]:
                     {"label": label, "probe": "img", "cell": cell, "widget": name, "control": control}
                 )
     if "riccati_stepper" in names:
-        # the same-run reference for issue 11: the horizon slider as it was, its time axis following N
+        # the same-run reference: the horizon slider as it was before its fix, its time axis following N
         cells.append(nbformat.v4.new_code_cell(FOLLOWING_LIMITS_CELL))
         control = ("N", "slider", 0)
         row = {"label": "riccati_stepper[N]/before", "probe": "img", "cell": len(cells) - 1}
@@ -239,7 +239,7 @@ def benchmark_notebook(path: Path, names) -> list[dict]:
     return layout
 
 
-#: chapter 8's widget before issue 11's fix: every step of N moved the time axis, so the background was
+#: chapter 8's widget before the horizon fix: every step of N moved the time axis, so the background was
 #: redrawn instead of blitted
 FOLLOWING_LIMITS_CELL = """\
 from lecture12.widgets.live import Interactive

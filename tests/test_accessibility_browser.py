@@ -1,4 +1,4 @@
-"""WCAG 2.1 AA in a real browser (issue 12): axe-core over every slide of every deck, the decks' reduced
+"""WCAG 2.1 AA in a real browser: axe-core over every slide of every deck, the decks' reduced
 motion and image descriptions, the labelled slider, and a keyboard-only pass through chapter 3. (axe over
 every chapter's outputs after Run All is part of the one whole-course walk over the student edition,
 ``test_browser_notebooks.py``.)

@@ -1,4 +1,4 @@
-"""Every figure can be read with a colour-vision deficiency, at 200% zoom, and never flashes (issue 12).
+"""Every figure can be read with a colour-vision deficiency, at 200% zoom, and never flashes.
 
 - Series that must be told apart (every pair of lines or marker sets in one axes or side by side in one
   legend, read from the figure's artists) are at least MIN_DIFFERENCE apart in CIEDE2000 under normal

@@ -287,7 +287,7 @@ def _values() -> dict:
 
 
 def test_no_classmate_can_claim_an_account():
-    """Issue 18 §2: a real authenticator whose accounts a classmate who knows the name cannot take:
+    """A real authenticator whose accounts a classmate who knows the name cannot take:
     NativeAuthenticator with the instructor's approval of every sign-up; never FirstUseAuthenticator (the
     first to log in with a roster name sets its password)."""
     config = _values()["hub"]["config"]

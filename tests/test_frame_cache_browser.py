@@ -1,4 +1,4 @@
-"""The frames on the page (issue 21), in real JupyterLab + Chromium: what the kernel drew stays on the page.
+"""The frames on the page, in real JupyterLab + Chromium: what the kernel drew stays on the page.
 
 One notebook with chapter 2's widget. After a few key steps, the kernel is made busy (a ``time.sleep`` run
 through the page's kernel connection): key steps back over the visited values still change the picture,

@@ -1,7 +1,7 @@
 """`lecture12 grade`: the bank and the red team, graded by the real command on one class with honest students.
 
 One module fixture builds the class (honest students; per exercise the reference, three wrong solutions
-and a delegation; the red team of issue 17, each attack on one exercise with the attacker's other chapter
+and a delegation; the red team, each attack on one exercise with the attacker's other chapter
 correct), grades it with ``lecture12 grade`` in a subprocess, and grades a baseline without the attacks.
 """
 

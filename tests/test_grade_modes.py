@@ -1,4 +1,4 @@
-"""Issue 17 §1: the sandbox works without root (unprivileged user namespaces) and as root, and its slots
+"""The sandbox works without root (unprivileged user namespaces) and as root, and its slots
 cannot starve each other.
 
 - The real ``lecture12 grade``, run as an unprivileged user (``nobody``) with the python of the hub's venv

@@ -536,7 +536,7 @@ def test_a_noisy_neighbour_cannot_take_the_machine(hub):
 
 @needs_class
 def test_quizzes_are_checked_by_the_hubs_service_and_recorded_under_the_hubs_user_name(hub):
-    """Issue 18 §1 / issue 20 §3: the students' bank has no key; the hub's quiz service checks a Check
+    """The students' bank has no key; the hub's quiz service checks a Check
     from the student's kernel (its server token), keeps every choice's feedback, and records it with the
     hub's user name, first try first; a kernel cannot claim another name, and a token without the scope
     is refused."""
@@ -601,7 +601,7 @@ def bank_answer_is(chapter: int, question: int, choice: int) -> bool:
 
 @needs_class
 def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub):
-    """Issue 18 §1: as each student's uid, search every file (and git object) that user can read where this
+    """As each student's uid, search every file (and git object) that user can read where this
     hub's installation and operation put files: the students' venv and node tools (``make hub-env``), the
     hub's state, the students' homes, /home, /srv, and what the students' servers put in /tmp since the hub
     started (only theirs: other runs on the machine have /tmp files of their own). The clone the hub is
@@ -637,7 +637,7 @@ def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub
 
 @needs_class
 def test_the_students_venv_holds_the_course_and_not_our_tools():
-    """Issue 18 §1: a student's Lab shows the course: no nbgrader (its instructor panel), no test tools,
+    """A student's Lab shows the course: no nbgrader (its instructor panel), no test tools,
     and no instructor notebook in the package."""
     probe = (
         "import importlib.util as u, lecture12, pathlib; "

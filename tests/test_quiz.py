@@ -526,7 +526,7 @@ def test_html_special_characters_are_escaped_for_the_feedback_area(quiz_dir):
 
 
 def test_clicking_through_the_choices_scores_the_first_try_only_and_every_choice_keeps_its_feedback():
-    """Issue 19 item 17: a wrong pick, then the right one: that question's first try stays 0."""
+    """A wrong pick, then the right one: that question's first try stays 0."""
     widget = quiz.show(3)
     total = len(widget.questions)
     for view in widget.questions:

@@ -108,7 +108,7 @@ def test_the_quiz_is_operated_with_the_keyboard_and_announces_its_verdict(quiz_p
         "() => document.querySelector('.lecture12-quiz [role=status]').textContent.includes('Right!')",
         timeout=10_000,
     )
-    # wrong, then right: the first try stays 0 (issue 19 item 17), the question counts as answered
+    # wrong, then right: the first try stays 0, the question counts as answered
     total = len(bank.questions)
     assert f"Score: first try 0 of {total}; 1 of {total} answered" in live.text_content()
     score = page.locator(".lecture12-quiz").get_by_text("Score: first try").first.inner_text()

@@ -1,4 +1,4 @@
-"""Issue 18 §1: nothing in a student's environment gives a reference solution away.
+"""Nothing in a student's environment gives a reference solution away.
 
 The search (``tests/support/student_reach.py``) runs as a student's uid (``nobody`` here) over the file tree
 of ``deploy/Dockerfile``'s install steps for the students' image, reproduced without Docker (the pinned

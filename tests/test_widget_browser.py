@@ -1,4 +1,4 @@
-"""Every interactive in real JupyterLab + Chromium, from the keyboard only (issue 12's widget parts).
+"""Every interactive in real JupyterLab + Chromium, from the keyboard only.
 
 One generated notebook holds every chapter's widget. For each: the figure has a text alternative that
 names the values, the status line is a polite live region, every control is reached with Tab (in order)

@@ -121,7 +121,7 @@ def test_scrubber_is_self_contained(widget):
     assert "http://" not in html and "https://" not in html
 
 
-# --- text alternatives (issue 12) --------------------------------------------------------------------
+# --- text alternatives ------------------------------------------------------------------------------
 
 
 @pytest.mark.slow

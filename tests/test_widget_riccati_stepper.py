@@ -76,7 +76,7 @@ def test_stepper_render_changes(stepper):
 
 
 def test_stepper_horizon_redraws_no_background(stepper):
-    """Issue 11: the horizon slider once redrew the whole figure on every step (its time axis followed N),
+    """The horizon slider once redrew the whole figure on every step (its time axis followed N),
     which made it the slowest slider in the browser. The time axis now covers every horizon."""
     stepper.render()
     background = stepper.scene._background
