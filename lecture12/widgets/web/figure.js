@@ -3,8 +3,8 @@
 //
 // The kernel sends each frame it draws once, as a custom message with the PNG as a binary buffer and its
 // key: the controls' positions on their grids (an index per slider, true/false per checkbox, the option's
-// index per choice), the same string widgets/figure.py frame_key makes in Python. The page keeps those frames per widget,
-// least recently shown first out, within the widget's `budget` of PNG bytes. When a control moves to a
+// index per choice), the same string widgets/figure.py frame_key makes in Python. The page keeps those
+// frames per widget, least recently shown first out, within the widget's `budget` of PNG bytes. When a control moves to a
 // value whose frame is here, that frame, its alt text and its status are shown at once, with no kernel round
 // trip, and the control's `set` is told so (options.served), so a slider may hold its message back during
 // a drag. Otherwise the figure shows the kernel's frame (`value` names it, `alt` and `status` come with it),
