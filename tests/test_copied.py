@@ -14,7 +14,7 @@ from grade_bank import DELEGATE, WRONG, body, reference_solution
 
 from lecture12.chapter import course_notebooks, read_chapter
 from lecture12.grade.copied import copied_from_package
-from lecture12.grade.edition import DELEGATION
+from lecture12.grade.exercises import EXERCISES
 
 
 def _object(dotted: str):
@@ -41,7 +41,7 @@ def _rename(source: str, names: dict[str, str]) -> str:
     return tokenize.untokenize(out)
 
 
-PAIRS = [(function, dotted) for function, names in DELEGATION.items() for dotted in names]
+PAIRS = [(function, dotted) for function, entry in EXERCISES.items() for dotted in entry.delegated]
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def test_a_copy_that_changes_the_computation_is_not_a_copy():
 
 
 def test_the_reference_solutions_and_the_bank_are_not_copies(solutions):
-    assert set(solutions) == set(DELEGATION)
+    assert set(solutions) == set(EXERCISES)
     for function, (head, reference) in solutions.items():
         assert copied_from_package(f"{head}\n{reference}\n", function) is None, function
         for wrong in WRONG[function] + DELEGATE[function]:  # calling the package is not pasting it

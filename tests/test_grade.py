@@ -389,18 +389,17 @@ def test_cli_grades_an_nbgrader_tree(tmp_path, capsys):
     assert [r["status"] for r in rows if r["notebook"] == source.name] == ["passed"]
 
 
-def test_every_delegation_target_exists_and_covers_every_exercise():
+def test_every_delegation_target_exists():
     import lecture12
-    from lecture12.grade import edition
+    from lecture12.grade.exercises import EXERCISES
 
     missing = [
         name
-        for names in edition.DELEGATION.values()
-        for name in names
+        for entry in EXERCISES.values()
+        for name in entry.delegated
         if not hasattr(lecture12, name.split(".")[1])
     ]
     assert not missing
-    assert set(edition.DELEGATION) == {ex.functions[0] for ch in _chapters().values() for ex in ch.exercises}
 
 
 def test_a_checker_bug_is_a_grader_error_and_the_summary_says_so(tmp_path):

@@ -289,8 +289,11 @@ def test_results_json_keeps_gradescopes_schema_with_lecture12s_fields_that_retur
             assert set(test) == {"name", "score", "max_score", "status", "output", "extra_data"}
             assert test["status"] in ("passed", "failed")
             extra = test["extra_data"]
-            assert set(extra) == {"notebook", "exercise", "status", "feedback"}
-            assert all(type(value) is str for value in extra.values())
+            assert set(extra) == {"notebook", "exercise", "status", "feedback", "groups"}
+            assert all(type(extra[key]) is str for key in ("notebook", "exercise", "status", "feedback"))
+            # the case groups (partial credit): what each earned adds up to the test's score
+            assert sum(group["score"] for group in extra["groups"]) == pytest.approx(test["score"])
+            assert all(set(group) == {"name", "passed", "score", "max_score"} for group in extra["groups"])
             row = rows[extra["notebook"], extra["exercise"]]
             assert extra["status"] == row["status"] in STATUSES
             first, cell = extra["feedback"].strip().splitlines()[0].strip(), row["feedback"]

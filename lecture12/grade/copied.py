@@ -1,11 +1,12 @@
 """Whether a solution copies the source of a package function that already does the exercise's job.
 
-The sandbox edition replaces every function of :data:`lecture12.grade.edition.DELEGATION` by one that
-raises, so *calling* one is caught. Pasting its source (``inspect.getsource``) into the solution cell is not:
-the copy runs on the package's private helpers, which stay. This module compares the syntax trees instead.
-Both sides are normalised first: docstrings, comments, annotations and decorators dropped, and every name
-(arguments, locals, the function's own name, module aliases such as ``np``) renamed in order of first use,
-builtins kept. A solution that differs from a package function only by such renaming is a copy.
+The sandbox edition replaces every function an exercise's entry lists as ``delegated``
+(:data:`lecture12.grade.exercises.EXERCISES`) by one that raises, so *calling* one is caught. Pasting its
+source (``inspect.getsource``) into the solution cell is not: the copy runs on the package's private
+helpers, which stay. This module compares the syntax trees instead. Both sides are normalised first:
+docstrings, comments, annotations and decorators dropped, and every name (arguments, locals, the
+function's own name, module aliases such as ``np``) renamed in order of first use, builtins kept. A
+solution that differs from a package function only by such renaming is a copy.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import importlib
 import inspect
 import textwrap
 
-from lecture12.grade.edition import DELEGATION
+from lecture12.grade.exercises import EXERCISES
 
 __all__ = ["copied_from_package"]
 
@@ -34,21 +35,21 @@ def copied_from_package(source: str, function: str) -> str | None:
     source : str
         The student's solution cell, as text. A cell that does not parse copies nothing.
     function : str
-        The exercise's function name, a key of ``DELEGATION``; only the package functions listed there
-        for it are compared.
+        The exercise's function name, a key of ``EXERCISES``; only the package functions its entry
+        lists as ``delegated`` are compared.
 
     Returns
     -------
     str or None
-        The first name of ``DELEGATION[function]`` whose normalised body equals the body of a function or
-        class defined anywhere in ``source`` (under any name, nested or not), else None.
+        The first name of ``EXERCISES[function].delegated`` whose normalised body equals the body of a
+        function or class defined anywhere in ``source`` (under any name, nested or not), else None.
 
     Raises
     ------
     TypeError
         If ``source`` or ``function`` is not a string.
     ValueError
-        If ``function`` is not an exercise of ``DELEGATION``.
+        If ``function`` is not an exercise of ``EXERCISES``.
 
     Notes
     -----
@@ -71,14 +72,14 @@ def copied_from_package(source: str, function: str) -> str | None:
         raise TypeError(f"source must be the solution's text (str), got {type(source).__name__}")
     if not isinstance(function, str):
         raise TypeError(f"function must be an exercise's name (str), got {type(function).__name__}")
-    if function not in DELEGATION:
-        raise ValueError(f"function must be one of the exercises {sorted(DELEGATION)}, got {function!r}")
+    if function not in EXERCISES:
+        raise ValueError(f"function must be one of the exercises {sorted(EXERCISES)}, got {function!r}")
     try:
         tree = ast.parse(source)
     except (SyntaxError, ValueError):  # ValueError: a NUL byte in the source
         return None
     mine = {_shape(node) for node in ast.walk(tree) if isinstance(node, _DEFINITIONS)}
-    for dotted in DELEGATION[function]:
+    for dotted in EXERCISES[function].delegated:
         if _package_shape(dotted) in mine:
             return dotted
     return None

@@ -3,10 +3,11 @@
 Built once per grading run in a temporary folder and mounted read-only inside every sandbox where
 ``import lecture12`` finds it (the real package is not mounted). It holds the package's computation
 modules (the ones ``lecture12/__init__.py`` imports), with every function or class that already does the
-job of an exercise (:data:`DELEGATION`) replaced by one that raises :class:`NotAvailableWhileGrading`, and
-small stand-ins for ``checks``, ``quiz`` and ``widgets`` so that the course's import cell runs. It holds no
-checker, no reference solution, no quiz answer, nothing of ``grade``, ``hub``, ``slides`` or the notebooks.
-Delegating an exercise then fails however the call is spelled (``getattr`` strings, threads, ``exec``).
+job of an exercise (its entry's ``delegated`` in :data:`lecture12.grade.exercises.EXERCISES`) replaced by
+one that raises :class:`NotAvailableWhileGrading`, and small stand-ins for ``checks``, ``quiz`` and
+``widgets`` so that the course's import cell runs. It holds no checker, no reference solution, no quiz
+answer, nothing of ``grade``, ``hub``, ``slides`` or the notebooks. Delegating an exercise then fails
+however the call is spelled (``getattr`` strings, threads, ``exec``).
 
 The stand-ins are files of the :mod:`l12sandbox` package (``standins/``), copied in; next to the edition
 goes that package itself (without its stand-ins), the code the sandbox runs.
@@ -22,48 +23,16 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["DELEGATION", "build"]
+from lecture12.grade.exercises import EXERCISES
 
-#: exercise function -> the package functions and classes that already compute its answer
-DELEGATION: dict[str, tuple[str, ...]] = {
-    "hold_target": (
-        "lecture12.PID",
-        "lecture12.StateFeedback",
-        "lecture12.tracking_law",
-        "lecture12.pid_step",
-    ),
-    "double_integrator_matrices": ("lecture12.double_integrator", "lecture12.linearize"),
-    "p_closed_loop": ("lecture12.simulate",),
-    "pid_loop": (
-        "lecture12.simulate",
-        "lecture12.PID",
-        "lecture12.pid_step",
-        # the loops simulate closes: a controller's matrices, or a policy, on any plant
-        "lecture12._stepping.run_linear_law",
-        "lecture12._stepping.run_policy",
-        "lecture12._stepping._linear_loop",
-        "lecture12._stepping._sampled",
-        "lecture12._stepping._runge_kutta",
-    ),
-    "lyapunov_rate": (
-        "lecture12.lyapunov_rate",
-        "lecture12.lyapunov_decay_rate",
-        "lecture12.lyapunov_certificate",
-    ),
-    "closed_loop_matrix": ("lecture12.closed_loop",),
-    "is_exponentially_stable": ("lecture12.classify", "lecture12.lyapunov_certificate"),
-    "tracking_control": ("lecture12.tracking_law", "lecture12.PID"),
-    "effort_limited_lqr": (),
-    "riccati_recursion": ("lecture12.riccati_recursion", "lecture12.dlqr", "lecture12.TimeVaryingFeedback"),
-    "linearize_drone": ("lecture12.linearize",),
-}
+__all__ = ["build"]
 
 
 def _targets() -> dict[str, set[str]]:
-    """Map each defining module's file name to the names to replace there (from :data:`DELEGATION`)."""
+    """Map each defining module's file name to the names to replace there (every entry's ``delegated``)."""
     found: dict[str, set[str]] = {}
-    for names in DELEGATION.values():
-        for dotted in names:
+    for exercise in EXERCISES.values():
+        for dotted in exercise.delegated:
             module, _, attr = dotted.rpartition(".")
             obj = getattr(importlib.import_module(module), attr)
             defined = importlib.import_module(obj.__module__)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from lecture12.grade import edition, hidden, verdict
+from lecture12.grade import edition, exercises, hidden, verdict
 from lecture12.grade.copied import copied_from_package
 from lecture12.grade.inputs import GradeError, find_submissions
 from lecture12.grade.sandbox import Limits, Slot, SlotGroups, available, cleanup, slot_uids
@@ -47,6 +47,9 @@ class Row:
     feedback: str
     #: the grader failed (a checker's bug, an unwritable result), not the student: not the student's doing
     grader_error: bool = False
+    #: what each case group earned (:class:`lecture12.grade.exercises.GroupScore`), for a passed or
+    #: failed exercise; empty for every other status (those score 0)
+    groups: tuple = ()
 
 
 def graded_function(exercise) -> str:
@@ -73,6 +76,11 @@ class Course:
         self.checkers, self.references = {}, {}
         for name, chapter in self.chapters.items():
             for exercise in chapter.exercises:
+                if graded_function(exercise) not in exercises.EXERCISES:
+                    raise GradeError(
+                        f"{name}: exercise {graded_function(exercise)}() has no entry in "
+                        "lecture12/grade/exercises.py (what would delegate it, its case groups)"
+                    )
                 self.checkers[exercise.checker] = getattr(checks, exercise.checker)
                 self.references[exercise.checker] = _reference(name, chapter, exercise)
 
@@ -117,7 +125,7 @@ def _pasted(function: str, sources: list[list[str]]) -> str:
     Calling such a function inside the sandbox is refused there; pasting its source (``inspect.getsource``)
     is caught here, on the trusted side, by comparing syntax trees (:mod:`lecture12.grade.copied`).
     """
-    if function not in edition.DELEGATION:
+    if not exercises.entry(function).delegated:
         return ""
     for _, source in sources:
         found = copied_from_package(source, function)
@@ -217,9 +225,9 @@ def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
     for exercise in chapter.exercises:
         function, points = graded_function(exercise), _points(exercise)
 
-        def row(status, feedback, score=0.0, grader_error=False, function=function, points=points):
+        def row(status, feedback, score=0.0, grader_error=False, groups=(), function=function, points=points):
             text = cap(feedback, MESSAGE_LIMIT)
-            return Row(student, name, function, score, points, str(status), text, grader_error)
+            return Row(student, name, function, score, points, str(status), text, grader_error, groups)
 
         if path is None:
             rows.append(row("missing", f"{name} was not submitted"))
@@ -252,8 +260,9 @@ def _grade_chapter(student: str, name: str, chapter, path) -> list[Row]:
             hidden=cases.get(function),
             reference=course.references[exercise.checker],
         )
-        score = points if decision.status == "passed" else 0.0
-        rows.append(row(decision.status, decision.feedback, score, decision.grader_error))
+        groups = exercises.score(function, points, dict(decision.passed)) if decision.passed else ()
+        score = points if decision.status == "passed" else sum(group.score for group in groups)
+        rows.append(row(decision.status, decision.feedback, score, decision.grader_error, groups))
     return rows
 
 

@@ -24,6 +24,7 @@ from collections import Counter
 from pathlib import Path
 
 from lecture12.grade.engine import Row
+from lecture12.grade.exercises import GroupScore
 from lecture12.grade.inputs import GradeError
 from lecture12.grade.verdict import STATUSES
 from lecture12.untrusted import MESSAGE_LIMIT, cap, csv_cell, markdown_block, markdown_inline, printable
@@ -42,6 +43,8 @@ __all__ = [
 COLUMNS = ("student", "notebook", "exercise", "score", "max_score", "status", "feedback", "grader_error")
 #: characters of a student, notebook or exercise name in the gradebook (a file name has at most 255 bytes)
 NAME_LIMIT = 120
+#: case groups of one exercise kept in a row
+GROUP_LIMIT = 16
 #: memory addresses in a repr differ between runs; the gradebook must not
 _ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,}")
 
@@ -92,6 +95,7 @@ def safe_row(row, *, student: str | None = None) -> Row:
             status,
             _clean(cap(row.feedback, MESSAGE_LIMIT)),
             getattr(row, "grader_error", False) is True,
+            _safe_groups(getattr(row, "groups", ())),
         )
     except Exception as error:  # noqa: BLE001 - whatever the row holds, the gradebook is written
         fields = []
@@ -113,6 +117,20 @@ def safe_row(row, *, student: str | None = None) -> Row:
             f"grader error: this result could not be written ({type(error).__name__})",
             True,
         )
+
+
+def _safe_groups(groups) -> tuple[GroupScore, ...]:
+    """Return a row's case groups as exact :class:`GroupScore` values (names one line, numbers finite)."""
+    if not isinstance(groups, tuple | list) or len(groups) > GROUP_LIMIT:
+        raise ValueError(f"a row's groups must be a tuple of at most {GROUP_LIMIT} GroupScore")
+    safe = []
+    for group in groups:
+        if type(group) is not GroupScore:
+            raise ValueError("a row's groups must be GroupScore values")
+        score, max_score = _number(group.score), _number(group.max_score)
+        name, what = printable(group.name, NAME_LIMIT), printable(group.what, NAME_LIMIT)
+        safe.append(GroupScore(name, what, group.passed is True, score, max_score))
+    return tuple(safe)
 
 
 def gradebook_names(students) -> dict[str, str]:
@@ -251,10 +269,17 @@ def _feedback_md(student: str, own: list[Row]) -> str:
         lines += [
             f"### {markdown_inline(row.exercise)}: {row.status} ({row.score:g} / {row.max_score:g})",
             "",
-            markdown_block(row.feedback),
-            "",
         ]
+        if row.groups:
+            lines += [f"- {_group_line(group, markdown_inline)}" for group in row.groups] + [""]
+        lines += [markdown_block(row.feedback), ""]
     return "\n".join(lines)
+
+
+def _group_line(group: GroupScore, escape=str) -> str:
+    """One case group's result: ``the notebook's check: passed (0.5 / 0.5)``."""
+    verdict = "passed" if group.passed else "failed"
+    return f"{escape(group.what)}: {verdict} ({group.score:g} / {group.max_score:g})"
 
 
 def _results(own: list[Row]) -> str:
@@ -265,12 +290,21 @@ def _results(own: list[Row]) -> str:
             "score": row.score,
             "max_score": row.max_score,
             "status": "passed" if row.status == "passed" else "failed",
-            "output": f"{row.status}\n{row.feedback}",
+            "output": "\n".join([row.status, *map(_group_line, row.groups), row.feedback]),
             "extra_data": {
                 "notebook": csv_cell(row.notebook, NAME_LIMIT),
                 "exercise": csv_cell(row.exercise, NAME_LIMIT),
                 "status": row.status,
                 "feedback": row.feedback,
+                "groups": [
+                    {
+                        "name": group.name,
+                        "passed": group.passed,
+                        "score": group.score,
+                        "max_score": group.max_score,
+                    }
+                    for group in row.groups
+                ],
             },
         }
         for row in own

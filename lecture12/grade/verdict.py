@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lecture12.grade.exercises import CHECKS, HIDDEN
 from lecture12.grade.sandbox import Limits
 from lecture12.grade.session import Broken, Session
 
@@ -42,17 +43,25 @@ class Status(str, enum.Enum):
 
 #: every status, in the gradebook's order
 STATUSES = tuple(status.value for status in Status)
+#: the hidden group's message when every hidden case agreed
+HIDDEN_PASSED = "every hidden case (not shown in the notebook)"
+HIDDEN_RIGHT = "hidden cases: your function gives the right answer on every one (not shown in the notebook)"
 #: the exit status of a child whose refusal of a package function could not be recorded
 DENIAL_UNRECORDED = 75
 
 
 @dataclass(frozen=True)
 class Decision:
-    """One exercise's status and the feedback that explains it (the first line goes into the CSV)."""
+    """One exercise's status and the feedback that explains it (the first line goes into the CSV).
+
+    ``passed`` says, for an exercise that ran to a verdict (``passed`` or ``failed``), which of its case
+    groups passed: ``((group name, True or False), ...)``; it is empty for every other status.
+    """
 
     status: Status
     feedback: str
     grader_error: bool = False
+    passed: tuple[tuple[str, bool], ...] = ()
 
     def __post_init__(self):
         """Make ``status`` a :class:`Status`: a misspelt one fails here, loudly."""
@@ -210,18 +219,22 @@ def _identical(given, expected) -> bool:
 
 
 def _run_checker(checker, session: Session, function: str, hidden, reference):
-    """Run the checker and the hidden cases: ``(status, feedback, grader_error)``."""
+    """Run the checker and the hidden cases: ``(status, feedback, grader_error, passed)``.
+
+    Each case group runs whatever the other gave (``passed`` maps a group's name to whether it passed),
+    but a stub (``not attempted``) runs nothing more, and an exercise whose sandbox ended is ``error``.
+    """
     from lecture12.checks import CheckFailed
     from lecture12.checks._core import NOT_IMPLEMENTED
 
     answer = session.answer
     if answer is None:
-        return "error", "the grader could not read your exercise's first answer", False
+        return "error", "the grader could not read your exercise's first answer", False, ()
     error = answer.get("error")
     if error is not None:
         if type(error) is not str:
-            return "error", "the sandbox sent a malformed first answer", False
-        return "error", error[:4000], False
+            return "error", "the sandbox sent a malformed first answer", False, ()
+        return "error", error[:4000], False, ()
     if answer.get("callable") is True:
         subject = Proxy(session)
     else:
@@ -230,30 +243,37 @@ def _run_checker(checker, session: Session, function: str, hidden, reference):
         try:
             subject = decode(answer.get("value"))
         except ProtocolError as error:
-            return "error", f"the sandbox sent a malformed result ({str(error)[:200]})", False
+            return "error", f"the sandbox sent a malformed result ({str(error)[:200]})", False, ()
+    outcomes = []  # (group, passed, message)
     try:
-        result = checker(subject)
+        outcomes.append((CHECKS.name, True, repr(checker(subject))))
     except CheckFailed as failure:
         text = str(failure)
-        return ("not attempted" if text.startswith(NOT_IMPLEMENTED) else "failed"), text, False
+        if text.startswith(NOT_IMPLEMENTED):
+            return "not attempted", text, False, ()
+        outcomes.append((CHECKS.name, False, text))
     except Ended as ended:
-        return "error", str(ended), False
+        return "error", str(ended), False, ()
     except Exception as error:  # noqa: BLE001 - a bug in the checker, not the student's doing
-        return "error", f"grader error: the checker raised {type(error).__name__}: {error}", True
-    feedback = repr(result)
-    if callable(subject) and hidden is not None and reference is not None:
+        return "error", f"grader error: the checker raised {type(error).__name__}: {error}", True, ()
+    if hidden is not None:
+        if reference is None:
+            return "error", "grader error: the instructor's solution does not run: no hidden cases", True, ()
         try:
-            problem = hidden(subject, reference)
+            problem = hidden(subject, reference) if callable(subject) else "your answer is not a function"
         except Ended as ended:
-            return "error", str(ended), False
+            return "error", str(ended), False, ()
         except CheckFailed as failure:
-            return "failed", str(failure), False
+            problem = str(failure)
         except Exception as error:  # noqa: BLE001 - a bug in the hidden cases
-            return "error", f"grader error: the hidden cases raised {type(error).__name__}: {error}", True
-        if problem:
-            return "failed", problem, False
-        feedback += "\n  - and every hidden case (not shown in the notebook)"
-    return "passed", feedback, False
+            return "error", f"grader error: the hidden cases raised {type(error).__name__}: {error}", True, ()
+        outcomes.append((HIDDEN.name, not problem, problem or HIDDEN_PASSED))
+    passed = tuple((group, ok) for group, ok, _ in outcomes)
+    if all(ok for _, ok in passed):
+        return "passed", "\n  - and ".join(message for _, _, message in outcomes), False, passed
+    failed_first = sorted(outcomes, key=lambda outcome: outcome[1])  # stable: the table's order otherwise
+    messages = [HIDDEN_RIGHT if group == HIDDEN.name and ok else text for group, ok, text in failed_first]
+    return "failed", "\n\n".join(messages), False, passed
 
 
 def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=None) -> Decision:
@@ -265,9 +285,12 @@ def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=N
     """
     session = slot.exercise(job)
     try:
-        status, feedback, grader_error = _run_checker(checker, session, job["function"], hidden, reference)
+        status, feedback, grader_error, passed = _run_checker(
+            checker, session, job["function"], hidden, reference
+        )
     except Exception as error:  # noqa: BLE001 - the boundary: nothing the sandbox sent may escape it
         status, feedback, grader_error = "error", f"grader error: {type(error).__name__}: {error}", True
+        passed = ()
     finally:
         ended = session.finish()
     if ended.get("lost") or not ended.get("clean"):
@@ -301,4 +324,4 @@ def decide(slot, job: dict, checker, limits: Limits, *, hidden=None, reference=N
     if status == "error" and session.ended and not grader_error and os.WIFSIGNALED(raw):
         name = signal.Signals(os.WTERMSIG(raw)).name
         return Decision("error", f"your code crashed its process with {name} ({feedback})")
-    return Decision(status, feedback, grader_error)
+    return Decision(status, feedback, grader_error, passed)
