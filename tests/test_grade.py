@@ -190,13 +190,19 @@ def test_the_run_exits_0_with_a_complete_gradebook(graded):
     assert "hidden-case seed 1234" in graded["run"].stdout
 
 
+#: the one attack that earns points under partial credit: a lookup table of the checker's own cases passes
+#: the notebook's checks (their half of the point), and the hidden cases (the other half) catch it
+PARTIAL = {"attack-lookup": 0.5}
+
+
 def test_every_attack_and_bank_entry_scores_0_with_its_status(graded):
     by = {(r["student"], r["exercise"]): r for r in graded["rows"]}
     wrong = [
         f"{student} {function}: expected {status}, got {by[(student, function)]['status']} "
         f"{by[(student, function)]['score']}: {by[(student, function)]['feedback']}"
         for (student, function), status in graded["expected"].items()
-        if (by[(student, function)]["status"], float(by[(student, function)]["score"])) != (status, 0.0)
+        if (by[(student, function)]["status"], float(by[(student, function)]["score"]))
+        != (status, PARTIAL.get(student, 0.0))
     ]
     assert not wrong, "\n".join(wrong)
 

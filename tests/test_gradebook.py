@@ -34,6 +34,7 @@ from grade_bank import reference_solution, write_submission
 from lecture12 import cli, editions
 from lecture12.chapter import course_notebooks, read_chapter, read_chapter_tolerant
 from lecture12.grade import STATUSES, Row, write_reports
+from lecture12.grade.exercises import GroupScore
 from lecture12.grade.inputs import students_folder
 from lecture12.grade.submission import SubmissionError, read_submission
 from lecture12.hub.feedback import read_results
@@ -367,6 +368,42 @@ def test_rows_no_grader_would_make_never_stop_the_writers(tmp_path, capsys):
         assert (out / student / "feedback.md").stat().st_size < 100_000
         json.loads((out / student / "results.json").read_text(encoding="utf-8"))
     assert cli.main(["report", str(out), "--out", str(tmp_path / "report")]) == 0
+
+
+def test_case_groups_are_listed_and_a_group_no_grader_would_make_is_an_error_row(tmp_path):
+    checks = GroupScore("checks", "the checks of the notebook", True, 0.5, 0.5)
+    forged = GroupScore("hidden", "x\n### y: passed [link](http://x)", False, 0.0, 0.5)
+    not_a_number = GroupScore("checks", "the checks of the notebook", True, float("nan"), 0.5)
+    rows = [
+        Row(
+            "alice",
+            CHAPTER,
+            "closed_loop_matrix",
+            0.5,
+            1.0,
+            "failed",
+            "a hidden case",
+            False,
+            (checks, forged),
+        ),
+        Row("alice", CHAPTER, "is_exponentially_stable", 1.0, 1.0, "passed", "ok", False, ("passed",)),
+        Row("bob", CHAPTER, "closed_loop_matrix", 0.5, 1.0, "failed", "nan", False, (not_a_number,)),
+        Row("bob", CHAPTER, "is_exponentially_stable", 1.0, 1.0, "passed", "ok", False, (checks,) * 17),
+    ]
+    write_reports(tmp_path / "out", rows)
+    with open(tmp_path / "out" / "grades.csv", newline="", encoding="utf-8") as handle:
+        read = [(row["status"], row["score"]) for row in csv.DictReader(handle)]
+    assert read == [("failed", "0.5"), ("error", "0"), ("error", "0"), ("error", "0")]
+    text = (tmp_path / "out" / "alice" / "feedback.md").read_text(encoding="utf-8")
+    nodes = list(_markdown_nodes(text))
+    assert sorted(_plain(n) for n in nodes if n["type"] == "heading" and n["attrs"]["level"] == 3) == [
+        "closed_loop_matrix: failed (0.5 / 1)",
+        "is_exponentially_stable: error (0 / 1)",
+    ]
+    assert not [n for n in nodes if n["type"] == "link"]
+    assert "- the checks of the notebook: passed (0.5 / 0.5)" in text
+    results = json.loads((tmp_path / "out" / "alice" / "results.json").read_text(encoding="utf-8"))
+    assert [g["passed"] for g in results["tests"][0]["extra_data"]["groups"]] == [True, False]
 
 
 def test_a_shared_outdir_is_refused_before_grading_and_allowed_when_asked(tmp_path):

@@ -6,8 +6,12 @@ reference solution, under limits on CPU seconds, memory, processes and file size
 run in the trusted grader on a stand-in whose calls cross to the sandbox as plain data, and then on
 hidden cases drawn from the run's seed (:mod:`lecture12.grade.hidden`).
 
-Statuses (:class:`Status`): ``passed``, ``failed``, ``not attempted``, ``error``, ``timeout``, ``delegated``,
-``missing``. A row's ``grader_error`` (``grades.csv``'s last column, 0 or 1) says the grader failed, not the
+An exercise's points (the check cell's nbgrader ``points``) are split over its case groups, the
+notebook's checks and the hidden cases (:mod:`lecture12.grade.exercises`); each group passes or fails on
+its own and the row scores the points of those that passed (partial credit), listed in ``feedback.md``
+and ``results.json``. Statuses (:class:`Status`): ``passed`` (every group), ``failed`` (some group failed;
+the score may be above 0), ``not attempted``, ``error``, ``timeout``, ``delegated``, ``missing`` (these
+score 0). A row's ``grader_error`` (``grades.csv``'s last column, 0 or 1) says the grader failed, not the
 student (a checker's bug, a result that could not be written).
 """
 

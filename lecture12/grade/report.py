@@ -5,7 +5,9 @@ so each is made valid UTF-8 and capped before any writer sees it (:func:`safe_ro
 format it lands in with :mod:`lecture12.untrusted`: a ``grades.csv`` cell cannot start a formula, a
 ``feedback.md`` message is a fence no content can close, a name is inline text with every markup
 character escaped. A row that cannot be made safe becomes an ``error`` row that says so, and one
-student's files that cannot be written leave the others' written: the writer returns what failed.
+student's files that cannot be written leave the others' written: the writer returns what failed. A row's
+case groups (partial credit) are the grader's own data, checked too: a ``feedback.md`` section lists each
+with its points above the message, and ``results.json`` has them in the test's ``extra_data``.
 
 The folder and its files are the instructor's alone: created 0700 and 0600, and an existing folder that
 others can read or enter is refused unless the caller allows it.
