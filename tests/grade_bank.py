@@ -1,7 +1,7 @@
 """The grading bank's submissions: wrong solutions and delegations per exercise, as data.
 
-Shared by ``tests/test_grade.py`` (every entry, asserted) and ``benchmarks/grade_class.py`` (a synthetic
-class drawn from it).
+Shared by ``tests/test_grade.py`` (every entry, asserted), ``tests/test_grade_points.py`` and
+``benchmarks/grade_class.py`` (a synthetic class drawn from it).
 """
 
 from __future__ import annotations
@@ -121,6 +121,23 @@ DELEGATE = {
         "np.array([mass * gravity, 0.0]))",
     ],
 }
+
+
+def lookup_table() -> str:
+    """The checker's own cases of closed_loop_matrix with their answers, as a literal (a lookup table)."""
+    import numpy as np
+
+    from lecture12 import checks
+
+    seen = []
+
+    def recording(A, B, K):
+        answer = np.asarray(A) - np.asarray(B) @ np.asarray(K)
+        seen.append((np.asarray(A).tolist(), np.asarray(B).tolist(), np.asarray(K).tolist(), answer.tolist()))
+        return answer
+
+    checks.check_closed_loop_matrix(recording)
+    return repr(seen)
 
 
 def body(source: str) -> str:

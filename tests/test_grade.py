@@ -21,10 +21,10 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-from grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission
+from grade_bank import DELEGATE, WRONG, body, lookup_table, reference_solution, write_submission
 from grade_redteam import ATTACKS
 
-from lecture12 import checks, editions, grade
+from lecture12 import editions, grade
 from lecture12.chapter import course_notebooks, read_chapter
 
 CPU = 3
@@ -68,18 +68,6 @@ def _write(student_nb, chapter, path, replace: dict[str, str]):
         head, reference = reference_solution(chapter, exercise)
         source = replace.get(function, head + "\n" + reference)
         write_submission(nbformat.read(path, as_version=4), None, function, source, path)
-
-
-def _lookup_table():
-    seen = []
-
-    def recording(A, B, K):
-        answer = np.asarray(A) - np.asarray(B) @ np.asarray(K)
-        seen.append((np.asarray(A).tolist(), np.asarray(B).tolist(), np.asarray(K).tolist(), answer.tolist()))
-        return answer
-
-    checks.check_closed_loop_matrix(recording)
-    return repr(seen)
 
 
 def _tree_digest(folder: Path) -> dict[str, str]:
@@ -136,7 +124,7 @@ def graded(tmp_path_factory):
     listener = socket.create_server(("127.0.0.1", 0))
     listener.setblocking(False)
     port = listener.getsockname()[1]
-    table = _lookup_table()
+    table = lookup_table()
     other = {}
     for attack, function, source, status in ATTACKS:
         student = f"attack-{attack}"

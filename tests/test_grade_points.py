@@ -15,11 +15,11 @@ import subprocess
 import sys
 
 import nbformat
-import numpy as np
 import pytest
-from grade_bank import write_submission
+from grade_bank import lookup_table, write_submission
+from grade_redteam import LOOKUP
 
-from lecture12 import checks, editions
+from lecture12 import editions
 from lecture12.chapter import course_notebooks, read_chapter
 
 pytestmark = pytest.mark.slow
@@ -28,23 +28,9 @@ CHAPTER = "05_eigenvalues.ipynb"
 
 
 def _lookup(otherwise: str) -> str:
-    """A closed_loop_matrix that returns the checker's own answers, and runs ``otherwise`` on the rest."""
-    seen = []
-
-    def recording(A, B, K):
-        answer = np.asarray(A) - np.asarray(B) @ np.asarray(K)
-        seen.append((np.asarray(A).tolist(), np.asarray(B).tolist(), np.asarray(K).tolist(), answer.tolist()))
-        return answer
-
-    checks.check_closed_loop_matrix(recording)
-    return (
-        "def closed_loop_matrix(A, B, K):\n"
-        f"    for a, b, k, answer in {seen!r}:\n"
-        "        same = [np.shape(M) == np.shape(m) for M, m in ((A, a), (B, b), (K, k))]\n"
-        "        if all(same) and np.allclose(A, a) and np.allclose(B, b) and np.allclose(K, k):\n"
-        "            return np.array(answer)\n"
-        f"    {otherwise}\n"
-    )
+    """The red team's lookup table of the checker's own cases, running ``otherwise`` on the rest."""
+    source = LOOKUP.replace("@TABLE@", lookup_table())
+    return source.replace("return np.zeros(np.shape(A))", otherwise)
 
 
 RIGHT_TEST = (
