@@ -8,7 +8,7 @@ import pytest
 
 from lecture12 import checks
 from lecture12.chapter import course_notebooks, read_chapter
-from lecture12.grade import exercises, graded_function, hidden
+from lecture12.grade import Course, GradeError, exercises, graded_function, hidden
 
 
 def _notebook_exercises() -> Counter:
@@ -58,3 +58,17 @@ def test_the_groups_share_the_points_and_only_passed_groups_earn(points):
     ]
     with pytest.raises(KeyError, match="function must be one of the exercises"):
         exercises.score("no_such_exercise", points, {})
+
+
+def test_the_grader_refuses_a_course_with_an_exercise_the_table_lacks(tmp_path):
+    source = course_notebooks()[5]
+    text = source.read_text(encoding="utf-8")
+    text = text.replace("def closed_loop_matrix(", "def closed_loop_matrix_v2(")
+    text = text.replace(
+        "check_closed_loop_matrix(closed_loop_matrix)", "check_closed_loop_matrix(closed_loop_matrix_v2)"
+    )
+    (tmp_path / source.name).write_text(text, encoding="utf-8")
+    with pytest.raises(
+        GradeError, match=r"closed_loop_matrix_v2\(\) has no entry in lecture12/grade/exercises.py"
+    ):
+        Course(tmp_path)
