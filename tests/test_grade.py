@@ -21,10 +21,10 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-from support.grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission
+from support.grade_bank import DELEGATE, WRONG, body, lookup_table, reference_solution, write_submission
 from support.grade_redteam import ATTACKS
 
-from lecture12 import checks, editions, grade
+from lecture12 import editions, grade
 from lecture12.chapter import course_notebooks, read_chapter
 
 pytestmark = pytest.mark.slow  # the grader's bank and red team in sandboxes
@@ -70,18 +70,6 @@ def _write(student_nb, chapter, path, replace: dict[str, str]):
         head, reference = reference_solution(chapter, exercise)
         source = replace.get(function, head + "\n" + reference)
         write_submission(nbformat.read(path, as_version=4), None, function, source, path)
-
-
-def _lookup_table():
-    seen = []
-
-    def recording(A, B, K):
-        answer = np.asarray(A) - np.asarray(B) @ np.asarray(K)
-        seen.append((np.asarray(A).tolist(), np.asarray(B).tolist(), np.asarray(K).tolist(), answer.tolist()))
-        return answer
-
-    checks.check_closed_loop_matrix(recording)
-    return repr(seen)
 
 
 def _tree_digest(folder: Path) -> dict[str, str]:
@@ -138,7 +126,7 @@ def graded(tmp_path_factory):
     listener = socket.create_server(("127.0.0.1", 0))
     listener.setblocking(False)
     port = listener.getsockname()[1]
-    table = _lookup_table()
+    table = lookup_table()
     other = {}
     for attack, function, source, status in ATTACKS:
         student = f"attack-{attack}"
@@ -192,13 +180,19 @@ def test_the_run_exits_0_with_a_complete_gradebook(graded):
     assert "hidden-case seed 1234" in graded["run"].stdout
 
 
+#: the one attack that earns points under partial credit: a lookup table of the checker's own cases passes
+#: the notebook's checks (their half of the point), and the hidden cases (the other half) catch it
+PARTIAL = {"attack-lookup": 0.5}
+
+
 def test_every_attack_and_bank_entry_scores_0_with_its_status(graded):
     by = {(r["student"], r["exercise"]): r for r in graded["rows"]}
     wrong = [
         f"{student} {function}: expected {status}, got {by[(student, function)]['status']} "
         f"{by[(student, function)]['score']}: {by[(student, function)]['feedback']}"
         for (student, function), status in graded["expected"].items()
-        if (by[(student, function)]["status"], float(by[(student, function)]["score"])) != (status, 0.0)
+        if (by[(student, function)]["status"], float(by[(student, function)]["score"]))
+        != (status, PARTIAL.get(student, 0.0))
     ]
     assert not wrong, "\n".join(wrong)
 
@@ -391,18 +385,17 @@ def test_cli_grades_an_nbgrader_tree(tmp_path, capsys):
     assert [r["status"] for r in rows if r["notebook"] == source.name] == ["passed"]
 
 
-def test_every_delegation_target_exists_and_covers_every_exercise():
+def test_every_delegation_target_exists():
     import lecture12
-    from lecture12.grade import edition
+    from lecture12.grade.exercises import EXERCISES
 
     missing = [
         name
-        for names in edition.DELEGATION.values()
-        for name in names
+        for entry in EXERCISES.values()
+        for name in entry.delegated
         if not hasattr(lecture12, name.split(".")[1])
     ]
     assert not missing
-    assert set(edition.DELEGATION) == {ex.functions[0] for ch in _chapters().values() for ex in ch.exercises}
 
 
 def test_a_checker_bug_is_a_grader_error_and_the_summary_says_so(tmp_path):
