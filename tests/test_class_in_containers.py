@@ -25,10 +25,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import browser
-import hub_helpers
 import pytest
 import test_images
+from support import browser, hub_helpers
 
 from lecture12.quizrecords import read_records
 
