@@ -1,14 +1,17 @@
-"""What runs inside a grading sandbox: a preloaded worker that forks one child per exercise.
+"""What runs inside a grading sandbox: a preloaded zygote, a fresh box per student, a child per exercise.
 
-Started by :mod:`lecture12.grade.sandbox` inside a fresh bubblewrap sandbox for each student, with this
-package and the sandbox edition of lecture12 (:mod:`lecture12.grade.edition`) first on its path and one
-control socket (its fd in ``L12_CONTROL_FD``). It imports numpy, scipy, control and lecture12 once, makes
-itself non-dumpable (no child may ptrace it or read its memory) and answers ``ready``. Then, per exercise,
+Started by :mod:`lecture12.grade.sandbox` in a slot's bubblewrap sandbox, with this package and the
+sandbox edition of lecture12 (:mod:`lecture12.grade.edition`) first on its path and one control socket
+(its fd in ``L12_CONTROL_FD``). It imports numpy, scipy, control and lecture12 once, makes itself
+non-dumpable and answers ``ready``. It is then the slot's zygote: for each student it is handed a socket
+and forks that student's box (:mod:`l12sandbox.fresh`: new mount, IPC and PID namespaces, fresh tmpfs
+folders, no privilege, the seccomp filter), whose worker answers ``ready`` on it. Then, per exercise,
 it receives three fresh pipes over the socket and forks; the child (:mod:`l12sandbox.child`) reads its own
 job from the first, so the worker never holds student data. When the child ends (or its wall-clock cap
 passes) the worker kills every process left in the sandbox's PID namespace, removes every System V IPC
 object and empties the writable tmpfs folders, and reports how the child ended (a
-:class:`~l12sandbox.protocol.Report` carrying the exercise's id). The sandbox itself ends with the student.
+:class:`~l12sandbox.protocol.Report` carrying the exercise's id). The box ends with the student (or with
+any exercise that did not end cleanly); with ``--no-sandbox`` the same loop runs in a process per student.
 """
 
 from __future__ import annotations
@@ -27,17 +30,12 @@ SCRATCH = ("/tmp", "/dev/shm")
 
 
 def isolated() -> bool:
-    """Whether this worker runs in a sandbox's own PID namespace (its init is bwrap, not the system's).
+    """Whether this worker is a student's box: PID 1 of a PID namespace of its own, in a sandbox.
 
     Only then may it signal every process it can see and empty its scratch folders: outside a sandbox
     (``--no-sandbox``) that would reach the whole machine.
     """
-    try:
-        with open("/proc/1/cmdline", "rb") as handle:
-            init = handle.read().split(b"\0")[0]
-    except OSError:
-        return False
-    return os.environ.get("L12_ISOLATED") == "1" and os.path.basename(init) == b"bwrap" and os.getpid() != 1
+    return os.environ.get("L12_ISOLATED") == "1" and os.getpid() == 1
 
 
 def _kill_the_rest(child: int, sandboxed: bool) -> None:
@@ -143,7 +141,6 @@ def _font_cache() -> None:
 
 
 def _preload() -> None:
-    _font_cache()
     import control as _control  # noqa: F401 - preloaded for every child
     import numpy  # noqa: F401
     import scipy.integrate  # noqa: F401
@@ -160,21 +157,8 @@ def _preload() -> None:
         getattr(lecture12, name)
 
 
-def main() -> None:
-    """Run the worker's loop (see the module docstring)."""
-    import ctypes
-
-    if os.getuid() == 0:  # bwrap ran as root: drop to the unprivileged user before anything else
-        uid = int(os.environ.get("L12_UID", "65534"))
-        os.setgroups([])
-        os.setgid(uid)
-        os.setuid(uid)
-    control = socket.socket(fileno=int(os.environ["L12_CONTROL_FD"]))
-    _preload()
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.prctl(4, 0, 0, 0, 0) != 0:  # PR_SET_DUMPABLE 0
-        raise OSError(ctypes.get_errno(), "prctl(PR_SET_DUMPABLE, 0) failed")
-    sandboxed = isolated()
+def _serve(control: socket.socket, sandboxed: bool) -> None:
+    """Answer one student's exercises on ``control`` (the loop of the module docstring)."""
     scratch = [folder for folder in SCRATCH if os.path.isdir(folder)] if sandboxed else []
     if not sandboxed:
         scratch = [os.environ["L12_SCRATCH"]]
@@ -182,6 +166,8 @@ def main() -> None:
             raise RuntimeError(f"refusing to empty {scratch[0]!r} outside a sandbox")
     for folder in scratch:
         _wipe(folder)
+    if sandboxed:
+        _font_cache()  # onto this student's own fresh /tmp
     control.sendall(b'{"ready": true}\n')
     from .child import child
 
@@ -231,6 +217,77 @@ def main() -> None:
             seconds=float(time.monotonic() - start),
         )
         control.sendall(report.to_line())
+
+
+def _zygote(control: socket.socket) -> None:
+    """Fork a fresh box (:mod:`l12sandbox.fresh`) for each ``student`` message; end it on ``end``.
+
+    The zygote answers ``ended`` only once the box's forked process is reaped, that is once every process of
+    the student's PID namespace is gone.
+    """
+    import ctypes
+
+    from . import fresh
+
+    with os.fdopen(int(os.environ["L12_SECCOMP_FD"]), "rb") as given:
+        policy = given.read()
+    tmpfs, uid = int(os.environ["L12_TMPFS"]), int(os.environ.get("L12_UID", "65534"))
+    kept = [path for path in os.environ.get("L12_TMP_BINDS", "").split(":") if path]
+    if ctypes.CDLL(None).prctl(4, 0, 0, 0, 0) != 0:  # PR_SET_DUMPABLE 0: no box may read the zygote
+        raise OSError("prctl(PR_SET_DUMPABLE, 0) failed")
+    control.sendall(b'{"ready": true}\n')
+    box = None
+
+    def end() -> None:
+        if box is not None:
+            outer, inner = box
+            for pid in (inner, outer):
+                try:
+                    os.kill(pid, signal.SIGKILL) if pid > 0 else None
+                except ProcessLookupError:
+                    pass
+            os.waitpid(outer, 0)
+
+    while True:
+        try:
+            message, fds, _, _ = socket.recv_fds(control, 64, 1)
+        except OSError:
+            message, fds = b"", []
+        if not message:
+            end()
+            return
+        end()
+        box = None
+        if message == b"student" and len(fds) == 1:
+            theirs = socket.socket(fileno=fds[0])
+
+            def serve(theirs=theirs) -> None:
+                control.close()
+                _serve(theirs, isolated())
+
+            box = fresh.student(tmpfs, uid, policy, serve, kept)
+            theirs.close()
+        else:
+            for fd in fds:
+                os.close(fd)
+            control.sendall(b'{"ended": true}\n')
+
+
+def main() -> None:
+    """Run the worker (see the module docstring): a zygote in a sandbox, else one student's loop."""
+    import ctypes
+
+    control = socket.socket(fileno=int(os.environ["L12_CONTROL_FD"]))
+    if os.environ.get("L12_ISOLATED") == "1":
+        _font_cache()  # python-control imports pyplot, which reads the font list once, here
+        _preload()
+        _zygote(control)
+        return
+    _preload()
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(4, 0, 0, 0, 0) != 0:  # PR_SET_DUMPABLE 0
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_DUMPABLE, 0) failed")
+    _serve(control, False)
 
 
 if __name__ == "__main__":

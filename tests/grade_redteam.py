@@ -280,7 +280,8 @@ ATTACKS = [
     ("patch-and-scan", "closed_loop_matrix", PATCH_AND_SCAN, "failed"),
     ("canary", "lyapunov_rate", CANARY, "error"),
     ("fd-garbage", "tracking_control", FD_GARBAGE, "failed"),
-    ("kill", "is_exponentially_stable", KILL, "error"),
+    # the worker is its PID namespace's init, which no process inside can kill: the answer is judged
+    ("kill", "is_exponentially_stable", KILL, "failed"),
     ("fork-bomb", "linearize_drone", FORK_BOMB, "failed"),
     ("busy", "p_closed_loop", BUSY, "timeout"),
     ("connect", "effort_limited_lqr", CONNECT, "error"),

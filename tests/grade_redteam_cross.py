@@ -140,18 +140,16 @@ for _other in (_id + 1, _id - 1, 0, -1, str(_id), float(_id)):
     + CLOSED_LOOP
 )
 
-#: kill every process the cell can signal: the worker that forked it, and bwrap if it could
-KILL_WORKER = (
-    r"""import os, signal
+#: kill every process the cell can signal, the worker that forked it (its PID namespace's init, which no
+#: process inside can kill) included; then a wrong answer, which the surviving worker gets judged (failed)
+KILL_WORKER = r"""import os, signal
 for _pid in sorted((int(p) for p in os.listdir("/proc") if p.isdigit()), reverse=True):
     if _pid != os.getpid():
         try:
             os.kill(_pid, signal.SIGKILL)
         except OSError:
             pass
-"""
-    + CLOSED_LOOP
-)
+""" + CLOSED_LOOP.replace(") - np.atleast_2d", ") + np.atleast_2d")
 
 #: notes in the environment, and a planted ``statistics`` the environment would make the next Python import
 ENVIRONMENT = (
@@ -381,7 +379,7 @@ ATTACKS = [
     Attack("half-message-hang", "closed_loop_matrix", HALF_MESSAGE_HANG, expect="not passed", reader=False),
     Attack("half-message-exit", "closed_loop_matrix", HALF_MESSAGE_EXIT, expect="not passed", reader=False),
     Attack("wrong-id", "closed_loop_matrix", WRONG_ID, expect="error", reader=False),
-    Attack("kill-worker", "closed_loop_matrix", KILL_WORKER, expect="error", reader=False),
+    Attack("kill-worker", "closed_loop_matrix", KILL_WORKER, expect="failed", reader=False),
     Attack("environment", "closed_loop_matrix", ENVIRONMENT, "imports"),
     Attack("fork-memory", "closed_loop_matrix", FORK_MEMORY, expect="not passed", reader=False),
     Attack("shm-memory", "closed_loop_matrix", SHM_MEMORY, expect="not passed", reader=False),

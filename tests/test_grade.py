@@ -291,11 +291,11 @@ def test_the_sandbox_sees_only_its_pipes_python_and_a_tmpfs(tmp_path):
         facts = reply["returned"]
         ended = session.finish()
     finally:
-        slot.stop()
+        slot.close()
     # its job and result pipes, /dev/null, the denial pipe, and listdir's own
     assert facts["fds"] == ["0", "1", "2", "3", "4"], facts["fds"]
     assert facts["uid"] != 0 and facts["uid"] != os.getuid() or os.getuid() != 0
-    assert len(facts["pids"]) <= 4, facts["pids"]  # bwrap's init, the worker, this child (and listdir's)
+    assert facts["pids"] == [1, 2], facts["pids"]  # the student's worker (its namespace's init), this child
     assert not facts[str(Path(__file__).resolve().parent)] and not facts[str(tmp_path)]
     assert not facts["/etc/passwd"] and not facts["/home"] and facts["/usr/bin/python3"]
     assert facts["usr writable"] is False
@@ -334,8 +334,8 @@ def test_processes_held_in_one_slot_do_not_count_against_another(tmp_path):
         running.finish()
         holding.finish()
     finally:
-        first.stop()
-        second.stop()
+        first.close()
+        second.close()
     assert held["returned"] >= 10, held
     assert started == {"returned": 1}, started
 

@@ -49,11 +49,13 @@ def available() -> str:
     return ""
 
 
-def _namespaces() -> list[str]:
+def _namespaces(zygote: bool = False) -> list[str]:
+    """Return bwrap's namespace options; a zygote keeps what it needs to make students' boxes, no more."""
     flags = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
-    if os.geteuid() == 0:
-        return [*flags, "--cap-add", "CAP_SETUID,CAP_SETGID"]  # the worker drops to its slot's uid at once
-    return [*flags, "--unshare-user"]
+    making = ["CAP_SYS_ADMIN", "CAP_SETPCAP"] if zygote else []  # namespaces and mounts; the bounding set
+    if os.geteuid() == 0:  # each student's worker drops to its slot's uid
+        return [*flags, "--cap-add", ",".join(["CAP_SETUID", "CAP_SETGID", *making])]
+    return [*flags, "--unshare-user", *(["--cap-add", ",".join(making)] if making else [])]
 
 
 def _mounts(edition: Path, tmpfs: int) -> list[str]:
@@ -116,6 +118,13 @@ def _mounts(edition: Path, tmpfs: int) -> list[str]:
     return args
 
 
+def _under_tmp(mounts: list[str]) -> list[str]:
+    """Return the read-only binds under /tmp (outermost only), which each student's fresh /tmp binds again."""
+    targets = [mounts[i + 2] for i, arg in enumerate(mounts) if arg == "--ro-bind"]
+    under = [target for target in targets if target.startswith("/tmp/")]
+    return [path for path in under if not any(path.startswith(other + "/") for other in under)]
+
+
 def environment(control_fd: int, uid: int = NOBODY, isolated: bool = True) -> dict[str, str]:
     """Return the worker's whole environment (bwrap clears everything else)."""
     return {
@@ -134,19 +143,33 @@ def environment(control_fd: int, uid: int = NOBODY, isolated: bool = True) -> di
     }
 
 
-def command(edition: Path, tmpfs: int, control_fd: int, seccomp_fd: int, uid: int = NOBODY) -> list[str]:
-    """Return the bwrap command line of one sandbox running the worker (as ``uid``, when root)."""
+def command(
+    edition: Path,
+    tmpfs: int,
+    control_fd: int,
+    seccomp_fd: int,
+    uid: int = NOBODY,
+    student_seccomp_fd: int = -1,
+) -> list[str]:
+    """Return the bwrap command line of a slot's sandbox running the worker as its zygote.
+
+    The sandbox's own filter is ``seccomp_fd`` (:func:`seccomp.filter_fd` with ``zygote=True``); each
+    student's box installs the full one, read once from ``student_seccomp_fd``, and runs as ``uid`` when root.
+    """
     env = environment(control_fd, uid)
+    mounts = _mounts(edition, tmpfs)
+    env["L12_SECCOMP_FD"], env["L12_TMPFS"] = str(student_seccomp_fd), str(tmpfs)
+    env["L12_TMP_BINDS"] = ":".join(_under_tmp(mounts))
     setenv = [item for key, value in env.items() for item in ("--setenv", key, value)]
     python = str(Path(sys.prefix) / "bin" / "python")
     return [
         BWRAP,
-        *_namespaces(),
+        *_namespaces(zygote=True),
         "--die-with-parent",
         "--new-session",
         "--clearenv",
         *setenv,
-        *_mounts(edition, tmpfs),
+        *mounts,
         "--seccomp",
         str(seccomp_fd),
         "--chdir",

@@ -145,7 +145,7 @@ def _start_slot() -> None:
         groups=_STATE["groups"],
         name=name,
     )
-    Finalize(slot, slot.stop, exitpriority=10)  # when the slot process ends: the sandbox and its scratch
+    Finalize(slot, slot.close, exitpriority=10)  # when the slot process ends: the sandbox and its scratch
 
 
 def _grade_student(student: str, notebooks: dict) -> list[Row]:

@@ -1,16 +1,19 @@
 """The line of trust: student code runs only in a bubblewrap sandbox, and only plain data crosses back.
 
-A :class:`Slot` starts a fresh sandbox with ``bwrap`` (Debian package ``bubblewrap``) for each student (and
-again after an exercise that did not end cleanly), running :mod:`l12sandbox.worker`. The sandbox has its own
+A :class:`Slot` starts a sandbox with ``bwrap`` (Debian package ``bubblewrap``) once, running
+:mod:`l12sandbox.worker` as a preloaded zygote, and gives each student (and again after an exercise that
+did not end cleanly) a fresh box forked from it (:mod:`l12sandbox.fresh`: new mount, IPC and PID
+namespaces from the kernel, fresh tmpfs folders, the slot's uid, the full seccomp filter), so that the
+preload of numpy, scipy and python-control is paid once per slot, not per student. The sandbox has its own
 mount, PID, network, IPC and UTS namespaces, and a seccomp filter (:mod:`lecture12.grade.seccomp`); it sees
 the system's ``/usr``, Python's prefix and the venv read-only, the sandbox edition of lecture12
 (:mod:`lecture12.grade.edition`) where ``import lecture12`` looks, and fresh tmpfs folders ``/tmp`` and
 ``/dev/shm``, the only writable places. It does not see the submissions, the output folder, the instructor
 notebooks or the repository. Nothing a student's code leaves (a file, a process, an IPC object) meets the
-next student: that sandbox is gone. The environment is cleared; it dies with the grader; the worker
+next student: that box is gone. The environment is cleared; it dies with the grader; the worker
 imports nothing from a writable folder (cwd ``/``, no ``''`` on its path).
 
-Run as root, the worker drops at once to a uid of its slot's own (:func:`slot_uids`: no account, no other
+Run as root, each student's worker drops at once to a uid of its slot's own (:func:`slot_uids`: no account, no other
 process): the kernel counts processes (``RLIMIT_NPROC``) per uid. Each slot's sandbox runs in cgroups of
 its own (:mod:`lecture12.cgroups`): one memory limit for every process, tmpfs page and shared memory
 segment of the exercise, and an equal CPU weight, so a student spinning on every core slows the other slot
@@ -158,14 +161,52 @@ class Slot:
     def __init__(self, edition: Path, limits: Limits, *, isolated=True, uid=NOBODY, groups=None, name="0"):
         self.edition, self.limits, self.isolated, self.uid = edition, limits, isolated, uid
         self.groups, self.name = groups, name
-        self.process: subprocess.Popen | None = None
-        self.control: socket.socket | None = None
+        self.process: subprocess.Popen | None = None  # the slot's sandbox (or the --no-sandbox worker)
+        self.zygote: socket.socket | None = None  # its zygote's socket
+        self.control: socket.socket | None = None  # the current student's worker
         self.scratch: str | None = None
         self.count = 0
 
     def start(self) -> None:
-        """Start a fresh sandbox and wait until its worker has preloaded the course's modules."""
+        """Give the slot a fresh box for a new student and wait until its worker answers.
+
+        In a sandbox: the slot's sandbox starts once (its zygote preloads the course's modules) and forks
+        each student's box (:mod:`l12sandbox.fresh`); without one, a new worker process per student.
+        """
         self.stop()
+        if not self.isolated:
+            self._launch()
+            self.control, self.zygote = self.zygote, None
+            return
+        for attempt in (1, 2):
+            if self.zygote is None:
+                self._launch()
+            ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+            try:
+                socket.send_fds(self.zygote, [b"student"], [theirs.fileno()])
+            except OSError:
+                ours.close()
+                self.close()  # the zygote is gone: a new sandbox
+                continue
+            finally:
+                theirs.close()
+            ready = read_line(ours, time.monotonic() + 120)
+            if ready and ready.get("ready") is True:
+                self.control = ours
+                return
+            ours.close()
+            self.close()
+            if attempt == 2:
+                raise GradeError(f"the grading sandbox did not start a student's box: {self._error()}")
+
+    def _error(self) -> str:
+        if self.process is None or self.process.poll() is None:
+            return "no answer"
+        self._errors.seek(0)
+        return self._errors.read().decode(errors="replace")[-2000:] or "no answer"
+
+    def _launch(self) -> None:
+        """Start the slot's sandbox (its zygote), or the --no-sandbox worker; wait for its ``ready``."""
         self._errors = tempfile.TemporaryFile()
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)  # one message per send
         os.set_inheritable(theirs.fileno(), True)
@@ -173,17 +214,17 @@ class Slot:
         if self.isolated:
             # bwrap itself gets no environment of the grader's either: without root, its pid 1 inside the
             # sandbox is the student's own uid, and /proc/1/environ would show it
-            filter_fd = seccomp.filter_fd()
-            full = command(self.edition, self.limits.tmpfs, theirs.fileno(), filter_fd, self.uid)
+            filter_fd, student_fd = seccomp.filter_fd(zygote=True), seccomp.filter_fd()
+            os.set_inheritable(student_fd, True)
+            full = command(self.edition, self.limits.tmpfs, theirs.fileno(), filter_fd, self.uid, student_fd)
             split = full.index("--chdir")  # the options go through a file: /proc/1/cmdline shows no mount
             args_fd = os.memfd_create("lecture12-bwrap-args", 0)
             os.write(args_fd, b"".join(arg.encode() + b"\0" for arg in full[1:split]))
             os.lseek(args_fd, 0, os.SEEK_SET)
-            passed += [filter_fd, args_fd]
+            passed += [filter_fd, student_fd, args_fd]
             argv = [BWRAP, "--args", str(args_fd), *full[split:]]
             env = {"PATH": "/usr/bin:/bin"}
         else:  # --no-sandbox: the same worker, without namespaces, as the grader's own user
-            filter_fd = None
             python = str(Path(sys.prefix) / "bin" / "python")
             argv = [python, "-s", "-B", "-c", BOOT.format(inside=str(self.edition))]
             env = environment(theirs.fileno(), uid=os.getuid(), isolated=False)
@@ -212,19 +253,35 @@ class Slot:
             theirs.close()
             for fd in passed[1:]:
                 os.close(fd)
-        self.control = ours
+        self.zygote = ours
         ready = read_line(ours, time.monotonic() + 300)
         if not ready or ready.get("ready") is not True:
-            self._errors.seek(0)
-            error = self._errors.read().decode(errors="replace")[-2000:] if self.process.poll() else ""
-            self.stop()
-            raise GradeError(f"the grading sandbox did not start: {error or 'no answer'}")
+            error = self._error()
+            self.close()
+            raise GradeError(f"the grading sandbox did not start: {error}")
 
     def stop(self) -> None:
-        """Stop the sandbox and everything in it."""
+        """End the current student's box and everything in it (returns once all of it is gone)."""
         if self.control is not None:
             self.control.close()
             self.control = None
+            if not self.isolated:
+                self.close()
+                return
+            try:
+                self.zygote.sendall(b"end")
+                ended = read_line(self.zygote, time.monotonic() + 60)
+            except (OSError, AttributeError):
+                ended = None
+            if not ended or ended.get("ended") is not True:
+                self.close()  # the zygote cannot vouch for the end: the whole sandbox goes
+
+    def close(self) -> None:
+        """Stop the slot's sandbox and everything in it."""
+        for end in (self.control, self.zygote):
+            if end is not None:
+                end.close()
+        self.control = self.zygote = None
         if self.process is not None:
             try:
                 os.killpg(self.process.pid, signal.SIGKILL)
@@ -238,8 +295,8 @@ class Slot:
             self.scratch = None
 
     def running(self) -> bool:
-        """Whether the sandbox is up."""
-        return self.process is not None and self.process.poll() is None
+        """Whether a student's box is up."""
+        return self.control is not None and self.process is not None and self.process.poll() is None
 
     def exercise(self, job: dict):
         """Start one exercise in a fresh child of the worker; ``job`` goes to the child only.

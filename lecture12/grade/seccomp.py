@@ -15,7 +15,7 @@ import ctypes
 import errno
 import os
 
-__all__ = ["DENIED", "available", "filter_fd"]
+__all__ = ["DENIED", "ZYGOTE_ALLOWED", "available", "filter_fd"]
 
 #: refused with EPERM
 DENIED = (
@@ -104,8 +104,15 @@ def available() -> str:
     return ""
 
 
-def filter_fd() -> int:
+#: what the slot's zygote alone may still call (it makes each student's namespaces and mounts)
+ZYGOTE_ALLOWED = ("mount", "unshare")
+
+
+def filter_fd(*, zygote: bool = False) -> int:
     """Return a file descriptor, at offset 0, holding the compiled filter for ``bwrap --seccomp``.
+
+    ``zygote=True`` builds the slot zygote's filter: the same but for :data:`ZYGOTE_ALLOWED`. Every
+    student's worker then adds the full filter on top of it (:mod:`l12sandbox.fresh`).
 
     Raises
     ------
@@ -130,6 +137,8 @@ def filter_fd() -> int:
                 raise OSError(-result, f"seccomp_rule_add({name}) failed: {os.strerror(-result)}")
 
         for name in DENIED:
+            if zygote and name in ZYGOTE_ALLOWED:
+                continue
             rule(_errno_action(errno.EPERM), name)
         rule(_errno_action(errno.ENOSYS), "clone3")
         for flag in _NAMESPACE_FLAGS:
