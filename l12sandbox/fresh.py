@@ -124,4 +124,7 @@ def student(tmpfs: int, uid: int, policy: bytes, serve, kept: list[str] = ()) ->
         _, status = os.waitpid(inner, 0)
         os._exit(os.waitstatus_to_exitcode(status) & 0xFF)
     except BaseException:
+        import traceback
+
+        traceback.print_exc()  # to the sandbox's stderr, which the grader shows when a box does not start
         os._exit(70)

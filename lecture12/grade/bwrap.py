@@ -53,9 +53,12 @@ def _namespaces(zygote: bool = False) -> list[str]:
     """Return bwrap's namespace options; a zygote keeps what it needs to make students' boxes, no more."""
     flags = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
     making = ["CAP_SYS_ADMIN", "CAP_SETPCAP"] if zygote else []  # namespaces and mounts; the bounding set
-    if os.geteuid() == 0:  # each student's worker drops to its slot's uid
-        return [*flags, "--cap-add", ",".join(["CAP_SETUID", "CAP_SETGID", *making])]
-    return [*flags, "--unshare-user", *(["--cap-add", ",".join(making)] if making else [])]
+    if os.geteuid() == 0:  # run by root bwrap would keep every capability; each student drops to its uid
+        making = ["CAP_SETUID", "CAP_SETGID", *making]
+        flags += ["--cap-drop", "ALL"]
+    else:
+        flags.append("--unshare-user")
+    return flags + [item for cap in making for item in ("--cap-add", cap)]  # one capability per option
 
 
 def _mounts(edition: Path, tmpfs: int) -> list[str]:

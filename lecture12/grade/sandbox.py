@@ -13,12 +13,12 @@ notebooks or the repository. Nothing a student's code leaves (a file, a process,
 next student: that box is gone. The environment is cleared; it dies with the grader; the worker
 imports nothing from a writable folder (cwd ``/``, no ``''`` on its path).
 
-Run as root, each student's worker drops at once to a uid of its slot's own (:func:`slot_uids`: no account, no other
-process): the kernel counts processes (``RLIMIT_NPROC``) per uid. Each slot's sandbox runs in cgroups of
-its own (:mod:`lecture12.cgroups`): one memory limit for every process, tmpfs page and shared memory
-segment of the exercise, and an equal CPU weight, so a student spinning on every core slows the other slot
-by at most its share. Run as another user, bwrap uses an unprivileged user namespace per slot, and the
-limits are the per-process ones.
+Run as root, each student's worker drops at once to a uid of its slot's own (:func:`slot_uids`: no
+account, no other process): the kernel counts processes (``RLIMIT_NPROC``) per uid. Each slot's sandbox
+runs in cgroups of its own (:mod:`lecture12.cgroups`): one memory limit for every process, tmpfs page and
+shared memory segment of the exercise, and an equal CPU weight, so a student spinning on every core slows
+the other slot by at most its share. Run as another user, bwrap uses an unprivileged user namespace per
+slot, and the limits are the per-process ones.
 
 :meth:`Slot.exercise` runs one exercise and returns a :class:`~lecture12.grade.session.Session`.
 """
@@ -195,12 +195,13 @@ class Slot:
                 self.control = ours
                 return
             ours.close()
+            error = self._error()
             self.close()
             if attempt == 2:
-                raise GradeError(f"the grading sandbox did not start a student's box: {self._error()}")
+                raise GradeError(f"the grading sandbox did not start a student's box: {error}")
 
     def _error(self) -> str:
-        if self.process is None or self.process.poll() is None:
+        if self.process is None:
             return "no answer"
         self._errors.seek(0)
         return self._errors.read().decode(errors="replace")[-2000:] or "no answer"
