@@ -257,8 +257,8 @@ def test_collect_walks_long_and_deep_chains_without_path_max_or_recursion(klass,
 
 def test_collect_counts_folders_and_names_past_the_caps_in_one_summary_entry(klass, collected):
     attackers, out = klass[1], collected["out"]
-    for kind, total in (("folders", 20_000), ("files", 30_000)):
-        assert len(entries(out / "on-time" / attackers[kind].pw_name)) == MAX_ENTRIES
+    for kind, total, copied in (("folders", 20_000, 0), ("files", 30_000, MAX_ENTRIES)):
+        assert len(entries(out / "on-time" / attackers[kind].pw_name)) == copied  # no empty folder made
         assert on_time(out, attackers[kind])["refused"] == [
             {
                 "path": "...",

@@ -1,18 +1,20 @@
 """One student's snapshot: their course folder copied as root, relative to open folder descriptors.
 
-Everything here is done relative to an open folder descriptor, on the student's side and on ours: the home
-and every folder below are opened relative to their parent with ``O_NOFOLLOW``, listed with ``os.scandir``
-on the descriptor, each file opened relative to its folder with ``O_NOFOLLOW | O_NONBLOCK`` and checked with
-``fstat`` on the open descriptor (a regular file, owned by the student, on the home's file system); the copy
-is made in folders opened the same way. No path longer than one name is ever given to the kernel, so a chain
-of long folder names never reaches ``PATH_MAX``, and the walk keeps its own stack (no recursion), at most
-:data:`MAX_DEPTH` folders deep, so a thousand nested folders cost one refusal.
+Everything is relative to open folder descriptors, the student's and ours: the home and every folder below
+are opened relative to their parent with ``O_NOFOLLOW`` and listed, each file opened relative to its folder
+with ``O_NOFOLLOW | O_NONBLOCK`` and checked with ``fstat`` on the open descriptor (a regular file, owned by
+the student, on the home's file system); the copy is made in folders opened the same way. No path longer
+than one name is ever given to the kernel, so a chain of long folder names never reaches ``PATH_MAX``, and
+the walk keeps its own stack (no recursion), at most :data:`MAX_DEPTH` folders deep, so a thousand nested
+folders cost one refusal.
 
 Everything a student can make counts against the caps per student: every name looked at (files, folders,
-links, FIFOs) against :data:`MAX_ENTRIES`, every byte copied and every folder made (as
+links, FIFOs) against :data:`MAX_ENTRIES`, every byte copied and every folder entered (as
 :data:`FOLDER_BYTES`) against the byte cap, every name listed against :data:`MAX_NAMES`. Past a cap the walk
 stops with one summary entry ("N more names not read"); refusals past :data:`MAX_REFUSED` are one summary
-entry too, so a folder of 30,000 names gives a manifest record of a hundred lines.
+entry too, so a folder of 30,000 names gives a manifest record of a hundred lines. Refusing is cheap: only
+the names the entry cap has room for are sorted, a folder is opened without a ``stat``, and it is made in
+the copy with its first file (empty folders cost no ``mkdir``, here or in ``OUT/submissions``).
 
 A file is of the snapshot only if nothing changed it after the snapshot's moment: its inode change time
 (ctime: the kernel sets it on every write, ``utime``, rename and link, and no student can set it back) must
@@ -28,6 +30,8 @@ its own. An ``OSError`` on one name is recorded for that name and the walk goes 
 from __future__ import annotations
 
 import hashlib
+import heapq
+import itertools
 import os
 import pwd
 import stat
@@ -126,12 +130,14 @@ class _Budget:
 
 @dataclass
 class _Level:
-    """A folder being walked: its descriptor, the copy's, its path and the names still to look at."""
+    """A folder being walked: descriptor, name, path, names left (``unread``: past the cap), our copy."""
 
     source: int
-    target: int
+    target: int | None
+    name: str
     prefix: str
     names: list[str]
+    unread: int = 0
 
 
 def _owner(uid: int) -> str:
@@ -141,19 +147,23 @@ def _owner(uid: int) -> str:
         return f"uid {uid}"
 
 
-def _listing(fd: int, budget: _Budget) -> list[str]:
-    """Return the names in the open folder ``fd`` but the skipped ones, reversed for ``pop()``."""
-    names = []
+def _listing(fd: int, budget: _Budget) -> tuple[list[str], int]:
+    """Return the first names in ``fd`` that the entry cap has room for (reversed), and the rest's count."""
+    allowed = MAX_NAMES - budget.names
     with os.scandir(fd) as entries:
-        for entry in entries:
-            if budget.names >= MAX_NAMES:
-                budget.names_cut = True
-                break
-            budget.names += 1
-            if entry.name not in SKIPPED:
-                names.append(entry.name)
-    names.sort(reverse=True)
-    return names
+        names = [entry.name for entry in itertools.islice(entries, allowed)]
+        if len(names) == allowed and next(entries, None) is not None:
+            budget.names_cut = True
+    budget.names += len(names)
+    for skipped in SKIPPED.intersection(names):
+        names.remove(skipped)
+    room = max(MAX_ENTRIES - budget.entries, 0)
+    if len(names) <= room:
+        names.sort(reverse=True)
+        return names, 0
+    kept = heapq.nsmallest(room, names)
+    kept.reverse()
+    return kept, len(names) - room
 
 
 class _Walk:
@@ -162,25 +172,28 @@ class _Walk:
     def __init__(self, uid: int, name: str, device: int, moment: datetime, judge_folders: bool, cap: int):
         self.uid, self.name, self.device = uid, name, device
         self.moment, self.moment_ns, self.judge_folders = moment, _nanoseconds(moment), judge_folders
-        self.budget = _Budget(cap)
-        self.cap = cap
+        self.budget, self.cap = _Budget(cap), cap
+        self.stack: list[_Level] = []
 
     def run(self, source: int, target: int, record: Record) -> None:
-        stack = [_Level(source, target, "", _listing(source, self.budget))]
+        stack = self.stack
+        stack.append(_Level(source, target, "", "", *_listing(source, self.budget)))
+        budget = self.budget
         try:
             while stack:
                 level = stack[-1]
-                if not level.names:
+                if not level.names and not level.unread:
                     stack.pop()
                     if stack:  # the course folder's descriptors are the caller's
-                        os.close(level.source)
-                        os.close(level.target)
+                        self._close(level)
                     continue
-                if self.budget.entries >= MAX_ENTRIES:
-                    self._stop(stack, record, f"past the cap of {MAX_ENTRIES} files and folders per student")
+                if budget.entries >= MAX_ENTRIES:  # always so when names are left unread
+                    left = sum(len(level.names) + level.unread for level in stack)
+                    why = f"past the cap of {MAX_ENTRIES} files and folders per student"
+                    record.refuse("...", f"{left} more names not read ({why})")
                     break
                 name = level.names.pop()
-                self.budget.entries += 1
+                budget.entries += 1
                 path = level.prefix + name
                 try:
                     below = self._entry(level, name, path, len(stack), record)
@@ -191,38 +204,36 @@ class _Walk:
                     stack.append(below)
         finally:
             for level in stack[1:]:
-                os.close(level.source)
-                os.close(level.target)
-        if self.budget.names_cut:
+                self._close(level)
+        if budget.names_cut:
             record.refuse("...", f"names past {MAX_NAMES} per student not read")
 
-    def _stop(self, stack: list[_Level], record: Record, why: str) -> None:
-        left = sum(len(level.names) for level in stack)
-        record.refuse("...", f"{left} more names not read ({why})")
+    @staticmethod
+    def _close(level: _Level) -> None:
+        os.close(level.source)
+        if level.target is not None:
+            os.close(level.target)
+
+    def _target(self) -> int:
+        """Our copy of the folder being walked, made (with the folders above it) when first needed."""
+        if self.stack[-1].target is None:
+            for parent, level in zip(self.stack, self.stack[1:], strict=False):
+                if level.target is None:
+                    os.mkdir(level.name, 0o700, dir_fd=parent.target)
+                    level.target = os.open(level.name, _FOLDER, dir_fd=parent.target)
+        return self.stack[-1].target
 
     def _entry(self, level: _Level, name: str, path: str, depth: int, record: Record) -> _Level | None:
-        try:
-            info = os.stat(name, dir_fd=level.source, follow_symlinks=False)
-        except FileNotFoundError:
-            return None  # deleted while we looked
-        if stat.S_ISLNK(info.st_mode):
-            try:
-                where = os.readlink(name, dir_fd=level.source)
-            except OSError:
-                where = "?"
-            record.refuse(path, f"a symbolic link (to {where}): not followed")
-            return None
-        if not (stat.S_ISREG(info.st_mode) or stat.S_ISDIR(info.st_mode)):
-            record.refuse(path, "not a regular file or folder (device, FIFO, socket)")
-            return None
-        folder = stat.S_ISDIR(info.st_mode)
+        try:  # a folder, as the names past a cap mostly are: no stat first (O_DIRECTORY opens nothing else)
+            fd, folder = os.open(name, _FOLDER, dir_fd=level.source), True
+        except OSError as error:
+            fd = self._open_other(level, name, path, error, record)
+            if fd is None:
+                return None
+            folder = False
         if folder and depth > MAX_DEPTH:
+            os.close(fd)
             record.refuse(path + "/", f"deeper than {MAX_DEPTH} folders: not read")
-            return None
-        try:
-            fd = os.open(name, _FOLDER if folder else _FILE, dir_fd=level.source)
-        except OSError as error:  # ELOOP: swapped for a link since the stat; ENOTDIR: for a file
-            record.refuse(path, f"changed while collected ({error.strerror})")
             return None
         keep = False
         try:
@@ -235,21 +246,39 @@ class _Walk:
                     record.refuse(path + "/", f"over the size cap per student ({self.cap} bytes)")
                     return None
                 self.budget.bytes_left -= FOLDER_BYTES
-                os.mkdir(name, 0o700, dir_fd=level.target)
-                target = os.open(name, _FOLDER, dir_fd=level.target)
-                try:
-                    below = _Level(fd, target, path + "/", _listing(fd, self.budget))
-                except BaseException:
-                    os.close(target)
-                    raise
+                below = _Level(fd, None, name, path + "/", *_listing(fd, self.budget))
                 keep = True
                 return below
             else:
-                self._copy(fd, opened, name, path, level.target, record)
+                self._copy(fd, opened, name, path, record)
         finally:
             if not keep:
                 os.close(fd)
         return None
+
+    def _open_other(self, level: _Level, name: str, path: str, error: OSError, record: Record) -> int | None:
+        """Open ``name``, which did not open as a folder, if it is a regular file; else record why not."""
+        try:
+            info = os.stat(name, dir_fd=level.source, follow_symlinks=False)
+        except FileNotFoundError:
+            return None  # deleted while we looked
+        if stat.S_ISDIR(info.st_mode):
+            raise error  # a folder that did not open (or a file swapped for one): recorded by the walk
+        if stat.S_ISLNK(info.st_mode):
+            try:
+                where = os.readlink(name, dir_fd=level.source)
+            except OSError:
+                where = "?"
+            record.refuse(path, f"a symbolic link (to {where}): not followed")
+            return None
+        if not stat.S_ISREG(info.st_mode):
+            record.refuse(path, "not a regular file or folder (device, FIFO, socket)")
+            return None
+        try:
+            return os.open(name, _FILE, dir_fd=level.source)
+        except OSError as error:  # ELOOP: swapped for a link since the stat
+            record.refuse(path, f"changed while collected ({error.strerror})")
+            return None
 
     def _judge(self, opened: os.stat_result, folder: bool) -> str | None:
         """Why the open entry is not of the snapshot, or None."""
@@ -263,12 +292,12 @@ class _Walk:
             return f"changed at {iso(opened.st_ctime_ns / 1e9)}, after {iso(self.moment)}"
         return None
 
-    def _copy(self, fd: int, opened: os.stat_result, name: str, path: str, target: int, record: Record):
+    def _copy(self, fd: int, opened: os.stat_result, name: str, path: str, record: Record):
         if opened.st_size > self.budget.bytes_left:
             left = max(self.budget.bytes_left, 0)
             record.refuse(path, f"over the size cap per student ({opened.st_size} bytes, {left} left)")
             return
-        digest, copied = hashlib.sha256(), 0
+        digest, copied, target = hashlib.sha256(), 0, self._target()
         out = os.open(name, _NEW_FILE, 0o600, dir_fd=target)
         try:
             while copied <= opened.st_size and (chunk := os.read(fd, _CHUNK)):
