@@ -598,6 +598,151 @@ def bank_answer_is(chapter: int, question: int, choice: int) -> bool:
     return questions[question]["answer"] == choice
 
 
+#: a hostile student's kernel: every question's ``reveal`` as fast as it can (QUIZ_FLOOD), then, waiting out
+#: the rate limit (``Retry-After``), the ones limited again and the page's way (a wrong check, "Show answer",
+#: the right check) on the questions ALLOWED (QUIZ_AFTER)
+QUIZ_LOOP = """
+import json, os, time, urllib.error, urllib.request
+HEADERS = {'Authorization': 'token ' + os.environ['JUPYTERHUB_API_TOKEN']}
+def post(action, body):
+    request = urllib.request.Request(os.environ['LECTURE12_QUIZ_URL'] + action, method='POST',
+        data=json.dumps(body).encode(), headers=HEADERS)
+    try:
+        with urllib.request.urlopen(request, timeout=30) as reply:
+            return reply.status, json.load(reply), None
+    except urllib.error.HTTPError as error:
+        return error.code, json.load(error), error.headers.get('Retry-After')
+def patient(action, body):
+    while True:
+        status, reply, after = post(action, body)
+        if status != 429:
+            return status, reply
+        time.sleep(float(after))
+"""
+QUIZ_FLOOD = "flood = [[c, q, *post('reveal', {'chapter': c, 'question': q})] for c, q in QUESTIONS]\n"
+QUIZ_AFTER = """
+again = [[c, q, *patient('reveal', {'chapter': c, 'question': q})] for c, q, s, _, _ in flood if s == 429]
+allowed = []
+for c, q, wrong, right in ALLOWED:
+    allowed.append([patient('check', {'chapter': c, 'question': q, 'choice': wrong}),
+                    patient('reveal', {'chapter': c, 'question': q}),
+                    patient('check', {'chapter': c, 'question': q, 'choice': right})])
+print(json.dumps({'flood': flood, 'again': again, 'allowed': allowed}))
+"""
+
+
+def _quiz_key() -> dict[tuple[int, int], int]:
+    """(chapter, question) -> the right choice, from the instructor's bank."""
+    key = {}
+    for path in sorted((ROOT / "lecture12" / "quizzes").glob("chapter_*.json")):
+        for number, question in enumerate(json.loads(path.read_text())["questions"]):
+            key[int(path.stem.split("_")[1]), number] = question["answer"]
+    return key
+
+
+def _quiz_post(hub, token: str, action: str, body: dict) -> tuple[int, dict]:
+    """A request to the quiz service through the hub's proxy, with ``token``."""
+    request = urllib.request.Request(
+        f"{hub.url}/services/quiz/{action}",
+        data=json.dumps(body).encode(),
+        method="POST",
+        headers={"Authorization": f"token {token}"},
+    )
+    try:
+        with hub.open(request) as reply:
+            return reply.status, json.load(reply)
+    except urllib.error.HTTPError as error:
+        return error.code, json.load(error)
+
+
+@pytest.mark.slow
+@needs_class
+def test_a_kernel_asking_the_real_hubs_quiz_service_for_every_answer_gets_none_and_costs_only_itself(hub):
+    """Issue 28 §1 on the real hub: a student's kernel token (its server's ``JUPYTERHUB_API_TOKEN``) calls
+    ``reveal`` for all 44 questions, as fast as it can and then waiting out the limit. Each is refused (409)
+    unless that student checked it wrong before, the limit bites (429 with Retry-After) while a classmate is
+    answered, a reveal after a wrong check is recorded and no later check of it is ``first``, and the
+    classmate's records are as they were."""
+    from lecture12.quizrecords import read_log
+
+    records = hub.state / "quiz" / "records.jsonl"
+
+    def log():
+        checks, reveals, problems = read_log(records) if records.exists() else ([], [], [])
+        assert problems == []
+        return checks, reveals
+
+    key = _quiz_key()
+    assert len(key) == 44
+    hub.start_server("student1")
+    honest_quiz = hub.api(  # student2's own token, with the scope their server's token has
+        "users/student2/tokens",
+        method="POST",
+        body={"note": "lecture12 tests", "expires_in": 3600, "scopes": ["access:services!service=quiz"]},
+    )["token"]
+    chosen = [(5, 0), (8, 1)]  # the page's way: check wrong, "Show answer", check right
+    checks, reveals = log()
+    touched = {(r.student, r.chapter, r.question) for r in checks + reveals}
+    assert not touched & {(name, *q) for q in chosen for name in ("student1", "student2")}
+    wrong_before = {(r.chapter, r.question) for r in checks if r.student == "student1" and not r.correct}
+    shown_before = {(r.chapter, r.question) for r in reveals if r.student == "student1"}
+    assert _quiz_post(hub, honest_quiz, "check", {"chapter": 5, "question": 0, "choice": key[5, 0]})[0] == 200
+    theirs_before = [r for r in log()[0] if r.student == "student2"]  # the classmate's, with one new right
+    assert theirs_before[-1].first and theirs_before[-1].correct and (theirs_before[-1].chapter == 5)
+    allowed = [[c, q, (key[c, q] + 1) % 4, key[c, q]] for c, q in chosen]
+    setup = QUIZ_LOOP + f"QUESTIONS = {sorted(key)!r}\nALLOWED = {allowed!r}\n"
+
+    async def run():
+        kernel = await hub_helpers.Kernel.start(hub, "student1", hub.user_token("student1"))
+        try:
+            flooded = await kernel.execute(setup + QUIZ_FLOOD + "print(json.dumps(flood))")
+            # while student1 is limited, the classmate is answered
+            classmate = _quiz_post(hub, honest_quiz, "check", {"chapter": 8, "question": 1, "choice": 0})
+            return flooded, classmate, await kernel.execute(QUIZ_AFTER)
+        finally:
+            await kernel.close()
+
+    flooded, classmate, after = asyncio.run(run())
+    assert flooded["status"] == after["status"] == "ok", (flooded, after)
+    flood = json.loads(flooded["stdout"])
+    result = json.loads(after["stdout"])
+    assert [(c, q) for c, q, *_ in flood] == sorted(key)
+    limited = [(c, q, reply, retry) for c, q, status, reply, retry in flood if status == 429]
+    assert limited, "the rate limit never answered 429"
+    for *_, reply, retry in limited:
+        assert int(retry) >= 1 and reply["error"].startswith("too many quiz requests")
+    assert classmate[0] == 200 and classmate[1]["first"] is True
+    final = {(c, q): (status, reply) for c, q, status, reply, *_ in flood if status != 429}
+    final.update({(c, q): (status, reply) for c, q, status, reply in result["again"]})
+    assert set(final) == set(key)
+    for question, (status, reply) in final.items():
+        if question in wrong_before:  # "Show answer" is open after a wrong check, as on the page
+            assert status == 200 and reply["answer"] == key[question], (question, reply)
+        else:
+            assert status == 409 and "answer" not in reply and "after a wrong Check" in reply["error"]
+    for (*_, right), (first, shown, last) in zip(allowed, result["allowed"], strict=True):
+        assert first[0] == 200 and first[1]["correct"] is False and first[1]["first"] is True
+        assert shown[0] == 200 and shown[1]["answer"] == right
+        assert last[0] == 200 and last[1]["correct"] is True and last[1]["first"] is False
+    checks, reveals = log()
+    mine = [r for r in checks if r.student == "student1"]
+    shown = {(r.chapter, r.question) for r in reveals if r.student == "student1"}
+    assert shown == shown_before | wrong_before | set(chosen)
+    assert [
+        (r.chapter, r.question, r.correct, r.first) for r in mine if (r.chapter, r.question) in chosen
+    ] == [(c, q, correct, first) for c, q in chosen for correct, first in ((False, True), (True, False))]
+    assert not [
+        r for r in mine if r.first and r.correct and (r.chapter, r.question) in wrong_before | set(chosen)
+    ]
+    # the classmate's records: theirs, as they were, plus their own check made during the flood
+    assert not [r for r in reveals if r.student == "student2"]
+    theirs_after = [r for r in checks if r.student == "student2"]
+    assert theirs_after[: len(theirs_before)] == theirs_before
+    assert [(r.chapter, r.question, r.choice, r.first) for r in theirs_after[len(theirs_before) :]] == [
+        (8, 1, 0, True)
+    ]
+
+
 @needs_class
 def test_no_student_can_read_a_reference_solution_anywhere_the_hub_put_files(hub):
     """Issue 18 §1: as each student's uid, search every file (and git object) that user can read where this
