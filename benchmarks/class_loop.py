@@ -8,14 +8,17 @@ with a quiz-records file each. Every step of ours runs as the ``lecture12`` comm
 its peak memory is that child's (and its descendants') maximum RSS from ``wait4``. nbgrader's steps run the
 same way, one command per chapter. Its ``submit`` is the students' side and is not counted.
 
-With ``--hostile F`` (issue 28: 0.05), every ``round(1 / F)``-th student of the class also plants every trick
-of :func:`plant_hostile` in their course folder before the collection: 20,000 empty folders and 30,000
-empty files, a chain of 1,100 nested folders and one of 25 folders with 200-character names, links to
-``/etc/shadow`` and to a classmate's home, a FIFO for a notebook, 2 MB of bad quiz-record lines, and a FIFO
-for a feedback file that ``return`` would write. ``--nbgrader-students 0`` leaves nbgrader out.
+With ``--hostile F`` (issue 28: 0.05), the loop runs first on the honest class; then every
+``round(1 / F)``-th student plants every trick of :func:`plant_hostile` in their course folder (20,000 empty
+folders and 30,000 empty files, a chain of 1,100 nested folders and one of 25 folders with 200-character
+names, links to ``/etc/shadow`` and to a classmate's home, a FIFO for a notebook, 2 MB of bad quiz-record
+lines, and a FIFO for a feedback file that ``return`` would write). collect, return and report run
+``--repeat`` times on each side, and each step's median CPU ratio (hostile / honest) is printed. ``grade``
+runs once, on the honest class (both sides' ``return`` and ``report`` use that grading): what the tricks
+cost the grader is the grader issue's. ``--nbgrader-students 0`` leaves nbgrader out.
 
 Usage: ``python benchmarks/class_loop.py [--students 200] [--nbgrader-students 20] [--chapters 3]
-[--hostile 0.05]``
+[--hostile 0.05] [--repeat 3]``
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import os
 import random
 import secrets
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -129,7 +133,8 @@ def plant_hostile(course: Path, neighbour: Path) -> None:
     (course / "04_stability.ipynb").unlink(missing_ok=True)
     os.mkfifo(course / "04_stability.ipynb")
     (course / "quiz-records.jsonl").write_bytes(b'\x1b[2J{"student": "\x1b]52;c;eA==\x07"}\n' * 60_000)
-    (course / "feedback").mkdir()
+    (course / "feedback").mkdir(exist_ok=True)  # the honest run's `return` may have made it
+    (course / "feedback" / "03_pid.md").unlink(missing_ok=True)
     os.mkfifo(course / "feedback" / "03_pid.md")
 
 
@@ -151,7 +156,7 @@ def _plant_as(entry, course: Path, neighbour: Path) -> None:
         raise RuntimeError(f"planting the tricks of {entry.pw_name} failed (wait status {status})")
 
 
-def make_users(class_dir: Path, base: Path, count: int, hostile: float = 0.0) -> list:
+def make_users(class_dir: Path, base: Path, count: int) -> list:
     """One Unix user per synthetic student, their notebooks in ~/lecture12 (owned by them)."""
     tag = secrets.token_hex(2)
     rng = random.Random(3)
@@ -165,10 +170,18 @@ def make_users(class_dir: Path, base: Path, count: int, hostile: float = 0.0) ->
         (course / "quiz-records.jsonl").write_text(quiz_lines(entry.pw_name, rng))
         for path in [course, *course.rglob("*")]:
             os.chown(path, entry.pw_uid, entry.pw_gid)
-        if hostile and number % round(1 / hostile) == round(1 / hostile) - 1:
-            _plant_as(entry, course, Path(users[-1][1].pw_dir) if users else base)
         users.append((folder.name, entry))
     return users
+
+
+def plant_class(users, hostile: float, base: Path) -> int:
+    """Every ``round(1 / hostile)``-th student plants :func:`plant_hostile`; return how many did."""
+    every = round(1 / hostile)
+    for number, (_, entry) in enumerate(users):
+        if number % every == every - 1:
+            neighbour = Path(users[number - 1][1].pw_dir) if number else base
+            _plant_as(entry, Path(entry.pw_dir) / COURSE_FOLDER, neighbour)
+    return len(users) // every
 
 
 def nbgrader_loop(work: Path, users, chapters: list[int], timeout: int) -> dict:
@@ -201,7 +214,7 @@ def nbgrader_loop(work: Path, users, chapters: list[int], timeout: int) -> dict:
         )
         for name, entry in users:
             submitted = Path(entry.pw_dir) / COURSE_FOLDER / source.name
-            if not submitted.exists():
+            if not submitted.is_file():  # missing, or a hostile student's FIFO
                 continue
             home = work / "nbgrader-students" / name
             (home / source.stem).mkdir(parents=True, exist_ok=True)
@@ -233,18 +246,46 @@ def nbgrader_loop(work: Path, users, chapters: list[int], timeout: int) -> dict:
     return {"steps": steps, "notebooks": notebooks}
 
 
-def our_loop(work: Path, users, label: str) -> dict:
-    out, graded = work / f"collected-{label}", work / f"graded-{label}"
+def our_loop(work: Path, users, label: str, graded: Path | None = None) -> dict:
+    """collect, grade, return and report; with ``graded``, that grading is used (grade is not run)."""
+    out = work / f"collected-{label}"
     students = [arg for _, entry in users for arg in ("--student", entry.pw_name)]
     steps = {}
     steps["collect"] = timed([*LECTURE12, "collect", str(out), *students])
-    steps["grade"] = timed([*LECTURE12, "grade", str(out / "submissions"), "--out", str(graded)])
+    if graded is None:
+        graded = work / f"graded-{label}"
+        steps["grade"] = timed([*LECTURE12, "grade", str(out / "submissions"), "--out", str(graded)])
     steps["return"] = timed(
         [*LECTURE12, "return", str(graded), "--collection", str(out), "--state", str(work / "state")]
     )
     steps["report"] = timed([*LECTURE12, "report", str(graded), "--collection", str(out)])
     notebooks = sum(1 for _ in (out / "submissions").glob("*/*.ipynb"))
-    return {"steps": steps, "notebooks": notebooks}
+    return {"steps": steps, "notebooks": notebooks, "graded": graded}
+
+
+def print_steps(title: str, run: dict) -> None:
+    print(title)
+    for step, (seconds, peak, status, cpu) in run["steps"].items():
+        print(f"  {step:18s} {seconds:7.1f} s wall {cpu:6.1f} s CPU peak RSS {peak:4.0f} MiB exit {status}")
+
+
+def hostile_run(work: Path, users, hostile: float, graded: Path, repeat: int) -> None:
+    """collect, return and report ``repeat`` times on the honest class, then as many times after the
+    tricks are planted (the grading reused); print each step's median CPU and the ratio."""
+    runs = {"honest": [], "hostile": []}
+    for kind in runs:
+        if kind == "hostile":
+            planted = plant_class(users, hostile, work)
+            print(f"{planted} students planted their tricks")
+        print(f"load average before the {kind} runs: {os.getloadavg()}")
+        for number in range(repeat):
+            runs[kind].append(our_loop(work, users, f"{kind}-{number}", graded=graded))
+            print_steps(f"{kind} run {number + 1} of {repeat} (grading reused):", runs[kind][-1])
+    print(f"load average after: {os.getloadavg()}")
+    for step in ("collect", "return", "report"):
+        honest, attacked = (statistics.median(run["steps"][step][3] for run in runs[kind]) for kind in runs)
+        ratio = attacked / honest
+        print(f"  {step:8s} median CPU hostile / honest: {attacked:.2f} / {honest:.2f} s = {ratio:.3f}")
 
 
 def main(argv=None) -> int:
@@ -254,9 +295,12 @@ def main(argv=None) -> int:
     parser.add_argument("--chapters", type=int, nargs="+", default=[3], help="chapters nbgrader grades")
     parser.add_argument("--timeout", type=int, default=10)
     parser.add_argument("--hostile", type=float, default=0.0, help="fraction of the class planting tricks")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each side of the hostile comparison")
     args = parser.parse_args(argv)
     if not 0 <= args.hostile <= 1:
         parser.error(f"--hostile must be a fraction from 0 to 1, got {args.hostile}")
+    if args.repeat < 1:
+        parser.error(f"--repeat must be at least 1, got {args.repeat}")
     if os.geteuid() != 0:
         raise SystemExit("class_loop.py: run as root (it makes Unix users)")
     work = Path(tempfile.mkdtemp(prefix="lecture12-loop-"))
@@ -265,19 +309,14 @@ def main(argv=None) -> int:
         build_class(work / "class", args.students)
         (work / "state" / "hub").mkdir(mode=0o700, parents=True)
         start = time.perf_counter()
-        users = make_users(work / "class", work, args.students, args.hostile)
-        planted = sum(1 for _, entry in users if (Path(entry.pw_dir) / COURSE_FOLDER / "feedback").exists())
-        print(
-            f"{len(users)} Unix users with their course folders ({planted} hostile) in "
-            f"{time.perf_counter() - start:.1f} s"
-        )
+        users = make_users(work / "class", work, args.students)
+        print(f"{len(users)} Unix users with their course folders in {time.perf_counter() - start:.1f} s")
         print(f"load average before: {os.getloadavg()}")
         whole = our_loop(work, users, "class")
-        print(f"lecture12, {len(users)} students x 10 chapters ({whole['notebooks']} notebooks):")
-        for step, (seconds, peak, status, cpu) in whole["steps"].items():
-            print(
-                f"  {step:18s} {seconds:7.1f} s wall {cpu:6.1f} s CPU peak RSS {peak:4.0f} MiB exit {status}"
-            )
+        title = f"lecture12, {len(users)} students x 10 chapters ({whole['notebooks']} notebooks):"
+        print_steps(title, whole)
+        if args.hostile:
+            hostile_run(work, users, args.hostile, whole["graded"], args.repeat)
         subset = users[: args.nbgrader_students]
         if not subset:
             return 0
