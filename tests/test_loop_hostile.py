@@ -31,7 +31,7 @@ from lecture12.cli import main
 from lecture12.grade import Row
 from lecture12.hub.collect import GRADED, LATE_GRACE
 from lecture12.hub.course import COURSE_FOLDER
-from lecture12.hub.snapshot import MAX_DEPTH, MAX_ENTRIES, MAX_REFUSED
+from lecture12.hub.snapshot import MAX_DEPTH, MAX_ENTRIES, MAX_NAMES, MAX_REFUSED
 from lecture12.report import QUIZ_FILE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -254,12 +254,18 @@ def test_collect_counts_folders_and_names_past_the_caps_in_one_summary_entry(kla
     attackers, out = klass[1], collected["out"]
     for kind, total, copied in (("folders", 20_000, 0), ("files", 30_000, MAX_ENTRIES)):
         assert len(entries(out / "on-time" / attackers[kind].pw_name)) == copied  # no empty folder made
+        listed = min(total, MAX_NAMES)  # a listing stops at MAX_NAMES: the rest is named, not counted
         assert on_time(out, attackers[kind])["refused"] == [
             {
                 "path": "...",
-                "reason": f"{total - MAX_ENTRIES} more names not read "
+                "reason": f"{listed - MAX_ENTRIES} more names not read "
                 f"(past the cap of {MAX_ENTRIES} files and folders per student)",
-            }
+            },
+            *(
+                [{"path": "...", "reason": f"names past {MAX_NAMES} per student not read"}]
+                if total > MAX_NAMES
+                else []
+            ),
         ]
     lines = collected["run"][0].stdout.decode().splitlines()
     for kind in ("folders", "files"):

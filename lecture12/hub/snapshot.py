@@ -55,10 +55,12 @@ __all__ = [
 
 #: folders below the course folder a snapshot goes into at most
 MAX_DEPTH = 32
-#: names (files, folders, links, anything) looked at per student at most
-MAX_ENTRIES = 2000
-#: names listed per student at most (a listing past it is not read further)
-MAX_NAMES = 100_000
+#: names (files, folders, links, anything) looked at per student at most: a course folder holds ten
+#: notebooks and a few files of the student's; 500 leaves room for scratch work and keeps a planted
+#: tree cheap to refuse (benchmarks/RESULTS.md, the hostile class loop)
+MAX_ENTRIES = 500
+#: names listed per student at most (a listing past it is not read further, and not counted exactly)
+MAX_NAMES = 10_000
 #: bytes a folder costs against the byte cap (one block)
 FOLDER_BYTES = 4096
 #: refusals listed per student; the rest are counted in one entry
