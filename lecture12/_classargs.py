@@ -70,6 +70,20 @@ def add_commands(sub, *, notebook_folder) -> None:
         help=f"threads and processes per student; default: threads-max/(4 x class), 128..512 ({tasks})",
     )
     hub.add_argument(
+        "--disk-limit",
+        type=size,
+        metavar="SIZE",
+        help="disk for one student's home: a user quota where --home-root's file system keeps them, else an "
+        "ext4 file system of its own per home; default: half the free space shared by the class, 256M..2G",
+    )
+    hub.add_argument(
+        "--files-limit",
+        type=int,
+        default=1024,
+        metavar="N",
+        help="open files per process of a student (RLIMIT_NOFILE) (default: %(default)s)",
+    )
+    hub.add_argument(
         "--port", type=int, default=8000, help="port the class connects to (default: %(default)s)"
     )
     hub.add_argument(

@@ -63,6 +63,8 @@ def hub(args: argparse.Namespace) -> int:
             memory_limit=args.memory_limit,
             cpu_limit=args.cpu_limit,
             tasks_limit=args.tasks_limit,
+            disk_limit=args.disk_limit,
+            files_limit=args.files_limit,
         )
         return launch.run_hub(settings)
     except launch.HubError as error:

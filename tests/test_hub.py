@@ -94,7 +94,9 @@ def test_config_names_the_real_engines_and_compiles(tmp_path):
         "c.JupyterHub.ip = '127.0.0.1'",
         "c.JupyterHub.authenticator_class = 'pam'",
         "c.Authenticator.admin_users = {'l12grace'}",
-        "c.JupyterHub.spawner_class = limited_spawner(limits)",
+        "c.JupyterHub.spawner_class = limited_spawner(limits, files=1024, ",
+        "c.Spawner.args = ['--KernelManager.transport=ipc']",  # sockets in the private /tmp, no ports
+        "'JUPYTER_RUNTIME_DIR': '/tmp/jupyter-runtime'",
         f"limits = Limits(memory={3 << 30}, ",
         f"c.ConfigurableHTTPProxy.command = [{str(settings.proxy_command)!r}]",
         "c.JupyterHub.cleanup_servers = True",

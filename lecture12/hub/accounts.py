@@ -244,7 +244,13 @@ def _listed(path: Path) -> set[str]:
 
 
 def remove_created_users(state_dir: Path) -> list[str]:
-    """Delete the Unix users this hub created (``userdel --remove``) and forget them; returns their names."""
+    """Delete the Unix users this hub created (``userdel --remove``) and forget them; returns their names.
+
+    A student's own disk (:mod:`lecture12.hub.homes`) is unmounted and deleted first.
+    """
+    from lecture12.hub.homes import release_all
+
+    release_all(state_dir, created_users(state_dir))
     removed = []
     for name in created_users(state_dir):
         try:
@@ -284,8 +290,8 @@ def server_port() -> int:
     return 0
 
 
-def pre_spawn_hook(home_root: str, state_dir: str, limits=None):
-    """Make a JupyterHub ``Spawner.pre_spawn_hook``: the student's Unix user, private home, cgroups and port.
+def pre_spawn_hook(home_root: str, state_dir: str, limits=None, disks=None):
+    """Make a JupyterHub ``Spawner.pre_spawn_hook``: the student's Unix user, home, disk, cgroups and port.
 
     Parameters
     ----------
@@ -293,10 +299,14 @@ def pre_spawn_hook(home_root: str, state_dir: str, limits=None):
         As for :func:`ensure_user`; the generated ``jupyterhub_config.py`` passes them.
     limits : lecture12.hub.limits.Limits or None
         The student's memory, CPU and process limits (made as cgroups before the server starts).
+    disks : lecture12.hub.homes.Disks or None
+        The student's disk (a quota, or a file system of their own mounted on the home before it starts).
     """
 
     def hook(spawner) -> None:
         ensure_user(spawner.user.name, home_root=Path(home_root), state_dir=Path(state_dir))
+        if disks is not None:
+            disks.prepare(spawner.user.name)
         if limits is not None:
             limits.prepare(spawner.user.name)
         spawner.port = server_port()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from lecture12.hub.limits import RUNTIME_DIR
+
 __all__ = ["Secrets", "render_config"]
 
 
@@ -110,15 +112,32 @@ def render_config(
             "# as the student's own Unix user, made by the hub with a private (0700) home, in cgroups that"
         )
         lines.append("# hold all of the student's processes to a memory, CPU and process limit")
+        lines.append(
+            "# and to a disk of their own, a cap on open files, private /tmp, /var/tmp and /dev/shm (a"
+        )
+        lines.append(
+            "# mount namespace each) and kernels whose ZeroMQ sockets are files in that /tmp (no ports)"
+        )
+        lines.append("from pathlib import Path")
         lines.append("from lecture12.hub.accounts import pre_spawn_hook")
+        lines.append("from lecture12.hub.homes import Disks")
         lines.append("from lecture12.hub.limits import Limits, limited_spawner")
         lines.append(
             f"limits = Limits(memory={limits.memory!r}, cpus={limits.cpus!r}, tasks={limits.tasks!r}, "
             f"group={limits.group!r}, class_size={limits.class_size!r})"
         )
-        lines.append("c.JupyterHub.spawner_class = limited_spawner(limits)")
+        disks = settings.disks
         lines.append(
-            f"c.Spawner.pre_spawn_hook = pre_spawn_hook({str(settings.home_root)!r}, {str(state)!r}, limits)"
+            f"disks = Disks(limit={disks.limit!r}, folder=Path({str(disks.folder)!r}), "
+            f"mechanism={disks.mechanism!r})"
+        )
+        lines.append(
+            f"c.JupyterHub.spawner_class = limited_spawner(limits, files={settings.files!r}, "
+            f"private_tmp={str(settings.state_dir)!r})"
+        )
+        lines.append(
+            f"c.Spawner.pre_spawn_hook = pre_spawn_hook({str(settings.home_root)!r}, {str(state)!r}, limits, "
+            "disks)"
         )
     else:
         lines.append("# not root: one student, as the hub's own user, in a home under the state folder")
@@ -128,8 +147,9 @@ def render_config(
     # not the hub's PYTHONPATH (LocalProcessSpawner keeps it by default): the students' kernels would import
     # the instructor's checkout, with its quiz key, instead of the students' venv
     _assign(lines, "Spawner.env_keep", ["JUPYTERHUB_SINGLEUSER_APP", "LANG", "LC_ALL", "PATH"])
-    if settings.singleuser_args:
-        _assign(lines, "Spawner.args", list(settings.singleuser_args))
+    server_args = ["--KernelManager.transport=ipc"] if settings.isolated else []
+    if server_args or settings.singleuser_args:
+        _assign(lines, "Spawner.args", [*server_args, *settings.singleuser_args])
     _assign(lines, "Spawner.default_url", "/lab/tree/lecture12")
     _assign(lines, "Spawner.notebook_dir", "~")
     _assign(lines, "Spawner.start_timeout", 240)
@@ -145,6 +165,8 @@ def render_config(
         "MKL_NUM_THREADS": "1",
         **marker,
     }
+    if settings.isolated:  # in the student's private /tmp: short socket paths, out of everyone else's reach
+        environment["JUPYTER_RUNTIME_DIR"] = RUNTIME_DIR
     services, roles = [], []
     if quiz_port is not None:
         quiz = settings.state_dir / "quiz"

@@ -119,6 +119,13 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
             raise HubError(f"--roster: {error}") from None
     if settings.limits is not None:
         settings.limits.remove()  # a group a crashed hub on this port left behind
+    if settings.disks is not None:  # each student's disk: a roster's now, and any a stopped hub made
+        try:
+            for name in accounts.created_users(settings.hub_state):
+                if secrets_file is not None or settings.disks.image(name).exists():
+                    settings.disks.prepare(name)
+        except OSError as error:
+            raise HubError(f"--disk-limit: {error}") from None
     commit = course.publish(settings.notebooks, settings.course_repo)
     print(
         f"student edition: {'published ' + commit[:10] if commit else 'unchanged'} in {settings.course_repo}",
@@ -195,7 +202,9 @@ def run_hub(settings: HubSettings, *, out=sys.stdout) -> int:
                 limits = settings.limits
                 print(
                     f"limits per student: {limits.memory / 2**30:.2f} GiB memory, {limits.cpus:g} CPUs, "
-                    f"{limits.tasks} tasks",
+                    f"{limits.tasks} tasks, {settings.files} open files a process, "
+                    f"{settings.disks.limit / 2**30:.2f} GiB disk ({settings.disks.mechanism}), "
+                    "a private /tmp",
                     file=out,
                 )
             out.flush()

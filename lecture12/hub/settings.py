@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lecture12.hub import accounts, exposure
+from lecture12.hub.homes import Disks, default_disk_limit, disk_mechanism
 from lecture12.hub.limits import Limits, default_limits
 
 __all__ = [
@@ -79,6 +80,10 @@ class HubSettings:
         JupyterHub's own TLS (required for an ``ip`` other than loopback).
     limits : Limits or None
         Each student's memory, CPU and process limits (cgroups), when the students run as their own users.
+    disks : Disks or None
+        Each student's disk (:mod:`lecture12.hub.homes`), when the students run as their own users.
+    files : int or None
+        Each student's processes' cap on open files (``RLIMIT_NOFILE``), when they run as their own users.
     """
 
     ip: str
@@ -100,6 +105,8 @@ class HubSettings:
     ssl_cert: Path | None = None
     ssl_key: Path | None = None
     limits: Limits | None = None
+    disks: Disks | None = None
+    files: int | None = None
 
     @property
     def hub_state(self) -> Path:
@@ -209,6 +216,8 @@ def settings_from(
     memory_limit: int | None = None,
     cpu_limit: float | None = None,
     tasks_limit: int | None = None,
+    disk_limit: int | None = None,
+    files_limit: int = 1024,
     is_root: bool | None = None,
 ) -> HubSettings:
     """Check the command line's options and make the hub's settings.
@@ -269,7 +278,8 @@ def settings_from(
             "processes as other users. Run it as root (sudo), or give one student."
         )
     state = Path(state_dir or default_state(is_root)).resolve()
-    limits = None
+    home_root = Path(home_root)
+    limits = disks = None
     if is_root:
         memory, cpus, tasks = default_limits(len(learners))
         limits = Limits(
@@ -279,8 +289,16 @@ def settings_from(
             group=f"lecture12-hub-{port}",
             class_size=len(learners),
         )
+        if not 64 <= files_limit <= 1 << 20:
+            raise HubError(f"--files-limit: expected 64..1048576 open files per process, got {files_limit}")
         try:
             limits.check()
+            disks = Disks(
+                limit=default_disk_limit(len(learners), state) if disk_limit is None else disk_limit,
+                folder=state / "hub" / "disks",
+                mechanism=disk_mechanism(home_root),
+            )
+            disks.check()
         except (ValueError, OSError) as error:
             raise HubError(str(error)) from None
     python = (
@@ -312,6 +330,8 @@ def settings_from(
         ssl_cert=Path(ssl_cert).resolve() if ssl_cert else None,
         ssl_key=Path(ssl_key).resolve() if ssl_key else None,
         limits=limits,
+        disks=disks,
+        files=files_limit if is_root else None,
     )
 
 
