@@ -21,6 +21,7 @@ import re
 import secrets
 import socket
 import subprocess
+import time
 from pathlib import Path
 
 __all__ = [
@@ -257,7 +258,10 @@ def remove_created_users(state_dir: Path) -> list[str]:
             pwd.getpwnam(name)
         except KeyError:
             continue
-        subprocess.run(["userdel", "--remove", name], check=False, capture_output=True)
+        for _ in range(60):  # 10: /etc/passwd locked by another useradd or userdel (a busy box): again
+            if subprocess.run(["userdel", "--remove", name], capture_output=True).returncode != 10:
+                break
+            time.sleep(0.5)
         removed.append(name)
     (Path(state_dir) / _RECORD).unlink(missing_ok=True)
     (Path(state_dir) / SECRETS_FILE).unlink(missing_ok=True)
