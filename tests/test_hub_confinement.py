@@ -73,9 +73,9 @@ FILL = """
 import errno, os, resource
 home = os.path.expanduser("~")
 disk = os.statvfs(home)
-fd, written = os.open(os.path.join(home, "filler"), os.O_WRONLY | os.O_CREAT, 0o600), 0
+fd, written, full = os.open(os.path.join(home, "filler"), os.O_WRONLY | os.O_CREAT, 0o600), 0, None
 try:
-    while True:
+    while written < 2 * LIMIT:  # never more: without a disk of its own this would fill the machine's
         written += os.write(fd, b"x" * (1 << 20))
 except OSError as error:
     full = errno.errorcode[error.errno]
@@ -102,7 +102,7 @@ print(json.dumps({"size": disk.f_blocks * disk.f_frsize, "written": written, "fu
 
 
 def test_a_student_who_fills_their_disk_and_opens_files_until_refused_leaves_the_class_working(hub):
-    filled = _run_in_kernels(hub, {"student1": ["import json", FILL]})["student1"][1]
+    filled = _run_in_kernels(hub, {"student1": [f"import json\nLIMIT = {DISK}", FILL]})["student1"][1]
     assert filled["status"] == "ok", filled
     result = json.loads(filled["stdout"])
     # their home is a disk of its own: writing stops at its size, with "no space left" in the notebook
