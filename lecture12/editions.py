@@ -131,17 +131,24 @@ def stub_line(hint: str, indent: str) -> str:
     if len(one) <= STUB_WIDTH + 1:
         return one
     inner = indent + "    "
-    width = STUB_WIDTH - len(inner) - 2
+    for width in range(STUB_WIDTH - len(inner) - 2, 19, -1):  # narrower until every line fits
+        pieces = _pieces(hint, width)
+        lines = [f"{inner}{json.dumps(piece, ensure_ascii=False)}\n" for piece in pieces]
+        if "".join(pieces) != hint:  # textwrap changed the whitespace: keep the hint exact on one line
+            return one
+        if all(len(line) <= STUB_WIDTH + 1 for line in lines):
+            return f"{indent}raise NotImplementedError(\n{''.join(lines)}{indent})\n"
+    return one
+
+
+def _pieces(hint: str, width: int) -> list[str]:
+    """Split ``hint`` into pieces of about ``width`` characters, each space ending a piece, none lost."""
     pieces = textwrap.wrap(hint, width, break_long_words=False, break_on_hyphens=False, drop_whitespace=False)
     for i in range(1, len(pieces)):  # a space that starts a line ends the line before instead
         stripped = pieces[i].lstrip(" ")
         pieces[i - 1] += pieces[i][: len(pieces[i]) - len(stripped)]
         pieces[i] = stripped
-    pieces = [piece for piece in pieces if piece]
-    if "".join(pieces) != hint:  # textwrap changed the whitespace: keep the hint exact on one line
-        return one
-    body = "".join(f"{inner}{json.dumps(piece, ensure_ascii=False)}\n" for piece in pieces)
-    return f"{indent}raise NotImplementedError(\n{body}{indent})\n"
+    return [piece for piece in pieces if piece]
 
 
 def student_notebook(notebook: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:
