@@ -56,6 +56,30 @@ def course_decks(tmp_path_factory):
     return types.SimpleNamespace(decks=decks, outdir=outdir, seconds=time.perf_counter() - started)
 
 
+@pytest.fixture(scope="session")
+def course_wheel(tmp_path_factory):
+    """The course's wheel, built once a session from a clean copy of the checkout (a stale ``build/`` in
+    the checkout could otherwise hide a missing file). Read-only: ``.wheel``, and ``.source``, the copy it
+    was built from (copy it to change it). The wheel tests and the lab-upgrade tests share it."""
+    import shutil
+    import subprocess
+    import sys
+    import types
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    built = tmp_path_factory.mktemp("course-wheel")
+    source, dist = built / "source", built / "dist"
+    junk = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
+    shutil.copytree(root, source, ignore=junk)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # could show pip another lecture12
+    command = [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(dist), str(source)]
+    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=900)
+    assert done.returncode == 0, f"{command}\n{done.stdout[-2000:]}\n{done.stderr[-4000:]}"
+    (wheel,) = dist.glob("lecture12-*.whl")
+    return types.SimpleNamespace(wheel=wheel, source=source)
+
+
 #: the modules whose tests use the images that test_images builds once a session (each has ``start``)
 IMAGE_MODULES = ("test_images", "test_class_in_containers")
 

@@ -25,7 +25,6 @@ from support import free_port
 
 pytestmark = pytest.mark.slow  # JupyterLab servers over an installed wheel
 
-ROOT = Path(__file__).resolve().parents[1]
 FIRST, SECOND = "00_you_know_the_physics.ipynb", "01_state_space.ipynb"
 JUNK = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
 
@@ -78,7 +77,7 @@ def _link_shared(shared: Path, target: Path) -> None:
 
 def _newer_source(source: Path, target: Path) -> None:
     """A copy of ``source`` as version 0.1.1 whose first lesson cell of chapters 0 and 1 changed."""
-    shutil.copytree(source, target)
+    shutil.copytree(source, target, ignore=JUNK)  # without the first build's build/
     pyproject = target / "pyproject.toml"
     pyproject.write_text(pyproject.read_text().replace('version = "0.1.0"', 'version = "0.1.1"', 1))
     for name in (FIRST, SECOND):
@@ -154,11 +153,11 @@ class _Lab:
 
 
 @pytest.mark.slow
-def test_a_students_saved_edit_survives_an_upgrade_and_the_untouched_notebook_is_updated(tmp_path):
-    source = tmp_path / "source"
-    shutil.copytree(ROOT, source, ignore=JUNK)
-    _newer_source(source, tmp_path / "source2")
-    first, second = _wheel(source, tmp_path / "dist1"), _wheel(tmp_path / "source2", tmp_path / "dist2")
+def test_a_students_saved_edit_survives_an_upgrade_and_the_untouched_notebook_is_updated(
+    tmp_path, course_wheel
+):
+    _newer_source(course_wheel.source, tmp_path / "source2")  # the shared wheel is the older one
+    first, second = course_wheel.wheel, _wheel(tmp_path / "source2", tmp_path / "dist2")
 
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])

@@ -9,7 +9,6 @@ The venv gets its dependencies from the package index as any user's would (pip's
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -29,14 +28,10 @@ def _run(command, **kwargs):
     return done
 
 
-def test_a_wheel_ships_the_student_edition_and_its_instructor_commands_ask_for_the_notebooks(tmp_path):
-    # from a clean copy: a stale build/ in the checkout could otherwise hide a missing file
-    source = tmp_path / "source"
-    junk = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "node_modules", "test-*")
-    shutil.copytree(ROOT, source, ignore=junk)
-    dist = tmp_path / "dist"
-    _run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(dist), str(source)])
-    (wheel,) = (tmp_path / "dist").glob("lecture12-*.whl")
+def test_a_wheel_ships_the_student_edition_and_its_instructor_commands_ask_for_the_notebooks(
+    tmp_path, course_wheel
+):
+    wheel = course_wheel.wheel  # built from a clean copy of the checkout
     with zipfile.ZipFile(wheel) as archive:
         names = archive.namelist()
         shipped = sorted(Path(n).name for n in names if n.startswith("lecture12/student_edition/"))
