@@ -80,6 +80,18 @@ def course_wheel(tmp_path_factory):
     return types.SimpleNamespace(wheel=wheel, source=source)
 
 
+@pytest.fixture(scope="session")
+def course_edition(tmp_path_factory):
+    """The real course's student edition (``lecture12 student``'s folder), written once a session.
+    Read-only: a test that changes it, serves it or runs notebooks in it works on a copy of its own."""
+    from lecture12 import editions
+    from lecture12.chapter import notebook_dir
+
+    folder = tmp_path_factory.mktemp("course-edition")
+    editions.write_student_edition(notebook_dir(), folder)
+    return folder
+
+
 #: the modules whose tests use the images that test_images builds once a session (each has ``start``)
 IMAGE_MODULES = ("test_images", "test_class_in_containers")
 

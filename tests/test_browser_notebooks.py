@@ -17,12 +17,13 @@ where that is a failure.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
 from support import browser
 
-from lecture12 import checks, editions
+from lecture12 import checks
 from lecture12.chapter import Role, course_notebooks, read_chapter
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]  # every chapter in JupyterLab and Chromium
@@ -40,10 +41,10 @@ _CELLS = """() => window.jupyterapp.shell.currentWidget.content.widgets.map(cell
 
 
 @pytest.fixture(scope="module")
-def lab(tmp_path_factory):
+def lab(tmp_path_factory, course_edition):
     playwright_api = browser.require_axe_and_browser()
     edition = tmp_path_factory.mktemp("student")
-    editions.write_student_edition(ROOT / "notebooks", edition)
+    shutil.copytree(course_edition, edition, dirs_exist_ok=True)  # Lab saves into what it serves
     with browser.LabServer(edition) as server, playwright_api.sync_playwright() as p:
         chromium = browser.launch_chromium(p)
         try:

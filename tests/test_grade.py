@@ -24,7 +24,7 @@ import pytest
 from support.grade_bank import DELEGATE, WRONG, body, reference_solution, write_submission
 from support.grade_redteam import ATTACKS
 
-from lecture12 import checks, editions, grade
+from lecture12 import checks, grade
 from lecture12.chapter import course_notebooks, read_chapter
 
 pytestmark = pytest.mark.slow  # the grader's bank and red team in sandboxes
@@ -96,10 +96,9 @@ def _rows(out: Path) -> list[dict]:
 
 
 @pytest.fixture(scope="module")
-def graded(tmp_path_factory):
+def graded(tmp_path_factory, course_edition):
     root = tmp_path_factory.mktemp("class")
-    student_dir = root / "student-edition"
-    editions.write_student_edition(course_notebooks()[0].parent, student_dir)
+    student_dir = course_edition  # read only
     chapters = _chapters()
     student_nbs = {name: nbformat.read(student_dir / name, as_version=4) for name in chapters}
     by_function = {ex.functions[0]: name for name, ch in chapters.items() for ex in ch.exercises}

@@ -32,7 +32,6 @@ import pytest
 from support.grade_bank import reference_solution, write_submission
 from support.grade_redteam_cross import ATTACKS, KEY_BASE, LINKS, READER, VICTIMS
 
-from lecture12 import editions
 from lecture12.chapter import Role, course_notebooks, read_chapter
 
 pytestmark = pytest.mark.slow  # three grading runs of a class of about 50 students
@@ -280,10 +279,9 @@ def _notebook(student_nbs, name: str, path: Path, cells: dict[str, str]) -> None
 
 
 @pytest.fixture(scope="module")
-def cross(tmp_path_factory):
+def cross(tmp_path_factory, course_edition):
     root = tmp_path_factory.mktemp("cross")
-    student_dir = root / "student-edition"
-    editions.write_student_edition(course_notebooks()[0].parent, student_dir)
+    student_dir = course_edition  # read only
     chapters = {path.name: read_chapter(path) for path in course_notebooks().values()}
     student_nbs = {name: nbformat.read(student_dir / name, as_version=4) for name in chapters}
     by_function = {ex.functions[0]: name for name, ch in chapters.items() for ex in ch.exercises}

@@ -31,7 +31,6 @@ from support import hub_helpers
 from support.grade_bank import body, reference_solution, write_submission
 from support.grade_redteam import ATTACKS
 
-from lecture12 import editions
 from lecture12.chapter import course_notebooks, read_chapter
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,7 +76,7 @@ def lyapunov_rate(K, x):
 
 
 @pytest.fixture(scope="module")
-def course(tmp_path_factory):
+def course(tmp_path_factory, course_edition):
     """The instructor notebooks and the student edition, in a folder every user may read."""
     base = Path(tempfile.mkdtemp(prefix="lecture12-modes-"))
     base.chmod(0o755)
@@ -88,7 +87,7 @@ def course(tmp_path_factory):
     for package in ("lecture12", "l12sandbox"):
         shutil.copytree(ROOT / package, base / "src" / package, ignore=shutil.ignore_patterns("__pycache__"))
     student = base / "student-edition"
-    editions.write_student_edition(notebooks, student)
+    shutil.copytree(course_edition, student)  # the session's edition, where every user may read it
     chapters = {p.name: read_chapter(p) for p in course_notebooks(notebooks).values()}
     yield {"base": base, "notebooks": notebooks, "student": student, "chapters": chapters}
     shutil.rmtree(base)

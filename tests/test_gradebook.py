@@ -31,7 +31,7 @@ import nbformat
 import pytest
 from support.grade_bank import reference_solution, write_submission
 
-from lecture12 import cli, editions
+from lecture12 import cli
 from lecture12.chapter import course_notebooks, read_chapter, read_chapter_tolerant
 from lecture12.grade import STATUSES, Row, write_reports
 from lecture12.grade.inputs import students_folder
@@ -81,9 +81,9 @@ def _write_chapter(student_nb, chapter, path, replace=None):
 
 
 @pytest.fixture(scope="module")
-def course(tmp_path_factory):
+def course(tmp_path_factory, course_edition):
     root = tmp_path_factory.mktemp("course")
-    editions.write_student_edition(course_notebooks()[0].parent, root / "edition")
+    (root / "edition").symlink_to(course_edition)  # the session's edition, read only
     assert course_notebooks()[5].name == CHAPTER
     return root, nbformat.read(root / "edition" / CHAPTER, as_version=4), read_chapter(course_notebooks()[5])
 

@@ -5,17 +5,14 @@ from __future__ import annotations
 import nbformat
 import pytest
 
-from lecture12 import editions, lab
-from lecture12.chapter import notebook_dir
+from lecture12 import lab
 
 FIRST, SECOND = "00_you_know_the_physics.ipynb", "01_state_space.ipynb"
 
 
 @pytest.fixture(scope="module")
-def edition(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("edition")
-    editions.write_student_edition(notebook_dir(), folder)
-    return folder
+def edition(course_edition):
+    return course_edition  # read only: the tests copy it
 
 
 def _first_cell(path):

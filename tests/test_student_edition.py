@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import re
+import shutil
 from pathlib import Path
 
 import nbformat
@@ -283,9 +284,9 @@ def with_exercises() -> list[Path]:
 
 
 @pytest.fixture(scope="module")
-def student_edition(tmp_path_factory) -> Path:
+def student_edition(tmp_path_factory, course_edition) -> Path:
     outdir = tmp_path_factory.mktemp("student")
-    editions.write_student_edition(NOTEBOOKS, outdir)
+    shutil.copytree(course_edition, outdir, dirs_exist_ok=True)  # Run All runs in it
     return outdir
 
 
