@@ -258,7 +258,9 @@ def test_hand_out_solve_collect_grade_return_and_report_on_the_real_hub(tmp_path
                 await kernel.close()
 
         reply = asyncio.run(read_anothers_feedback())
-        assert reply["status"] == "error" and reply["error"].startswith("PermissionError"), reply
+        assert feedback.exists()  # there on the machine: refused, or hidden by the student's private /tmp
+        assert reply["status"] == "error", reply
+        assert reply["error"].startswith(("PermissionError", "FileNotFoundError")), reply
 
         before = hub_helpers.process_tree(hub.process.pid, uids)
         assert hub.stop() == 0, hub.stderr_path.read_text()[-3000:]

@@ -403,9 +403,10 @@ def test_one_students_kernel_cannot_touch_anothers_home(hub):
     # the student's server sent on that websocket without Nagle's delay (lecture12.wire reads the option)
     assert re.search(r"lecture12: kernel \S+ websocket TCP_NODELAY=1", hub.hub_log()), hub.hub_log()[-2000:]
     assert results["whoami"]["stdout"].strip() == str(pwd.getpwnam("student1").pw_uid)
-    for label in ("list", "read", "write"):
+    assert (other / "lecture12" / "03_pid.ipynb").exists()  # there on the machine: refused, or hidden
+    for label in ("list", "read", "write"):  # (a home under /tmp is outside the student's private /tmp)
         assert results[label]["status"] == "error", label
-        assert results[label]["error"].startswith("PermissionError"), results[label]
+        assert results[label]["error"].startswith(("PermissionError", "FileNotFoundError")), results[label]
     assert not (other / "planted.txt").exists()
 
 

@@ -268,8 +268,9 @@ def test_collect_counts_folders_and_names_past_the_caps_in_one_summary_entry(kla
             ),
         ]
     lines = collected["run"][0].stdout.decode().splitlines()
-    for kind in ("folders", "files"):
-        assert sum(attackers[kind].pw_name in line for line in lines) == 1
+    for kind in ("folders", "files"):  # a line per refusal entry, not one per name
+        refused = on_time(out, attackers[kind])["refused"]
+        assert sum(attackers[kind].pw_name in line for line in lines) == len(refused) <= 2
     assert len(lines) < 40 + MAX_REFUSED
 
 
