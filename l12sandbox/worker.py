@@ -239,13 +239,14 @@ def _zygote(control: socket.socket) -> None:
     box = None
 
     def end() -> None:
+        # SIGKILL to the box's PID 1 ends its namespace: the kernel kills every process in it, and the
+        # forked process that waits for PID 1 exits only once they are all gone (then it is reaped here)
         if box is not None:
             outer, inner = box
-            for pid in (inner, outer):
-                try:
-                    os.kill(pid, signal.SIGKILL) if pid > 0 else None
-                except ProcessLookupError:
-                    pass
+            try:
+                os.kill(inner if inner > 0 else outer, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
             os.waitpid(outer, 0)
 
     while True:

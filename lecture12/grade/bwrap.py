@@ -52,7 +52,8 @@ def available() -> str:
 def _namespaces(zygote: bool = False) -> list[str]:
     """Return bwrap's namespace options; a zygote keeps what it needs to make students' boxes, no more."""
     flags = ["--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
-    making = ["CAP_SYS_ADMIN", "CAP_SETPCAP"] if zygote else []  # namespaces and mounts; the bounding set
+    # namespaces and mounts; the bounding set; ending a box whose worker runs as the slot's uid (as root)
+    making = ["CAP_SYS_ADMIN", "CAP_SETPCAP", "CAP_KILL"] if zygote else []
     if os.geteuid() == 0:  # run by root bwrap would keep every capability; each student drops to its uid
         making = ["CAP_SETUID", "CAP_SETGID", *making]
         flags += ["--cap-drop", "ALL"]
