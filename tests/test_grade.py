@@ -432,3 +432,28 @@ def test_without_bubblewrap_grading_refuses_and_says_how_to_fix(tmp_path, monkey
     assert "no-bwrap is missing" in message
     assert "apt-get install bubblewrap" in message and "--no-sandbox" in message
     assert not (tmp_path / "out").exists()
+
+
+def test_a_slot_keeps_its_sandbox_from_one_student_to_the_next(tmp_path):
+    """Each student gets a fresh box forked in the slot's sandbox; the sandbox itself starts once.
+
+    Run as root (each box then runs as the slot's own uid) and not: ending one student's box must not
+    cost the next student a whole sandbox's start (the preload of numpy, scipy and python-control).
+    """
+    from lecture12.grade import edition
+    from lecture12.grade.sandbox import Limits, Slot, slot_uids
+
+    built = edition.build(tmp_path / "edition")
+    (uid,) = slot_uids(1)
+    slot = Slot(built, Limits(cpu=5), uid=uid)
+    try:
+        sandboxes = set()
+        for _ in range(3):
+            slot.start()
+            assert slot.running()
+            sandboxes.add(slot.process.pid)
+            slot.stop()
+            assert not slot.running()
+        assert len(sandboxes) == 1
+    finally:
+        slot.close()
