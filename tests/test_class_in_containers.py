@@ -264,19 +264,8 @@ def test_two_students_log_in_through_the_proxy_and_move_chapter_3s_sliders(hub):
             for name in hub.names:
                 context = chromium.new_context(viewport={"width": 1280, "height": 1000})
                 try:
-                    page = context.new_page()
-                    page.goto(f"{hub.url}/hub/login", wait_until="domcontentloaded")
-                    page.fill("#username_input", name)
-                    page.fill("#password_input", hub.password)
-                    page.click("#login_submit")
-                    page.wait_for_url(f"**/user/{name}/lab**", timeout=240_000)
-
-                    class Through:  # browser.open_notebook asks its server for a notebook's URL
-                        @staticmethod
-                        def url(notebook, name=name):
-                            return f"{hub.url}/user/{name}/lab/tree/lecture12/{notebook}"
-
-                    browser.open_notebook(page, Through, "03_pid.ipynb", timeout=240)
+                    page = hub_helpers.log_in_through_proxy(context, hub, name)
+                    hub_helpers.open_course_notebook(page, hub, name, "03_pid.ipynb")
                     browser.run_all_cells(page, timeout=300)
                     errors = browser.errors_on_page(page)
                     assert all("not implemented yet" in e or "NotImplementedError" in e for e in errors)

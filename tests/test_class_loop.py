@@ -124,12 +124,7 @@ def read_feedback_in_lab(chromium, hub, name: str) -> str:
     """Log in as ``name`` through the proxy, open ~/lecture12/feedback/03_pid.md rendered; its text."""
     context = chromium.new_context(viewport={"width": 1280, "height": 1000})
     try:
-        page = context.new_page()
-        page.goto(f"{hub.url}/hub/login", wait_until="domcontentloaded")
-        page.fill("#username_input", name)
-        page.fill("#password_input", hub.password)
-        page.click("#login_submit")
-        page.wait_for_url(f"**/user/{name}/lab**", timeout=120_000)
+        page = hub_helpers.log_in_through_proxy(context, hub, name, timeout=120_000)
         page.wait_for_function("() => window.jupyterapp && window.jupyterapp.commands", timeout=120_000)
         page.evaluate(  # Open With > Markdown Preview
             """path => window.jupyterapp.started.then(() => window.jupyterapp.commands.execute(

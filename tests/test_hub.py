@@ -325,19 +325,8 @@ def test_a_wrong_password_is_refused(hub):
 
 def _open_chapter_3(chromium, hub, name: str):
     context = chromium.new_context(viewport={"width": 1280, "height": 1000})
-    page = context.new_page()
-    page.goto(f"{hub.url}/hub/login", wait_until="domcontentloaded")
-    page.fill("#username_input", name)
-    page.fill("#password_input", hub.password)
-    page.click("#login_submit")
-    page.wait_for_url(f"**/user/{name}/lab**", timeout=240_000)
-
-    class Through:  # browser.open_notebook asks its server for a notebook's URL
-        @staticmethod
-        def url(notebook):
-            return f"{hub.url}/user/{name}/lab/tree/lecture12/{notebook}"
-
-    browser.open_notebook(page, Through, "03_pid.ipynb", timeout=240)
+    page = hub_helpers.log_in_through_proxy(context, hub, name)
+    hub_helpers.open_course_notebook(page, hub, name, "03_pid.ipynb")
     return context, page
 
 

@@ -558,3 +558,26 @@ async def slider_round_trip(kernel: Kernel, slider: str, image: str, value, time
             and (reply.get("parent_header") or {}).get("msg_id") == message["header"]["msg_id"]
         ):
             return time.monotonic() - started
+
+
+def log_in_through_proxy(context, hub, name: str, *, timeout: float = 240_000):
+    """Log ``name`` in through ``hub``'s proxy in a new page of the browser ``context``; the page, in Lab."""
+    page = context.new_page()
+    page.goto(f"{hub.url}/hub/login", wait_until="domcontentloaded")
+    page.fill("#username_input", name)
+    page.fill("#password_input", hub.password)
+    page.click("#login_submit")
+    page.wait_for_url(f"**/user/{name}/lab**", timeout=timeout)
+    return page
+
+
+def open_course_notebook(page, hub, name: str, notebook: str, *, timeout: float = 240) -> None:
+    """Open ``~/lecture12/<notebook>`` of ``name``'s server in ``page`` (logged in through the proxy)."""
+    from . import browser
+
+    class Through:  # browser.open_notebook asks its server for a notebook's URL
+        @staticmethod
+        def url(notebook):
+            return f"{hub.url}/user/{name}/lab/tree/lecture12/{notebook}"
+
+    browser.open_notebook(page, Through, notebook, timeout=timeout)
