@@ -9,6 +9,10 @@ from __future__ import annotations
 from lecture12 import _classcli, _help
 from lecture12._classcli import limit_defaults, size
 
+#: how a submissions folder may be laid out, for grade and review (lecture12.grade.inputs checks the same
+#: names; not imported from there, so that `lecture12 --help` does not load the grader)
+LAYOUTS = ("auto", "folders", "nbgrader")
+
 __all__ = ["add_commands"]
 
 
@@ -156,7 +160,7 @@ def add_commands(sub, *, notebook_folder) -> None:
     )
     grade.add_argument(
         "--layout",
-        choices=("auto", "folders", "nbgrader"),
+        choices=LAYOUTS,
         default="auto",
         help="SUBMISSIONS is one folder per student (folders), or an nbgrader course or its submitted/ "
         "(nbgrader); default auto: nbgrader's only when SUBMISSIONS is named submitted, or holds submitted/ "
@@ -257,7 +261,7 @@ def add_commands(sub, *, notebook_folder) -> None:
     )
     review.add_argument(
         "--layout",
-        choices=("auto", "folders", "nbgrader"),
+        choices=LAYOUTS,
         default="auto",
         help="how --submissions is laid out, as for `lecture12 grade` (default auto)",
     )

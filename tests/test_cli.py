@@ -1,5 +1,6 @@
 """The lecture12 command."""
 
+import re
 import subprocess
 import sys
 
@@ -96,3 +97,13 @@ def test_instructor_commands_without_the_instructor_notebooks_say_where_they_exp
 def test_console_script_is_installed_or_module_runs():
     result = subprocess.run([sys.executable, "-m", "lecture12.cli", "--help"], capture_output=True, text=True)
     assert result.returncode == 0 and "JupyterLab" in result.stdout
+
+
+@pytest.mark.parametrize("command", ["grade", "review"])
+def test_the_command_offers_the_layouts_the_grader_takes(capsys, command):
+    from lecture12.grade.inputs import LAYOUTS
+
+    with pytest.raises(SystemExit):
+        cli.main([command, "somewhere", "--layout", "bogus"])
+    offered = re.search(r"choose from (.*)\)", capsys.readouterr().err).group(1)
+    assert tuple(name.strip(" '") for name in offered.split(",")) == LAYOUTS
